@@ -1,0 +1,134 @@
+"""Conventions shared by every module: units, frames, state order, signal layout.
+
+Units are SI throughout (m, s, kg, N, N m, rad). Angles are radians inside the library;
+only user-facing edges use degrees, always with a ``_deg`` suffix.
+
+Frames: the inertial frame is z-up, gravity is ``(0, 0, -GRAVITY)``. The body frame has z_B
+along the total rotor thrust. Euler angles are Z-Y-X (yaw ψ, then pitch θ, then roll φ), so the
+body-to-inertial rotation is ``R = Rz(ψ) Ry(θ) Rx(φ)`` and ``R e3 = (cφ sθ cψ + sφ sψ,
+cφ sθ sψ - sφ cψ, cφ cθ)``, which is the thrust direction of eq 2.
+
+Plant state order (the paper's eq 40-46, SPEC section 2)::
+
+    x̄ = [x, ẋ, y, ẏ, z, ż, φ, φ̇, θ, θ̇, ψ, ψ̇]
+
+The subsystems are the pairs z = (x̄5, x̄6), φ = (x̄7, x̄8), θ = (x̄9, x̄10), ψ = (x̄11, x̄12)
+(1-based, as in the paper). Sign rule: tracking errors are ``e = measured - reference`` and
+every control law in rotorsmc is written so that a positive gain opposes a positive error.
+
+No module outside this one indexes the state with bare numbers.
+"""
+
+from __future__ import annotations
+
+from enum import IntEnum
+
+import numpy as np
+
+GRAVITY = 9.81
+"""Gravitational acceleration, m/s^2 (the paper's Table 1 value)."""
+
+
+class S(IntEnum):
+    """Index of each plant state in the paper order (0-based)."""
+
+    X = 0
+    VX = 1
+    Y = 2
+    VY = 3
+    Z = 4
+    VZ = 5
+    PHI = 6
+    P = 7  # roll rate φ̇, rad/s
+    THETA = 8
+    Q = 9  # pitch rate θ̇, rad/s
+    PSI = 10
+    R = 11  # yaw rate ψ̇, rad/s
+
+
+N_PLANT = 12
+STATE_NAMES = ("x", "vx", "y", "vy", "z", "vz", "phi", "phi_dot", "theta", "theta_dot", "psi", "psi_dot")
+STATE_UNITS = ("m", "m/s", "m", "m/s", "m", "m/s", "rad", "rad/s", "rad", "rad/s", "rad", "rad/s")
+
+SUBSYSTEMS = ("z", "phi", "theta", "psi")
+"""The four controlled double integrators, in the order of the input vector."""
+
+SUBSYSTEM_POSITION = np.array([S.Z, S.PHI, S.THETA, S.PSI], dtype=np.int64)
+"""State index of each subsystem's position-like coordinate; its rate is the next index."""
+
+CONTROL_NAMES = ("uz_bar", "tau_phi", "tau_theta", "tau_psi")
+CONTROL_UNITS = ("m/s^2", "N m", "N m", "N m")
+INPUT_NAMES = ("uz", "tau_phi", "tau_theta", "tau_psi")
+INPUT_UNITS = ("N", "N m", "N m", "N m")
+
+# Disturbance channels: six acceleration rows of eq 2 (ξ) and four control-signal channels.
+ACCEL_CHANNELS = ("x", "y", "z", "phi", "theta", "psi")
+CONTROL_CHANNELS = ("uz_bar", "tau_phi", "tau_theta", "tau_psi")
+CHANNELS = tuple(f"accel_{c}" for c in ACCEL_CHANNELS) + tuple(f"control_{c}" for c in CONTROL_CHANNELS)
+N_CHANNELS = len(CHANNELS)
+ACCEL_ROW = np.array([S.VX, S.VY, S.VZ, S.P, S.Q, S.R], dtype=np.int64)
+"""State row that each acceleration channel adds to."""
+
+# Controller states: two per subsystem (ISMC uses the first, RC uses both: ∫φ and u).
+N_CONTROLLER_PER_SUBSYSTEM = 2
+N_CONTROLLER = N_CONTROLLER_PER_SUBSYSTEM * len(SUBSYSTEMS)
+N_ROTORS_MAX = 8
+"""Rotor-thrust states reserved in the closed-loop state (used when motor dynamics are on)."""
+
+CONTROLLER_OFFSET = N_PLANT
+ROTOR_OFFSET = N_PLANT + N_CONTROLLER
+N_STATE = N_PLANT + N_CONTROLLER + N_ROTORS_MAX
+"""Length of the closed-loop state: plant, controller states, rotor thrusts."""
+
+
+class Sig(IntEnum):
+    """Layout of the per-sample output signal vector written by the closed-loop kernel."""
+
+    X_REF = 0
+    VX_REF = 1
+    Y_REF = 2
+    VY_REF = 3
+    Z_REF = 4
+    VZ_REF = 5
+    PHI_REF = 6
+    P_REF = 7
+    THETA_REF = 8
+    Q_REF = 9
+    PSI_REF = 10
+    R_REF = 11
+    AX_REF = 12
+    AY_REF = 13
+    AZ_REF = 14
+    UZ_BAR = 15
+    TAU_PHI_CMD = 16
+    TAU_THETA_CMD = 17
+    TAU_PSI_CMD = 18
+    UZ = 19
+    TAU_PHI = 20
+    TAU_THETA = 21
+    TAU_PSI = 22
+    DIST0 = 23  # N_CHANNELS disturbance values follow
+    SURF0 = DIST0 + N_CHANNELS  # one sliding variable per subsystem (σ or Φ; 0 for PD)
+    ADJ0 = SURF0 + 4  # adjoint variable φ per subsystem (RC), else 0
+    SAT = ADJ0 + 4  # 1 when the allocator saturated at this sample
+    F0 = SAT + 1  # N_ROTORS_MAX actual rotor thrusts (0 when rotors are off)
+    N = F0 + N_ROTORS_MAX
+
+
+REFERENCE_STATE_NAMES = tuple(f"{n}_ref" for n in STATE_NAMES)
+SIGNAL_NAMES = (
+    REFERENCE_STATE_NAMES
+    + ("ax_ref", "ay_ref", "az_ref")
+    + tuple(f"{c}_cmd" if c != "uz_bar" else c for c in CONTROL_NAMES)
+    + INPUT_NAMES
+    + tuple(f"dist_{c}" for c in CHANNELS)
+    + tuple(f"surface_{s}" for s in SUBSYSTEMS)
+    + tuple(f"adjoint_{s}" for s in SUBSYSTEMS)
+    + ("saturated",)
+    + tuple(f"rotor_thrust_{i + 1}" for i in range(N_ROTORS_MAX))
+)
+
+
+def wrap_angle(angle: float) -> float:
+    """Wrap an angle in rad to [-π, π)."""
+    return (angle + np.pi) % (2.0 * np.pi) - np.pi
