@@ -132,3 +132,6 @@ SIGNAL_NAMES = (
 def wrap_angle(angle: float) -> float:
     """Wrap an angle in rad to [-π, π)."""
     return (angle + np.pi) % (2.0 * np.pi) - np.pi
+
+N_SIGNALS = int(Sig.N)
+"""Length of the output signal vector (Sig)."""

@@ -1,0 +1,431 @@
+"""Disturbances: pure functions of time (and seed) that add to the dynamics or the controls.
+
+A disturbance *term* acts on one channel of :data:`rotorsmc.conventions.CHANNELS`: one of the six
+acceleration rows of eq 2 (ξx .. ξψ, in m/s^2 or rad/s^2) or one of the four control signals
+(ū_z in m/s^2 before the feedback linearisation of eq 41, the torques in N m). Terms compose by
+summation (:class:`Disturbances`). Each term compiles to one row of a float array read by the
+kernel :func:`disturbance_eval`; random terms draw their values once, from an explicit seed,
+into a table, so a run stays a pure function of time and seed.
+
+A user adds their own by composing the building blocks (cosine, sawtooth, held random values,
+band-limited noise, constants, pulses such as a gust), or by subclassing :class:`Term` and
+returning a table-driven ``RandomHold``-style row.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from .conventions import CHANNELS, N_CHANNELS
+from .errors import ConfigError
+
+NONE, COSINE, SAWTOOTH, RANDOM_HOLD, CONSTANT, PULSE, BAND_LIMITED = range(7)
+# Row layout of a compiled term.
+D_KIND, D_CHANNEL, D_P0, D_P1, D_P2, D_P3, D_TABLE_START, D_TABLE_LEN = range(8)
+N_TERM_COLS = 8
+
+RANDOM_READINGS = ("zoh", "per_step", "band_limited")
+"""Readings of the paper's "random function of amplitude 1.2 and frequency 2 Hz" (SPEC 7)."""
+
+
+def _num(name: str, value: object, *, positive: bool = False, nonneg: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+        raise ConfigError(name, value, "must be a number")
+    v = float(value)
+    if not math.isfinite(v):
+        raise ConfigError(name, value, "must be finite")
+    if positive and v <= 0:
+        raise ConfigError(name, value, "must be > 0")
+    if nonneg and v < 0:
+        raise ConfigError(name, value, "must be >= 0")
+    return v
+
+
+def _channel(value: object) -> str:
+    if value not in CHANNELS:
+        raise ConfigError("disturbance.channel", value, f"must be one of {list(CHANNELS)}")
+    return str(value)
+
+
+class Term:
+    """Interface of a disturbance term: one channel, a bound, and a compiled row."""
+
+    channel: str
+
+    @property
+    def stochastic(self) -> bool:
+        return False
+
+    def bound(self) -> float:
+        """Largest |value| the term can take (same unit as its channel)."""
+        raise NotImplementedError  # pragma: no cover
+
+    def rate_bound(self) -> float:
+        """Largest |d value / dt| (inf for signals that jump)."""
+        raise NotImplementedError  # pragma: no cover
+
+    def compile(
+        self, scale: float, duration: float, step: float, rng: np.random.Generator | None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Row (N_TERM_COLS,) and table for the kernel; amplitudes multiplied by ``scale``."""
+        raise NotImplementedError  # pragma: no cover
+
+    def _row(self, kind: int, *params: float) -> np.ndarray:
+        row = np.zeros(N_TERM_COLS)
+        row[D_KIND] = kind
+        row[D_CHANNEL] = CHANNELS.index(self.channel)
+        for i, p in enumerate(params):
+            row[D_P0 + i] = p
+        return row
+
+
+@dataclass(frozen=True)
+class Cosine(Term):
+    """``amplitude cos(angular_frequency t + phase) + offset``; angular_frequency in rad/s."""
+
+    channel: str
+    amplitude: float
+    angular_frequency: float
+    phase: float = 0.0
+    offset: float = 0.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "channel", _channel(self.channel))
+        for f in ("amplitude", "angular_frequency", "phase", "offset"):
+            object.__setattr__(self, f, _num(f"disturbance.{f}", getattr(self, f)))
+
+    def bound(self) -> float:
+        return abs(self.amplitude) + abs(self.offset)
+
+    def rate_bound(self) -> float:
+        return abs(self.amplitude * self.angular_frequency)
+
+    def compile(self, scale, duration, step, rng):
+        row = self._row(COSINE, scale * self.amplitude, self.angular_frequency, self.phase,
+                        scale * self.offset)  # fmt: skip
+        return row, np.zeros(0)
+
+
+@dataclass(frozen=True)
+class Sawtooth(Term):
+    """Sawtooth of ``amplitude`` at ``frequency`` Hz.
+
+    ``bipolar=True`` ramps from -amplitude to +amplitude each period (Simulink's Signal
+    Generator sawtooth, the default reading of the paper's ū_z disturbance);
+    ``bipolar=False`` ramps from 0 to amplitude.
+    """
+
+    channel: str
+    amplitude: float
+    frequency: float
+    bipolar: bool = True
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "channel", _channel(self.channel))
+        object.__setattr__(self, "amplitude", _num("disturbance.amplitude", self.amplitude))
+        object.__setattr__(
+            self, "frequency", _num("disturbance.frequency", self.frequency, positive=True)
+        )
+        if not isinstance(self.bipolar, bool):
+            raise ConfigError("disturbance.bipolar", self.bipolar, "must be true or false")
+
+    def bound(self) -> float:
+        return abs(self.amplitude)
+
+    def rate_bound(self) -> float:
+        return math.inf
+
+    def compile(self, scale, duration, step, rng):
+        row = self._row(SAWTOOTH, scale * self.amplitude, self.frequency, float(self.bipolar))
+        return row, np.zeros(0)
+
+
+@dataclass(frozen=True)
+class RandomHold(Term):
+    """Uniform random values in [-amplitude, amplitude] held for 1/frequency s each.
+
+    ``frequency`` in Hz; ``None`` means one new value every integration step (the "per-step
+    noise" reading). Drawn once per run from the run's generator.
+    """
+
+    channel: str
+    amplitude: float
+    frequency: float | None = 2.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "channel", _channel(self.channel))
+        object.__setattr__(self, "amplitude", _num("disturbance.amplitude", self.amplitude))
+        if self.frequency is not None:
+            object.__setattr__(
+                self, "frequency", _num("disturbance.frequency", self.frequency, positive=True)
+            )
+
+    @property
+    def stochastic(self) -> bool:
+        return True
+
+    def bound(self) -> float:
+        return abs(self.amplitude)
+
+    def rate_bound(self) -> float:
+        return math.inf
+
+    def compile(self, scale, duration, step, rng):
+        rate = 1.0 / step if self.frequency is None else self.frequency
+        n = int(math.ceil(duration * rate)) + 2
+        table = rng.uniform(-1.0, 1.0, n)
+        return self._row(RANDOM_HOLD, scale * self.amplitude, rate), table
+
+
+@dataclass(frozen=True)
+class BandLimitedNoise(Term):
+    """A random sum of ``components`` cosines with frequencies uniform in (0, cutoff] Hz.
+
+    Weights are 1/components, so |value| <= amplitude; random phases.
+    """
+
+    channel: str
+    amplitude: float
+    cutoff: float = 2.0
+    components: int = 32
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "channel", _channel(self.channel))
+        object.__setattr__(self, "amplitude", _num("disturbance.amplitude", self.amplitude))
+        object.__setattr__(self, "cutoff", _num("disturbance.cutoff", self.cutoff, positive=True))
+        if not isinstance(self.components, int) or self.components < 1:
+            raise ConfigError("disturbance.components", self.components, "must be an int >= 1")
+
+    @property
+    def stochastic(self) -> bool:
+        return True
+
+    def bound(self) -> float:
+        return abs(self.amplitude)
+
+    def rate_bound(self) -> float:
+        return abs(self.amplitude) * 2.0 * math.pi * self.cutoff
+
+    def compile(self, scale, duration, step, rng):
+        freqs = rng.uniform(0.0, self.cutoff, self.components)
+        phases = rng.uniform(0.0, 2.0 * math.pi, self.components)
+        table = np.column_stack([2.0 * math.pi * freqs, phases]).ravel()
+        return self._row(BAND_LIMITED, scale * self.amplitude / self.components), table
+
+
+@dataclass(frozen=True)
+class Constant(Term):
+    """A constant ``value`` (a constant force per unit mass, or a constant torque)."""
+
+    channel: str
+    value: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "channel", _channel(self.channel))
+        object.__setattr__(self, "value", _num("disturbance.value", self.value))
+
+    def bound(self) -> float:
+        return abs(self.value)
+
+    def rate_bound(self) -> float:
+        return 0.0
+
+    def compile(self, scale, duration, step, rng):
+        return self._row(CONSTANT, scale * self.value), np.zeros(0)
+
+
+@dataclass(frozen=True)
+class Pulse(Term):
+    """``value`` between ``start`` and ``stop`` s, else 0 (a gust)."""
+
+    channel: str
+    value: float
+    start: float
+    stop: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "channel", _channel(self.channel))
+        for f in ("value", "start", "stop"):
+            object.__setattr__(self, f, _num(f"disturbance.{f}", getattr(self, f)))
+        if self.stop < self.start:
+            raise ConfigError("disturbance.stop", self.stop, "must be >= start")
+
+    def bound(self) -> float:
+        return abs(self.value)
+
+    def rate_bound(self) -> float:
+        return math.inf
+
+    def compile(self, scale, duration, step, rng):
+        return self._row(PULSE, scale * self.value, self.start, self.stop), np.zeros(0)
+
+
+TERM_TYPES = {
+    "cosine": Cosine,
+    "sawtooth": Sawtooth,
+    "random_hold": RandomHold,
+    "band_limited": BandLimitedNoise,
+    "constant": Constant,
+    "pulse": Pulse,
+}
+
+
+@dataclass(frozen=True)
+class Disturbances:
+    """A sum of terms, scaled by ``scale`` (1 = as specified).
+
+    ``seed`` seeds every stochastic term (one child of ``SeedSequence(seed)`` per term).
+    """
+
+    terms: tuple[Term, ...] = ()
+    scale: float = 1.0
+    seed: int = 0
+    label: str = "custom"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "terms", tuple(self.terms))
+        for i, t in enumerate(self.terms):
+            if not isinstance(t, Term):
+                raise ConfigError(f"disturbances.terms[{i}]", t, "must be a disturbance Term")
+        object.__setattr__(self, "scale", _num("disturbances.scale", self.scale, nonneg=True))
+        if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)):
+            raise ConfigError("disturbances.seed", self.seed, "must be an integer")
+        if self.seed < 0:
+            raise ConfigError("disturbances.seed", self.seed, "must be >= 0")
+
+    def compile(
+        self, duration: float, step: float, seed: int | np.random.SeedSequence | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Rows (n_terms, N_TERM_COLS) and one flat table for :func:`disturbance_eval`.
+
+        ``seed`` overrides ``self.seed`` (a batch passes a spawned SeedSequence).
+        """
+        ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(
+            self.seed if seed is None else int(seed)
+        )
+        children = ss.spawn(len(self.terms)) if self.terms else []
+        rows = np.zeros((max(len(self.terms), 1), N_TERM_COLS))
+        tables = []
+        start = 0
+        for i, term in enumerate(self.terms):
+            rng = np.random.default_rng(children[i]) if term.stochastic else None
+            row, table = term.compile(self.scale, duration, step, rng)
+            row[D_TABLE_START] = start
+            row[D_TABLE_LEN] = table.size
+            start += table.size
+            rows[i] = row
+            tables.append(table)
+        table = np.concatenate(tables) if tables else np.zeros(0)
+        # Adjacent equal cosines share one evaluation in the kernel (stable sort: the order,
+        # and so the floating-point sum, is a function of the terms alone).
+        order = np.lexsort((rows[:, D_P2], rows[:, D_P1], rows[:, D_KIND]))
+        return np.ascontiguousarray(rows[order]), (table if table.size else np.zeros(1))
+
+    def channel_bounds(self) -> dict[str, tuple[float, float]]:
+        """(bound, rate bound) of the summed disturbance per channel, scaled."""
+        out = {c: (0.0, 0.0) for c in CHANNELS}
+        for t in self.terms:
+            b, r = out[t.channel]
+            out[t.channel] = (b + self.scale * t.bound(), r + self.scale * t.rate_bound())
+        return out
+
+    def evaluate(self, t: np.ndarray, step: float = 1e-3, seed: int | None = None) -> np.ndarray:
+        """Values (len(t), N_CHANNELS) at times ``t`` in s (for plots and tests)."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        rows, table = self.compile(float(t.max()) + step, step, seed)
+        out = np.zeros((t.size, N_CHANNELS))
+        _eval_many(rows, table, t, out)
+        return out
+
+
+def paper_disturbances(
+    reading: str = "zoh", *, bipolar_sawtooth: bool = True, scale: float = 1.0, seed: int = 0
+) -> Disturbances:
+    """The paper's disturbances (eq 49 and the text after it, SPEC section 7).
+
+    Eq 49 on the accelerations: ξx = ξy = 0.1 cos(0.1 t), ξz = 0.1 cos(3.3 t),
+    ξφ = ξθ = 0.05 cos(12.54 t), ξψ = 0.1 cos(0.1 t). On the controls: a sawtooth of
+    amplitude 1.2 at 1.5 Hz on ū_z, and on each torque a "random function of amplitude 1.2
+    and frequency 2 Hz", read as ``reading``: ``"zoh"`` (uniform in [-1.2, 1.2], held 0.5 s,
+    the default), ``"per_step"`` (a new value every integration step) or ``"band_limited"``
+    (a random sum of cosines up to 2 Hz).
+    """
+    if reading not in RANDOM_READINGS:
+        raise ConfigError("disturbances.random_reading", reading,
+                          f"must be one of {list(RANDOM_READINGS)}")  # fmt: skip
+    terms: list[Term] = [
+        Cosine("accel_x", 0.1, 0.1),
+        Cosine("accel_y", 0.1, 0.1),
+        Cosine("accel_z", 0.1, 3.3),
+        Cosine("accel_phi", 0.05, 12.54),
+        Cosine("accel_theta", 0.05, 12.54),
+        Cosine("accel_psi", 0.1, 0.1),
+        Sawtooth("control_uz_bar", 1.2, 1.5, bipolar=bipolar_sawtooth),
+    ]
+    for ch in ("control_tau_phi", "control_tau_theta", "control_tau_psi"):
+        if reading == "zoh":
+            terms.append(RandomHold(ch, 1.2, 2.0))
+        elif reading == "per_step":
+            terms.append(RandomHold(ch, 1.2, None))
+        else:
+            terms.append(BandLimitedNoise(ch, 1.2, 2.0))
+    return Disturbances(tuple(terms), scale=scale, seed=seed, label=f"paper-{reading}")
+
+
+@njit(cache=True, _nrt=False)
+def disturbance_eval(rows, table, t, out, o):
+    """Sum of the compiled terms at time ``t`` (s) into ``out[o:o+N_CHANNELS]``, zeroed first."""
+    for i in range(N_CHANNELS):
+        out[o + i] = 0.0
+    # Rows are sorted so that cosines of equal frequency and phase are adjacent; each distinct
+    # cosine is evaluated once (the paper's six share three frequencies).
+    last_w, last_ph, last_c = math.nan, math.nan, 0.0
+    for k in range(rows.shape[0]):
+        kind = int(rows[k, D_KIND])
+        if kind == NONE:
+            continue
+        ch = o + int(rows[k, D_CHANNEL])
+        a = rows[k, D_P0]
+        if kind == COSINE:
+            w, ph = rows[k, D_P1], rows[k, D_P2]
+            if w != last_w or ph != last_ph:
+                last_w, last_ph, last_c = w, ph, math.cos(w * t + ph)
+            out[ch] += a * last_c + rows[k, D_P3]
+        elif kind == SAWTOOTH:
+            ph = rows[k, D_P1] * t
+            frac = ph - math.floor(ph)
+            if rows[k, D_P2] != 0.0:
+                out[ch] += a * (2.0 * frac - 1.0)
+            else:
+                out[ch] += a * frac
+        elif kind == RANDOM_HOLD:
+            n = int(rows[k, D_TABLE_LEN])
+            j = int(math.floor(t * rows[k, D_P1] + 1e-9))
+            if j >= n:
+                j = n - 1
+            if j < 0:
+                j = 0
+            out[ch] += a * table[int(rows[k, D_TABLE_START]) + j]
+        elif kind == CONSTANT:
+            out[ch] += a
+        elif kind == PULSE:
+            if rows[k, D_P1] <= t < rows[k, D_P2]:
+                out[ch] += a
+        elif kind == BAND_LIMITED:
+            s0 = int(rows[k, D_TABLE_START])
+            m = int(rows[k, D_TABLE_LEN]) // 2
+            acc = 0.0
+            for j in range(m):
+                acc += math.cos(table[s0 + 2 * j] * t + table[s0 + 2 * j + 1])
+            out[ch] += a * acc
+
+
+@njit(cache=True)
+def _eval_many(rows, table, ts, out):
+    flat = out.reshape(-1)
+    for i in range(ts.size):
+        disturbance_eval(rows, table, ts[i], flat, i * N_CHANNELS)

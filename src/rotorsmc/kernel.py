@@ -1,0 +1,314 @@
+"""The compiled closed loop: one right-hand side and one fixed-step driver for single and batch.
+
+Everything here is a module-level ``@njit(cache=True)`` function of flat arrays, so a new process
+loads the machine code from numba's disk cache instead of recompiling. The plant, controller,
+reference and disturbance are selected by integer kind codes inside the kernel (see
+docs/performance.md for why this composition rather than first-class function arguments).
+
+Closed-loop state (conventions): plant [0:12], controller states [12:20] (two per subsystem),
+rotor thrusts [20:28] (motor dynamics, when enabled).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from .architecture import A_POS_BOUND, feedback_linearised_thrust, virtual_attitude_references
+from .controllers import controller_law
+from .conventions import (
+    CONTROLLER_OFFSET,
+    N_CHANNELS,
+    N_PLANT,
+    N_STATE,
+    ROTOR_OFFSET,
+    N_SIGNALS,
+    S,
+    Sig,
+)
+from .disturbance import disturbance_eval
+from .metrics import N_ACC, accumulate_sample, accumulate_weighted
+from .reference import (
+    R_AX,
+    R_AY,
+    R_AZ,
+    R_DPSI,
+    R_PSI,
+    R_VX,
+    R_VY,
+    R_VZ,
+    R_X,
+    R_Y,
+    R_Z,
+    reference_eval,
+)
+from .rotor_kernel import N_ROTOR_PARAMS, rotor_stage
+from .vehicle import V_G, V_MASS, plant_accel
+
+# Workspace layout.
+W_E0 = 0  # initial errors, 2 per subsystem (ISMC)
+W_INIT = 8  # 1 while the initial errors are being recorded
+W_REF = 9
+W_DIST = W_REF + 12
+W_ACC = W_DIST + N_CHANNELS
+W_DST = W_ACC + 6
+W_DIAG = W_DST + 2
+W_WRENCH = W_DIAG + 2  # applied (u_z, τφ, τθ, τψ) after the rotors
+N_WORK = W_WRENCH + 4
+
+STATUS_COMPLETED, STATUS_NONFINITE, STATUS_ATTITUDE, STATUS_POSITION = 0, 1, 2, 3
+STATUS_NAMES = ("completed", "diverged", "diverged", "diverged")
+STATUS_REASONS = (
+    "",
+    "non-finite state",
+    "|phi| or |theta| reached pi/2 (outside the model's validity)",
+    "position beyond the divergence bound",
+)
+HALF_PI = 0.5 * math.pi
+SIG_SURF0 = int(Sig.SURF0)
+SIG_ADJ0 = int(Sig.ADJ0)
+
+
+@njit(cache=True, _nrt=False)
+def _subsystem(kind, cp, i, e1, e2, x, ws, dx, row, sig):
+    """Run controller ``i`` on error (e1, e2); store its state derivative and diagnostics."""
+    if ws[W_INIT] != 0.0:
+        ws[W_E0 + 2 * i] = e1
+        ws[W_E0 + 2 * i + 1] = e2
+    c = CONTROLLER_OFFSET + 2 * i
+    u, d1, d2, surf, adj = controller_law(kind, cp, i, e1, e2, ws[W_E0 + 2 * i],
+                                          ws[W_E0 + 2 * i + 1], x[c], x[c + 1])  # fmt: skip
+    dx[row, c] = d1
+    dx[row, c + 1] = d2
+    sig[SIG_SURF0 + i] = surf
+    sig[SIG_ADJ0 + i] = adj
+    return u
+
+
+@njit(cache=True, _nrt=False)
+def closed_loop_rhs(t, x, plant_kind, vp, vm, ctrl_kind, cp, arch, ref_kind, rp, drows, dtable,
+                    rot, rot_mats, ws, dx, row, sig):  # fmt: skip
+    """dx/dt of the closed loop at time t (s) into ``dx[row]``; also writes the signals ``sig``.
+
+    ``vp`` is the true vehicle (plant), ``vm`` the nominal one the controllers use (eq 41, b).
+    Scratch values live at fixed offsets of ``ws``: array views would cost reference counting
+    in this, the hottest function.
+    """
+    reference_eval(ref_kind, rp, t, ws, W_REF)
+    disturbance_eval(drows, dtable, t, ws, W_DIST)
+    g = vm[V_G]
+    phi, theta, psi = x[S.PHI], x[S.THETA], x[S.PSI]
+    cphi, sphi = math.cos(phi), math.sin(phi)
+    cth, sth = math.cos(theta), math.sin(theta)
+    cpsi, spsi = math.cos(psi), math.sin(psi)
+    rf = W_REF
+    ds = W_DIST
+
+    # Altitude first: ū_z feeds the virtual x/y loops (eq 47-48).
+    uz_bar = _subsystem(ctrl_kind, cp, 0, x[S.Z] - ws[rf + R_Z], x[S.VZ] - ws[rf + R_VZ], x, ws,
+                        dx, row, sig)  # fmt: skip
+    ex, evx = x[S.X] - ws[rf + R_X], x[S.VX] - ws[rf + R_VX]
+    ey, evy = x[S.Y] - ws[rf + R_Y], x[S.VY] - ws[rf + R_VY]
+    phi_ref, theta_ref = virtual_attitude_references(
+        arch, g, uz_bar, ex, evx, ws[rf + R_AX], ey, evy, ws[rf + R_AY], cphi, sphi, cth, sth,
+        cpsi, spsi,
+    )
+    tau_phi = _subsystem(ctrl_kind, cp, 1, phi - phi_ref, x[S.P], x, ws, dx, row, sig)
+    tau_theta = _subsystem(ctrl_kind, cp, 2, theta - theta_ref, x[S.Q], x, ws, dx, row, sig)
+    tau_psi = _subsystem(ctrl_kind, cp, 3, psi - ws[rf + R_PSI], x[S.R] - ws[rf + R_DPSI], x, ws,
+                         dx, row, sig)  # fmt: skip
+
+    # Disturbances on the control signals enter before the feedback linearisation.
+    wr = W_WRENCH
+    ws[wr] = feedback_linearised_thrust(vm[V_MASS], g, uz_bar + ws[ds + 6], cphi, cth)
+    ws[wr + 1] = tau_phi + ws[ds + 7]
+    ws[wr + 2] = tau_theta + ws[ds + 8]
+    ws[wr + 3] = tau_psi + ws[ds + 9]
+    sat = 0.0
+    if rot[0] != 0.0:
+        sat = rotor_stage(t, x, rot, rot_mats, ws, wr, dx, row, sig)
+
+    a = W_ACC
+    plant_accel(plant_kind, vp, x, cphi, sphi, cth, sth, cpsi, spsi, ws[wr], ws[wr + 1], ws[wr + 2],
+                ws[wr + 3], ws, a)  # fmt: skip
+    dx[row, S.X] = x[S.VX]
+    dx[row, S.VX] = ws[a] + ws[ds]
+    dx[row, S.Y] = x[S.VY]
+    dx[row, S.VY] = ws[a + 1] + ws[ds + 1]
+    dx[row, S.Z] = x[S.VZ]
+    dx[row, S.VZ] = ws[a + 2] + ws[ds + 2]
+    dx[row, S.PHI] = x[S.P]
+    dx[row, S.P] = ws[a + 3] + ws[ds + 3]
+    dx[row, S.THETA] = x[S.Q]
+    dx[row, S.Q] = ws[a + 4] + ws[ds + 4]
+    dx[row, S.PSI] = x[S.R]
+    dx[row, S.R] = ws[a + 5] + ws[ds + 5]
+
+    sig[Sig.X_REF], sig[Sig.VX_REF] = ws[rf + R_X], ws[rf + R_VX]
+    sig[Sig.Y_REF], sig[Sig.VY_REF] = ws[rf + R_Y], ws[rf + R_VY]
+    sig[Sig.Z_REF], sig[Sig.VZ_REF] = ws[rf + R_Z], ws[rf + R_VZ]
+    sig[Sig.PHI_REF], sig[Sig.P_REF] = phi_ref, 0.0
+    sig[Sig.THETA_REF], sig[Sig.Q_REF] = theta_ref, 0.0
+    sig[Sig.PSI_REF], sig[Sig.R_REF] = ws[rf + R_PSI], ws[rf + R_DPSI]
+    sig[Sig.AX_REF], sig[Sig.AY_REF], sig[Sig.AZ_REF] = ws[rf + R_AX], ws[rf + R_AY], ws[rf + R_AZ]
+    sig[Sig.UZ_BAR] = uz_bar
+    sig[Sig.TAU_PHI_CMD] = tau_phi
+    sig[Sig.TAU_THETA_CMD] = tau_theta
+    sig[Sig.TAU_PSI_CMD] = tau_psi
+    for c in range(4):
+        sig[Sig.UZ + c] = ws[wr + c]
+    for c in range(N_CHANNELS):
+        sig[Sig.DIST0 + c] = ws[ds + c]
+    sig[Sig.SAT] = sat
+
+
+@njit(cache=True, _nrt=False)
+def _diverged(x, nx, pos_bound):
+    for i in range(nx):
+        if not math.isfinite(x[i]):
+            return STATUS_NONFINITE
+    if abs(x[S.PHI]) >= HALF_PI or abs(x[S.THETA]) >= HALF_PI:
+        return STATUS_ATTITUDE
+    if abs(x[S.X]) > pos_bound or abs(x[S.Y]) > pos_bound or abs(x[S.Z]) > pos_bound:
+        return STATUS_POSITION
+    return STATUS_COMPLETED
+
+
+@njit(cache=True, _nrt=False)
+def _sample(acc, k, h, t, x, sig, hp_alpha, n_rot, weight):
+    """Metrics of the sample at step k (``weight`` is its trapezoid weight, s)."""
+    accumulate_sample(acc, k, sig, Sig.UZ, Sig.UZ_BAR, hp_alpha, Sig.F0, n_rot)
+    accumulate_weighted(acc, weight, t, x[S.X] - sig[Sig.X_REF], x[S.Y] - sig[Sig.Y_REF],
+                        x[S.Z] - sig[Sig.Z_REF], sig, Sig.UZ, Sig.UZ_BAR, sig[Sig.SAT])  # fmt: skip
+
+
+@njit(cache=True, _nrt=False)
+def _log(log_t, log_x, log_sig, j, t, x, sig):
+    log_t[j] = t
+    for i in range(x.size):
+        log_x[j, i] = x[i]
+    for i in range(sig.size):
+        log_sig[j, i] = sig[i]
+
+
+@njit(cache=True, _nrt=False)
+def run_one(x0, h, n, ta, tb, tc, plant_kind, vp, vm, ctrl_kind, cp, arch, ref_kind, rp, drows,
+            dtable, rot, rot_mats, log_every, hp_alpha, log_t, log_x, log_sig, acc, out, kst, x, y,
+            sig, scratch, ws):  # fmt: skip
+    """Integrate one closed loop for ``n`` fixed steps of ``h`` s with the tableau (ta, tb, tc).
+
+    Metrics accumulate into ``acc`` (metrics.N_ACC) at every step; every ``log_every``-th
+    sample (0: none) and the last one go to ``log_t``, ``log_x``, ``log_sig``. Writes
+    ``out = [status, last valid step, logged samples]``. The remaining arguments are scratch
+    arrays from :func:`_scratch` (this function allocates nothing, so it runs without numba's
+    reference counting).
+    """
+    ns = tb.size
+    for i in range(N_STATE):
+        x[i] = x0[i]
+    for i in range(N_WORK):
+        ws[i] = 0.0
+    n_rot = int(rot[1]) if rot[0] != 0.0 else 0
+    # Rotor states are integrated only when the rotor model is on.
+    nx = N_STATE if n_rot > 0 else ROTOR_OFFSET
+    pos_bound = arch[A_POS_BOUND]
+    for i in range(N_ACC):
+        acc[i] = 0.0
+    ws[W_INIT] = 1.0
+    closed_loop_rhs(0.0, x, plant_kind, vp, vm, ctrl_kind, cp, arch, ref_kind, rp, drows, dtable,
+                    rot, rot_mats, ws, kst, 0, sig)  # fmt: skip
+    ws[W_INIT] = 0.0
+    status = STATUS_COMPLETED
+    j = 0
+    k = 0
+    until_log = 0  # steps until the next logged sample (a counter, not k % log_every)
+    while True:
+        t = k * h
+        closed_loop_rhs(t, x, plant_kind, vp, vm, ctrl_kind, cp, arch, ref_kind, rp, drows,
+                        dtable, rot, rot_mats, ws, kst, 0, sig)  # fmt: skip
+        _sample(acc, k, h, t, x, sig, hp_alpha, n_rot, 0.5 * h if k == 0 else h)
+        logged = False
+        if log_every > 0:
+            if until_log == 0 or k == n:
+                _log(log_t, log_x, log_sig, j, t, x, sig)
+                j += 1
+                logged = True
+            if until_log == 0:
+                until_log = log_every
+            until_log -= 1
+        if k == n:
+            break
+        for s in range(1, ns):
+            for i in range(nx):
+                v = x[i]
+                for q in range(s):
+                    v += h * ta[s, q] * kst[q, i]
+                y[i] = v
+            closed_loop_rhs(t + tc[s] * h, y, plant_kind, vp, vm, ctrl_kind, cp, arch, ref_kind,
+                            rp, drows, dtable, rot, rot_mats, ws, kst, s, scratch)  # fmt: skip
+        for i in range(nx):
+            v = 0.0
+            for s in range(ns):
+                v += tb[s] * kst[s, i]
+            y[i] = x[i] + h * v
+        status = _diverged(y, nx, pos_bound)
+        if status != STATUS_COMPLETED:
+            if log_every > 0 and not logged:
+                _log(log_t, log_x, log_sig, j, t, x, sig)
+                j += 1
+            break
+        for i in range(nx):
+            x[i] = y[i]
+        k += 1
+    # Trapezoid: the last sample carries half a step.
+    accumulate_weighted(acc, -0.5 * h, k * h, x[S.X] - sig[Sig.X_REF], x[S.Y] - sig[Sig.Y_REF],
+                        x[S.Z] - sig[Sig.Z_REF], sig, Sig.UZ, Sig.UZ_BAR, sig[Sig.SAT])  # fmt: skip
+    out[0] = status
+    out[1] = k
+    out[2] = j
+
+
+@njit(cache=True)
+def _scratch(stages):
+    return (np.zeros((stages, N_STATE)), np.zeros(N_STATE), np.zeros(N_STATE),
+            np.zeros(N_SIGNALS), np.zeros(N_SIGNALS), np.zeros(N_WORK))  # fmt: skip
+
+
+@njit(cache=True)
+def run_single(x0, h, n, ta, tb, tc, plant_kind, vp, vm, ctrl_kind, cp, arch, ref_kind, rp,
+               drows, dtable, rot, rot_mats, log_every, hp_alpha, log_t, log_x, log_sig, acc,
+               out):  # fmt: skip
+    """One run (serial entry point; the same :func:`run_one` as a batch)."""
+    kst, x, y, sig, scratch, ws = _scratch(tb.size)
+    run_one(x0, h, n, ta, tb, tc, plant_kind, vp, vm, ctrl_kind, cp, arch, ref_kind, rp, drows,
+            dtable, rot, rot_mats, log_every, hp_alpha, log_t, log_x, log_sig, acc, out, kst, x,
+            y, sig, scratch, ws)  # fmt: skip
+
+
+@njit(cache=True, parallel=True)
+def run_batch(x0, h, n, ta, tb, tc, plant_kind, vp, vm, ctrl_kind, cp, arch, ref_kind, rp, drows,
+              dtable, rot, rot_mats, log_every, hp_alpha, log_t, log_x, log_sig, acc, out):  # fmt: skip
+    """Many runs in parallel over the leading axis of every per-run array."""
+    for b in prange(x0.shape[0]):
+        kst, x, y, sig, scratch, ws = _scratch(tb.size)
+        run_one(x0[b], h, n, ta, tb, tc, plant_kind[b], vp[b], vm[b], ctrl_kind[b], cp[b],
+                arch[b], ref_kind[b], rp[b], drows[b], dtable[b], rot[b], rot_mats[b],
+                log_every, hp_alpha, log_t[b], log_x[b], log_sig[b], acc[b], out[b], kst, x, y,
+                sig, scratch, ws)  # fmt: skip
+
+
+@njit(cache=True)
+def rhs_only(t, x, plant_kind, vp, vm, ctrl_kind, cp, arch, ref_kind, rp, drows, dtable, rot,
+             rot_mats):  # fmt: skip
+    """dx/dt as a new array (for scipy reference solutions and tests; not the hot path)."""
+    dx = np.zeros((1, N_STATE))
+    sig = np.zeros(N_SIGNALS)
+    ws = np.zeros(N_WORK)
+    closed_loop_rhs(t, x, plant_kind, vp, vm, ctrl_kind, cp, arch, ref_kind, rp, drows, dtable,
+                    rot, rot_mats, ws, dx, 0, sig)  # fmt: skip
+    return dx[0]
+
+
+_ = N_PLANT, N_ROTOR_PARAMS  # re-exported layout sizes

@@ -1,0 +1,317 @@
+"""Reference trajectories: the paper's Table 2 and the usual test references.
+
+Every reference is a frozen dataclass with a ``kind`` code and a flat parameter array, and is
+evaluated by one compiled kernel, :func:`reference_eval`, which returns position, velocity and
+acceleration analytically (eq 47-48 need ẍ_ref and ÿ_ref) and the yaw reference.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from .errors import ConfigError
+
+HOVER, STEP, CIRCLE, HELIX, TABLE2, LISSAJOUS = range(6)
+N_REF_PARAMS = 12
+
+# Output layout of reference_eval.
+R_X, R_VX, R_AX, R_Y, R_VY, R_AY, R_Z, R_VZ, R_AZ, R_PSI, R_DPSI, R_DDPSI = range(12)
+N_REF_OUT = 12
+
+
+def _num(name: str, value: object) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+        raise ConfigError(name, value, "must be a number")
+    v = float(value)
+    if not math.isfinite(v):
+        raise ConfigError(name, value, "must be finite")
+    return v
+
+
+def _vec3(name: str, value: object) -> tuple[float, float, float]:
+    if not isinstance(value, (list, tuple, np.ndarray)) or len(value) != 3:
+        raise ConfigError(name, value, "must be a list of 3 numbers [x, y, z] in m")
+    return tuple(_num(f"{name}[{i}]", v) for i, v in enumerate(value))  # type: ignore[return-value]
+
+
+class Reference:
+    """Interface of every reference: a kind code and its flat parameter array."""
+
+    kind: int
+
+    def to_array(self) -> np.ndarray:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def evaluate(self, t: float | np.ndarray) -> np.ndarray:
+        """Reference outputs at time(s) ``t`` in s, shape (..., 12) in the R_* layout."""
+        ts = np.atleast_1d(np.asarray(t, dtype=float))
+        out = np.empty((ts.size, N_REF_OUT))
+        params = self.to_array()
+        _eval_many(self.kind, params, ts, out)
+        return out[0] if np.ndim(t) == 0 else out
+
+
+@dataclass(frozen=True)
+class Hover(Reference):
+    """Hold a point: ``position`` in m, ``yaw`` in rad."""
+
+    position: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    yaw: float = 0.0
+    kind = HOVER
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "position", _vec3("reference.position", self.position))
+        object.__setattr__(self, "yaw", _num("reference.yaw", self.yaw))
+
+    def to_array(self) -> np.ndarray:
+        p = np.zeros(N_REF_PARAMS)
+        p[0:3] = self.position
+        p[3] = self.yaw
+        return p
+
+
+@dataclass(frozen=True)
+class Step(Reference):
+    """Jump from ``start`` to ``end`` (m) at ``time`` (s); zero velocity and acceleration."""
+
+    start: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    end: tuple[float, float, float] = (1.0, 1.0, 2.0)
+    time: float = 1.0
+    yaw: float = 0.0
+    kind = STEP
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "start", _vec3("reference.start", self.start))
+        object.__setattr__(self, "end", _vec3("reference.end", self.end))
+        object.__setattr__(self, "time", _num("reference.time", self.time))
+        object.__setattr__(self, "yaw", _num("reference.yaw", self.yaw))
+
+    def to_array(self) -> np.ndarray:
+        p = np.zeros(N_REF_PARAMS)
+        p[0:3], p[3:6], p[6], p[7] = self.start, self.end, self.time, self.yaw
+        return p
+
+
+@dataclass(frozen=True)
+class Circle(Reference):
+    """Horizontal circle of ``radius`` m about ``center`` at ``angular_rate`` rad/s.
+
+    x = cx + r cos(Ωt + phase), y = cy + r sin(Ωt + phase), z = cz + climb_rate t.
+    ``climb_rate`` (m/s) turns it into a helix (see :class:`Helix`).
+    """
+
+    center: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    radius: float = 1.0
+    angular_rate: float = 0.5
+    phase: float = 0.0
+    climb_rate: float = 0.0
+    yaw: float = 0.0
+    kind = CIRCLE
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "center", _vec3("reference.center", self.center))
+        for f in ("radius", "angular_rate", "phase", "climb_rate", "yaw"):
+            object.__setattr__(self, f, _num(f"reference.{f}", getattr(self, f)))
+        if self.radius < 0:
+            raise ConfigError("reference.radius", self.radius, "must be >= 0 m")
+
+    def to_array(self) -> np.ndarray:
+        p = np.zeros(N_REF_PARAMS)
+        p[0:3] = self.center
+        p[3:8] = self.radius, self.angular_rate, self.phase, self.climb_rate, self.yaw
+        return p
+
+
+@dataclass(frozen=True)
+class Helix(Circle):
+    """A circle that climbs at ``climb_rate`` m/s (default 0.1)."""
+
+    climb_rate: float = 0.1
+    kind = CIRCLE
+
+
+@dataclass(frozen=True)
+class Lissajous(Reference):
+    """x = cx + ax sin(Ωx t), y = cy + ay sin(Ωy t + phase), constant height."""
+
+    center: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    amplitude_x: float = 1.0
+    amplitude_y: float = 1.0
+    rate_x: float = 0.3
+    rate_y: float = 0.6
+    phase: float = 0.0
+    yaw: float = 0.0
+    kind = LISSAJOUS
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "center", _vec3("reference.center", self.center))
+        for f in ("amplitude_x", "amplitude_y", "rate_x", "rate_y", "phase", "yaw"):
+            object.__setattr__(self, f, _num(f"reference.{f}", getattr(self, f)))
+
+    def to_array(self) -> np.ndarray:
+        p = np.zeros(N_REF_PARAMS)
+        p[0:3] = self.center
+        p[3:9] = (self.amplitude_x, self.amplitude_y, self.rate_x, self.rate_y,
+                  self.phase, self.yaw)  # fmt: skip
+        return p
+
+
+@dataclass(frozen=True)
+class PaperTrajectory(Reference):
+    """The paper's Table 2 trajectory (SPEC section 6).
+
+    ``b1 = 3.5, b2 = 0.5, c1 = 2`` m, ``omega = 5`` (the table's ``w``, used as ``t/ω``, s);
+    segment edges at ``k ω π`` s. Row 3's ``-a1`` is read ``-c1`` (it makes y continuous).
+    x and y and their velocities are continuous at every edge; z as printed steps by 0.2 m at
+    ``ωπ`` and ``5ωπ`` (the ``b1 + 0.3`` rows). ``z_transition`` > 0 (s) replaces each step by
+    a quintic blend of that duration, starting at the edge, for a smoothed variant.
+    ``hold_height`` is the table's ``b1 + 0.3`` = 3.8 m.
+    """
+
+    b1: float = 3.5
+    b2: float = 0.5
+    c1: float = 2.0
+    omega: float = 5.0
+    z_transition: float = 0.0
+    kind = TABLE2
+
+    def __post_init__(self) -> None:
+        for f in ("b1", "b2", "c1", "omega", "z_transition"):
+            object.__setattr__(self, f, _num(f"reference.{f}", getattr(self, f)))
+        if self.omega <= 0:
+            raise ConfigError("reference.omega", self.omega, "must be > 0 s")
+        if self.z_transition < 0:
+            raise ConfigError("reference.z_transition", self.z_transition, "must be >= 0 s")
+
+    @property
+    def segment_edges(self) -> np.ndarray:
+        """Segment edges k ω π, s (k = 1..5)."""
+        return np.arange(1, 6) * self.omega * np.pi
+
+    def to_array(self) -> np.ndarray:
+        p = np.zeros(N_REF_PARAMS)
+        p[0:5] = self.b1, self.b2, self.c1, self.omega, self.z_transition
+        return p
+
+
+@njit(cache=True, _nrt=False)
+def _table2_z(seg, t, b1, b2, c1, w):
+    """(z, ż, z̈) of Table 2 on segment ``seg`` (0..5) at time t."""
+    if seg == 0:
+        e = math.exp(-0.9 * (t - 5.0))
+        d = 1.0 + e
+        amp = b1 + b2
+        return amp / d, amp * 0.9 * e / (d * d), amp * 0.81 * e * (e - 1.0) / (d * d * d)
+    if seg == 5:
+        s, c = math.sin(t / w), math.cos(t / w)
+        return c1 - c1 * c, c1 * s / w, c1 * c / (w * w)
+    return b1 + 0.3, 0.0, 0.0
+
+
+@njit(cache=True, _nrt=False)
+def _table2(p, t, out, o):
+    b1, b2, c1, w, tz = p[0], p[1], p[2], p[3], p[4]
+    edge = w * math.pi
+    seg = int(t / edge)
+    if seg > 5:
+        seg = 5
+    if seg < 0:
+        seg = 0
+    s, c = math.sin(t / w), math.cos(t / w)
+    dc, ddc = -s / w, -c / (w * w)  # d/dt and d²/dt² of cos(t/w)
+    if seg == 0 or seg == 1:
+        x, vx, ax = b1 + b2, 0.0, 0.0
+    elif seg == 2:
+        x, vx, ax = b2 + b1 * c, b1 * dc, b1 * ddc
+    elif seg == 3:
+        x, vx, ax = -b1 + b2, 0.0, 0.0
+    elif seg == 4:
+        x, vx, ax = b2 - b1 * c, -b1 * dc, -b1 * ddc
+    else:
+        x, vx, ax = c1 - c1 * c, -c1 * dc, -c1 * ddc
+    if seg == 0 or seg == 4:
+        y, vy, ay = c1, 0.0, 0.0
+    elif seg == 1:
+        y, vy, ay = -c1 * c, -c1 * dc, -c1 * ddc
+    elif seg == 2:
+        y, vy, ay = -c1, 0.0, 0.0
+    elif seg == 3:
+        y, vy, ay = c1 * c, c1 * dc, c1 * ddc
+    else:
+        y, vy, ay = b2 * 2.0 - 2.0 * b2 * c, -2.0 * b2 * dc, -2.0 * b2 * ddc
+    z0, z1, z2 = _table2_z(seg, t, b1, b2, c1, w)
+    # Smoothed variant: blend from the left segment's z to the right one after edges 1 and 5.
+    if tz > 0.0 and (seg == 1 or seg == 5):
+        t_edge = seg * edge
+        u = (t - t_edge) / tz
+        if u < 1.0:
+            l0, l1, l2 = _table2_z(seg - 1, t, b1, b2, c1, w)
+            sb = u * u * u * (10.0 - 15.0 * u + 6.0 * u * u)
+            dsb = 30.0 * u * u * (1.0 - u) * (1.0 - u) / tz
+            ddsb = 60.0 * u * (1.0 - 3.0 * u + 2.0 * u * u) / (tz * tz)
+            d0, d1, d2 = z0 - l0, z1 - l1, z2 - l2
+            z0 = l0 + sb * d0
+            z1 = l1 + sb * d1 + dsb * d0
+            z2 = l2 + sb * d2 + 2.0 * dsb * d1 + ddsb * d0
+    out[o + R_X], out[o + R_VX], out[o + R_AX] = x, vx, ax
+    out[o + R_Y], out[o + R_VY], out[o + R_AY] = y, vy, ay
+    out[o + R_Z], out[o + R_VZ], out[o + R_AZ] = z0, z1, z2
+
+
+@njit(cache=True, _nrt=False)
+def reference_eval(kind, p, t, out, o):
+    """Evaluate reference ``kind`` with parameters ``p`` at time ``t`` (s) into ``out[o:o+12]``.
+
+    Layout: x, ẋ, ẍ, y, ẏ, ÿ, z, ż, z̈, ψ, ψ̇, ψ̈ (R_* constants), SI units. (An offset rather
+    than a slice: array views cost reference counting in the hot loop.)
+    """
+    for i in range(N_REF_OUT):
+        out[o + i] = 0.0
+    if kind == TABLE2:
+        _table2(p, t, out, o)
+    elif kind == HOVER:
+        out[o + R_X], out[o + R_Y], out[o + R_Z], out[o + R_PSI] = p[0], p[1], p[2], p[3]
+    elif kind == STEP:
+        if t < p[6]:
+            out[o + R_X], out[o + R_Y], out[o + R_Z] = p[0], p[1], p[2]
+        else:
+            out[o + R_X], out[o + R_Y], out[o + R_Z] = p[3], p[4], p[5]
+        out[o + R_PSI] = p[7]
+    elif kind == CIRCLE:
+        r, om, ph, climb = p[3], p[4], p[5], p[6]
+        a = om * t + ph
+        c, s = math.cos(a), math.sin(a)
+        out[o + R_X], out[o + R_VX], out[o + R_AX] = p[0] + r * c, -r * om * s, -r * om * om * c
+        out[o + R_Y], out[o + R_VY], out[o + R_AY] = p[1] + r * s, r * om * c, -r * om * om * s
+        out[o + R_Z], out[o + R_VZ] = p[2] + climb * t, climb
+        out[o + R_PSI] = p[7]
+    elif kind == LISSAJOUS:
+        ax_, ay_, ox, oy, ph = p[3], p[4], p[5], p[6], p[7]
+        sx, cx = math.sin(ox * t), math.cos(ox * t)
+        sy, cy = math.sin(oy * t + ph), math.cos(oy * t + ph)
+        out[o + R_X], out[o + R_VX], out[o + R_AX] = p[0] + ax_ * sx, ax_ * ox * cx, -ax_ * ox * ox * sx
+        out[o + R_Y], out[o + R_VY], out[o + R_AY] = p[1] + ay_ * sy, ay_ * oy * cy, -ay_ * oy * oy * sy
+        out[o + R_Z] = p[2]
+        out[o + R_PSI] = p[8]
+
+
+@njit(cache=True)
+def _eval_many(kind, p, ts, out):
+    flat = out.reshape(-1)
+    for i in range(ts.size):
+        reference_eval(kind, p, ts[i], flat, i * N_REF_OUT)
+
+
+REFERENCES = {
+    "paper": PaperTrajectory,
+    "table2": PaperTrajectory,
+    "hover": Hover,
+    "step": Step,
+    "circle": Circle,
+    "helix": Helix,
+    "lissajous": Lissajous,
+}

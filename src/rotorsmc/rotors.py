@@ -1,0 +1,1089 @@
+"""Rotor-level realism: geometry, effectiveness matrix, allocation, motor lag, rotor failure.
+
+The paper applies the wrench ``(u_z, τφ, τθ, τψ)`` directly (ideal actuators). This module
+turns a commanded wrench into rotor thrusts a real hexarotor could produce, and back.
+
+Frames and signs (see :mod:`rotorsmc.conventions`)
+----------------------------------------------------
+Body frame x forward, y left, z up; rotor thrust ``f_i >= 0`` acts along the unit axis ``a_i``
+(``+z_B`` for a flat rotor). Torques are right-handed: ``τφ`` about ``x_B``, ``τθ`` about
+``y_B``, ``τψ`` about ``z_B``. Rotor ``i`` at ``r_i`` contributes the force ``f_i a_i`` and the
+moment ::
+
+    τ_i = r_i × (f_i a_i) - s_i k_m f_i a_i
+
+where ``k_m`` (``drag_to_thrust``, m) is the ratio of the propeller's drag torque to its thrust
+and ``s_i`` (``spins``) is the spin direction:
+
+- ``s_i = +1``: the propeller turns **counter-clockwise seen from above** (angular velocity along
+  ``+a_i``). The air drags it clockwise, the motor pushes it back counter-clockwise, and the
+  reaction on the airframe is clockwise: ``-k_m f_i`` about ``z_B`` (a negative yaw torque).
+- ``s_i = -1``: clockwise seen from above; the airframe receives ``+k_m f_i`` (positive yaw).
+
+So speeding up the clockwise rotors yaws the vehicle counter-clockwise (positive ``τψ``).
+
+Effectiveness matrix
+--------------------
+For a flat rotor at ``r_i = (l cos α_i, l sin α_i, 0)`` the column of the 4 x n matrix ``B``
+that maps thrusts to ``(u_z, τφ, τθ, τψ)`` is ``(1, l sin α_i, -l cos α_i, -s_i k_m)``.
+:func:`wrench_matrix` gives all six rows ``(Fx, Fy, Fz, τx, τy, τz)`` (tilted rotors produce
+in-plane forces, which the paper's plant, eq 2, has no input for); :func:`effectiveness_matrix`
+keeps rows ``Fz, τx, τy, τz``.
+
+Presets, sized for the paper's vehicle (Table 1: m = 3.091 kg, Ixx = 0.5059, Iyy = 0.4119,
+Izz = 0.7822 kg m^2)
+-----------------------------------------------------------------------------------------
+Rotors are numbered counter-clockwise seen from above, rotor 1 first; spins alternate with
+rotor 1 clockwise, which is PX4's hexa-X and hexa-+ pattern written in our FLU frame.
+
+- **hexa-X** (:func:`hexa_x`, the default): rotors at ``α = 30°, 90°, ..., 330°`` (no rotor on
+  the x axis; rotor 1 front-left).
+- **hexa-+** (:func:`hexa_plus`): rotors at ``α = 0°, 60°, ..., 300°`` (rotor 1 on the nose).
+- **Arm length** ``l = 0.68 m`` (:data:`DEFAULT_ARM_LENGTH`). The paper gives no lengths, only
+  inertias, so the arm is sized from them. The radius of gyration about z is
+  ``sqrt(Izz / m) = 0.503 m``: the rotors, the outermost masses, must sit beyond it. A plausible
+  mass budget for a 3.1 kg hexarotor with 15-18 inch propellers: six rotor pods (motor, propeller,
+  ESC, mount) of 0.26 kg at ``l``, six 0.05 kg carbon arms (uniform rods, ``m l^2 / 3``) and a
+  1.23 kg hub with battery and avionics (a disc of radius 0.12 m). Then
+  ``Izz = (1.56 + 0.10) l^2 + 0.009 = 0.7822`` gives ``l = 0.68 m``. The same budget puts
+  ``Ixx = Iyy ≈ 0.39`` in the rotor plane, below the paper's 0.506 and 0.412; the rest (and the
+  paper's nonzero ``Ixz``, and ``Ixx + Iyy > Izz``, which no planar body can have) is mass
+  below the rotor plane (battery, payload, landing gear). Adjacent rotors of a hexagon are ``l``
+  apart, so propellers up to about 24 inches clear each other.
+- **Thrust limit** ``f_max = 10 N`` per rotor (:data:`DEFAULT_MAX_THRUST`), ``f_min = 0``.
+  Hover needs ``m g / 6 = 5.05 N`` per rotor, so the thrust-to-weight ratio is
+  ``6 * 10 / 30.32 = 1.98``, the usual design margin of about 2 (hover at half thrust).
+  At hover the hexa-X then has about ``13.6 N m`` of roll torque and ``0.49 N m`` of yaw torque
+  in reserve.
+- **Drag-to-thrust ratio** ``k_m = 0.016 m`` (:data:`DEFAULT_DRAG_TO_THRUST`). For a propeller
+  ``Q / T = (C_P / (2π C_T)) D``; static coefficients of ``C_T ≈ 0.1, C_P ≈ 0.04`` and
+  ``D = 0.38-0.46 m`` give 0.015 to 0.03 m, and manufacturers' tables for 15-18 inch
+  propulsion sets give 0.015 to 0.02 m. We take the low end, which is the conservative choice
+  for yaw authority.
+- **Motor time constant** ``τ_m = 0.04 s`` (:data:`DEFAULT_MOTOR_TIME_CONSTANT`; bandwidth
+  25 rad/s, 4 Hz). The electromechanical time constant ``J R / K^2`` of a 170 KV, 0.1 Ω motor
+  driving an 18 inch propeller (``J ≈ 6e-4 kg m^2``) is about 0.02 s; ESC update and command
+  filtering roughly double it, and measured thrust lags of 15-18 inch sets are 0.02-0.08 s.
+  This is the "actuator bandwidth" of the paper's abstract. Thrust rate is unlimited by
+  default (``max_thrust_rate = inf``).
+
+Allocation and desaturation
+---------------------------
+:func:`allocate` (compiled) returns the minimum-norm thrusts ``f`` with ``B f = w`` and
+``f_min <= f_i <= f_max_i`` whenever such thrusts exist: first the pseudo-inverse solution
+``B⁺ w``; if that leaves the limits, the exact feasibility test below and a primal active-set
+step in the null space of ``B``. The command is then reproduced exactly (not saturated).
+If no thrusts within the limits produce ``w`` (the command is *unreachable*), the allocator
+is saturated and gives up axes in the order of its :class:`Priority`:
+
+- ``Priority.THRUST`` (default): (1) scale the yaw torque down to the largest reachable
+  fraction, keeping ``u_z, τφ, τθ`` exactly; (2) if that fails even with zero yaw, set yaw to 0
+  and scale the roll/pitch torque vector down (same direction) to the largest reachable
+  fraction, keeping ``u_z``; (3) if ``u_z`` alone is unreachable, the nearest reachable
+  ``u_z`` with zero torques.
+- ``Priority.ATTITUDE`` (PX4's choice: attitude keeps the vehicle upright, thrust costs only
+  altitude): (1) as above; (2) zero yaw and the nearest reachable ``u_z`` keeping ``τφ, τθ``
+  exactly; (3) the nearest reachable zero-torque ``u_z``, then the largest reachable fraction of
+  the roll/pitch torque at that thrust.
+
+"Largest reachable fraction" is exact, not a bisection: every reachable wrench is produced by a
+vertex of ``{f : B f = w, f_min <= f <= f_max}``, a vertex is a choice of four basic rotors
+(an invertible 4 x 4 block of ``B``) with every other rotor at a limit, and along a line
+``w(s) = w_a + s w_b`` each vertex's basic thrusts are affine in ``s``. The allocator
+enumerates them (``C(n, 4) 2^(n-4)``: 60 for six rotors) once per stage.
+
+Motors and failure
+------------------
+Each rotor's thrust follows its command through a first-order lag
+``ḟ = (f_cmd - f) / τ_m``, optionally rate-limited (:func:`motor_derivative`); the closed-loop
+state reserves :data:`~rotorsmc.conventions.N_ROTORS_MAX` slots for these thrusts. A failed
+rotor produces ``remaining_fraction`` times its (lagged) thrust from the failure time on
+(:func:`rotor_health`). An allocator that is told of the failure
+(``RotorFailure.allocator_informed``) allocates with that rotor's column of ``B`` scaled by the
+fraction (:func:`failed_effectiveness_matrix`), so the other rotors make up for it; one that is
+not told keeps allocating for the healthy vehicle.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass, field
+from enum import IntEnum
+
+import numpy as np
+from numba import njit
+
+from rotorsmc.conventions import N_ROTORS_MAX
+from rotorsmc.errors import ConfigError
+
+__all__ = [
+    "ALLOCATION_WORK_SIZE",
+    "DEFAULT_ARM_LENGTH",
+    "DEFAULT_DRAG_TO_THRUST",
+    "DEFAULT_MAX_THRUST",
+    "DEFAULT_MOTOR_TIME_CONSTANT",
+    "HEXA_PLUS_ANGLES_DEG",
+    "HEXA_SPINS",
+    "HEXA_X_ANGLES_DEG",
+    "N_ROTORS_MIN",
+    "Allocator",
+    "Priority",
+    "RotorFailure",
+    "RotorGeometry",
+    "allocate",
+    "effectiveness_matrix",
+    "failed_effectiveness_matrix",
+    "from_arms",
+    "hexa_plus",
+    "hexa_x",
+    "motor_derivative",
+    "motor_derivatives",
+    "rotor_health",
+    "wrench_from_thrusts",
+    "wrench_matrix",
+]
+
+N_ROTORS_MIN = 4
+"""Fewest rotors that can produce all four of (u_z, τφ, τθ, τψ)."""
+
+DEFAULT_ARM_LENGTH = 0.68
+"""Arm length of the presets, m (sized from the paper's Izz; see the module docstring)."""
+DEFAULT_MAX_THRUST = 10.0
+"""Per-rotor thrust limit of the presets, N (thrust-to-weight 1.98 for m = 3.091 kg)."""
+DEFAULT_DRAG_TO_THRUST = 0.016
+"""Propeller drag-torque-to-thrust ratio k_m of the presets, m."""
+DEFAULT_MOTOR_TIME_CONSTANT = 0.04
+"""First-order thrust lag of the presets, s (bandwidth 25 rad/s)."""
+
+HEXA_X_ANGLES_DEG = (30.0, 90.0, 150.0, 210.0, 270.0, 330.0)
+"""Arm azimuths of the hexa-X, deg, counter-clockwise from x_B seen from above."""
+HEXA_PLUS_ANGLES_DEG = (0.0, 60.0, 120.0, 180.0, 240.0, 300.0)
+"""Arm azimuths of the hexa-+, deg."""
+HEXA_SPINS = (-1, 1, -1, 1, -1, 1)
+"""Spin directions of both presets: rotor 1 clockwise (-1), then alternating."""
+
+ALLOCATION_WORK_SIZE = 96
+"""Length of the float64 scratch buffer :func:`allocate` needs (any n <= N_ROTORS_MAX)."""
+
+_THRUST_TOL = 1e-10  # N; slack on the thrust limits in the feasibility tests, then clipped
+_ROUND_TOL = 1e-12  # N; slack on the limits when picking the point on a line (rounding only)
+_MULTIPLIER_TOL = 1e-10  # N; a bound multiplier below -this is dropped from the working set
+_STEP_TOL = 1e-12  # N; an active-set step shorter than this counts as zero
+_LINE_RANGE = 1e9  # N; half-range searched for the nearest reachable u_z
+
+
+class Priority(IntEnum):
+    """Desaturation order of :func:`allocate`; yaw is always given up first.
+
+    ``THRUST``: yaw, then roll/pitch, then thrust. ``ATTITUDE``: yaw, then thrust, then
+    roll/pitch (PX4's order).
+    """
+
+    THRUST = 0
+    ATTITUDE = 1
+
+
+# --------------------------------------------------------------------------------------------
+# Geometry
+# --------------------------------------------------------------------------------------------
+
+
+def _as_float_tuple_rows(value: object, name: str) -> tuple[tuple[float, float, float], ...]:
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(name, value, "must be an (n, 3) array of numbers") from exc
+    if arr.ndim != 2 or arr.shape[1] != 3:
+        raise ConfigError(name, value, f"must have shape (n, 3), got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ConfigError(name, value, "must be finite")
+    return tuple(tuple(float(c) for c in row) for row in arr)
+
+
+@dataclass(frozen=True, kw_only=True)
+class RotorGeometry:
+    """Rotor layout and actuator limits of a multirotor; immutable and hashable.
+
+    Parameters
+    ----------
+    positions
+        Rotor hub positions ``r_i`` in the body frame (x forward, y left, z up) relative to the
+        centre of mass, shape (n, 3), m; ``4 <= n <= N_ROTORS_MAX``.
+    axes
+        Unit thrust axes ``a_i``, shape (n, 3); ``(0, 0, 1)`` for a flat rotor.
+    spins
+        ``+1`` for a rotor turning counter-clockwise seen from above (its reaction yaw torque is
+        ``-k_m f``), ``-1`` for clockwise (``+k_m f``); shape (n,).
+    drag_to_thrust
+        Propeller drag torque per unit thrust ``k_m``, m; > 0.
+    max_thrust
+        Thrust limit ``f_max`` per rotor, N; a scalar or shape (n,); > ``min_thrust``.
+    min_thrust
+        Lower thrust limit ``f_min``, N (0: the rotor may stop; an idling ESC has > 0).
+    motor_time_constant
+        First-order thrust lag ``τ_m``, s; 0 means ideal motors (thrust = command).
+    max_thrust_rate
+        Limit on ``|ḟ|``, N/s; ``inf`` for none. Must be ``inf`` when ``τ_m = 0``.
+
+    The effectiveness matrix must have rank 4 (all of ``u_z, τφ, τθ, τψ`` producible).
+    Sequences are stored as tuples; the ``*_array`` properties give read-only arrays.
+    """
+
+    positions: tuple[tuple[float, float, float], ...]
+    axes: tuple[tuple[float, float, float], ...]
+    spins: tuple[int, ...]
+    drag_to_thrust: float = DEFAULT_DRAG_TO_THRUST
+    max_thrust: tuple[float, ...] | float = DEFAULT_MAX_THRUST
+    min_thrust: float = 0.0
+    motor_time_constant: float = DEFAULT_MOTOR_TIME_CONSTANT
+    max_thrust_rate: float = math.inf
+
+    def __post_init__(self) -> None:
+        positions = _as_float_tuple_rows(self.positions, "positions")
+        n = len(positions)
+        if not N_ROTORS_MIN <= n <= N_ROTORS_MAX:
+            raise ConfigError(
+                "positions", self.positions, f"needs {N_ROTORS_MIN} to {N_ROTORS_MAX} rotors, got {n}"
+            )
+        axes = _as_float_tuple_rows(self.axes, "axes")
+        if len(axes) != n:
+            raise ConfigError("axes", self.axes, f"must have one row per rotor ({n}), got {len(axes)}")
+        norms = np.linalg.norm(np.array(axes), axis=1)
+        if np.any(np.abs(norms - 1.0) > 1e-9):
+            raise ConfigError("axes", self.axes, f"rows must be unit vectors, norms {norms.tolist()}")
+
+        spins_arr = np.asarray(self.spins)
+        if spins_arr.shape != (n,) or not np.all(np.isin(spins_arr, (-1, 1))):
+            raise ConfigError("spins", self.spins, f"must be {n} values, each +1 (CCW) or -1 (CW)")
+        spins = tuple(int(s) for s in spins_arr)
+
+        k_m = _positive_finite(self.drag_to_thrust, "drag_to_thrust")
+
+        f_min = float(self.min_thrust)
+        if not (math.isfinite(f_min) and f_min >= 0.0):
+            raise ConfigError("min_thrust", self.min_thrust, "must be finite and >= 0")
+        f_max_arr = np.asarray(self.max_thrust, dtype=float)
+        if f_max_arr.ndim == 0:
+            f_max_arr = np.full(n, float(f_max_arr))
+        if f_max_arr.shape != (n,):
+            raise ConfigError("max_thrust", self.max_thrust, f"must be a scalar or {n} values")
+        if not np.all(np.isfinite(f_max_arr)) or np.any(f_max_arr <= f_min):
+            raise ConfigError(
+                "max_thrust", self.max_thrust, f"must be finite and > min_thrust = {f_min}"
+            )
+        max_thrust = tuple(float(f) for f in f_max_arr)
+
+        tau = float(self.motor_time_constant)
+        if not (math.isfinite(tau) and tau >= 0.0):
+            raise ConfigError(
+                "motor_time_constant", self.motor_time_constant, "must be finite and >= 0"
+            )
+        rate = float(self.max_thrust_rate)
+        if not rate > 0.0:  # also rejects nan
+            raise ConfigError("max_thrust_rate", self.max_thrust_rate, "must be > 0 (inf: none)")
+        if tau == 0.0 and math.isfinite(rate):
+            raise ConfigError(
+                "max_thrust_rate",
+                self.max_thrust_rate,
+                "must be inf with ideal motors (motor_time_constant = 0)",
+            )
+
+        for name, value in (
+            ("positions", positions),
+            ("axes", axes),
+            ("spins", spins),
+            ("drag_to_thrust", k_m),
+            ("max_thrust", max_thrust),
+            ("min_thrust", f_min),
+            ("motor_time_constant", tau),
+            ("max_thrust_rate", rate),
+        ):
+            object.__setattr__(self, name, value)
+
+        b = effectiveness_matrix(self)
+        if np.linalg.matrix_rank(b[:3]) < 3:
+            raise ConfigError(
+                "positions", positions, "rotors cannot produce independent u_z, τφ and τθ"
+            )
+        if np.linalg.matrix_rank(b) < 4:
+            raise ConfigError(
+                "spins", spins, "yaw torque is not independent of u_z, τφ, τθ (mix CW and CCW)"
+            )
+
+    @property
+    def n_rotors(self) -> int:
+        """Number of rotors n."""
+        return len(self.positions)
+
+    @property
+    def position_array(self) -> np.ndarray:
+        """Rotor positions, (n, 3), m, read-only."""
+        return _readonly(np.array(self.positions, dtype=float))
+
+    @property
+    def axis_array(self) -> np.ndarray:
+        """Unit thrust axes, (n, 3), read-only."""
+        return _readonly(np.array(self.axes, dtype=float))
+
+    @property
+    def spin_array(self) -> np.ndarray:
+        """Spin directions, (n,), float ±1, read-only."""
+        return _readonly(np.array(self.spins, dtype=float))
+
+    @property
+    def max_thrust_array(self) -> np.ndarray:
+        """Per-rotor thrust limits f_max, (n,), N, read-only."""
+        return _readonly(np.array(self.max_thrust, dtype=float))
+
+    @property
+    def has_motor_dynamics(self) -> bool:
+        """True when thrust lags its command (``motor_time_constant > 0``)."""
+        return self.motor_time_constant > 0.0
+
+
+def _positive_finite(value: object, name: str) -> float:
+    try:
+        v = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(name, value, "must be a number") from exc
+    if not (math.isfinite(v) and v > 0.0):
+        raise ConfigError(name, value, "must be finite and > 0")
+    return v
+
+
+def _readonly(arr: np.ndarray) -> np.ndarray:
+    arr.setflags(write=False)
+    return arr
+
+
+def from_arms(
+    angles_deg: object,
+    arm_length: object,
+    spins: object,
+    *,
+    tilt_deg: object = 0.0,
+    drag_to_thrust: float = DEFAULT_DRAG_TO_THRUST,
+    max_thrust: object = DEFAULT_MAX_THRUST,
+    min_thrust: float = 0.0,
+    motor_time_constant: float = DEFAULT_MOTOR_TIME_CONSTANT,
+    max_thrust_rate: float = math.inf,
+) -> RotorGeometry:
+    """Planar layout from arm azimuths: rotor i at ``(l_i cos α_i, l_i sin α_i, 0)``.
+
+    Parameters
+    ----------
+    angles_deg
+        Arm azimuths ``α_i``, deg, counter-clockwise from x_B seen from above; shape (n,).
+    arm_length
+        Distance from the centre of mass to each rotor hub, m; scalar or (n,); > 0.
+    spins
+        +1 counter-clockwise, -1 clockwise seen from above; shape (n,).
+    tilt_deg
+        Tilt of each thrust axis about its own arm (right-hand rule about the outward arm
+        direction ``e_r``), deg; scalar or (n,). The axis is ``cos γ e_z + sin γ (e_r × e_z)``:
+        a positive tilt leans it clockwise, seen from above.
+    drag_to_thrust, max_thrust, min_thrust, motor_time_constant, max_thrust_rate
+        As in :class:`RotorGeometry`.
+    """
+    alpha = np.deg2rad(np.atleast_1d(np.asarray(angles_deg, dtype=float)))
+    if alpha.ndim != 1 or not np.all(np.isfinite(alpha)):
+        raise ConfigError("angles_deg", angles_deg, "must be a finite 1-D sequence")
+    n = alpha.size
+    length = np.asarray(arm_length, dtype=float)
+    if length.ndim == 0:
+        length = np.full(n, float(length))
+    if length.shape != (n,) or not np.all(np.isfinite(length)) or np.any(length <= 0.0):
+        raise ConfigError("arm_length", arm_length, f"must be > 0, a scalar or {n} values")
+    gamma = np.deg2rad(np.asarray(tilt_deg, dtype=float))
+    if gamma.ndim == 0:
+        gamma = np.full(n, float(gamma))
+    if gamma.shape != (n,) or not np.all(np.isfinite(gamma)):
+        raise ConfigError("tilt_deg", tilt_deg, f"must be finite, a scalar or {n} values")
+    c, s = np.cos(alpha), np.sin(alpha)
+    positions = np.column_stack((length * c, length * s, np.zeros(n)))
+    # e_r × e_z = (sin α, -cos α, 0)
+    axes = np.column_stack((np.sin(gamma) * s, -np.sin(gamma) * c, np.cos(gamma)))
+    return RotorGeometry(
+        positions=positions,
+        axes=axes,
+        spins=spins,
+        drag_to_thrust=drag_to_thrust,
+        max_thrust=max_thrust,
+        min_thrust=min_thrust,
+        motor_time_constant=motor_time_constant,
+        max_thrust_rate=max_thrust_rate,
+    )
+
+
+def hexa_x(
+    arm_length: float = DEFAULT_ARM_LENGTH,
+    *,
+    drag_to_thrust: float = DEFAULT_DRAG_TO_THRUST,
+    max_thrust: object = DEFAULT_MAX_THRUST,
+    min_thrust: float = 0.0,
+    motor_time_constant: float = DEFAULT_MOTOR_TIME_CONSTANT,
+    max_thrust_rate: float = math.inf,
+) -> RotorGeometry:
+    """Symmetric hexa-X sized for the paper's vehicle (the default rotor layout).
+
+    Rotors at ``α = 30°, 90°, ..., 330°`` (:data:`HEXA_X_ANGLES_DEG`), spins
+    :data:`HEXA_SPINS`. Defaults are justified in the module docstring.
+    """
+    return from_arms(
+        HEXA_X_ANGLES_DEG,
+        arm_length,
+        HEXA_SPINS,
+        drag_to_thrust=drag_to_thrust,
+        max_thrust=max_thrust,
+        min_thrust=min_thrust,
+        motor_time_constant=motor_time_constant,
+        max_thrust_rate=max_thrust_rate,
+    )
+
+
+def hexa_plus(
+    arm_length: float = DEFAULT_ARM_LENGTH,
+    *,
+    drag_to_thrust: float = DEFAULT_DRAG_TO_THRUST,
+    max_thrust: object = DEFAULT_MAX_THRUST,
+    min_thrust: float = 0.0,
+    motor_time_constant: float = DEFAULT_MOTOR_TIME_CONSTANT,
+    max_thrust_rate: float = math.inf,
+) -> RotorGeometry:
+    """Symmetric hexa-+ : rotors at ``α = 0°, 60°, ..., 300°`` (rotor 1 on the nose)."""
+    return from_arms(
+        HEXA_PLUS_ANGLES_DEG,
+        arm_length,
+        HEXA_SPINS,
+        drag_to_thrust=drag_to_thrust,
+        max_thrust=max_thrust,
+        min_thrust=min_thrust,
+        motor_time_constant=motor_time_constant,
+        max_thrust_rate=max_thrust_rate,
+    )
+
+
+def wrench_matrix(geometry: RotorGeometry) -> np.ndarray:
+    """Full 6 x n map from rotor thrusts to the body wrench ``(Fx, Fy, Fz, τx, τy, τz)``.
+
+    Column i is ``(a_i, r_i × a_i - s_i k_m a_i)``, in N and N m per N of thrust.
+    """
+    r = np.array(geometry.positions, dtype=float)
+    a = np.array(geometry.axes, dtype=float)
+    s = np.array(geometry.spins, dtype=float)
+    moment = np.cross(r, a) - (s * geometry.drag_to_thrust)[:, None] * a
+    return np.vstack((a.T, moment.T))
+
+
+def effectiveness_matrix(geometry: RotorGeometry) -> np.ndarray:
+    """The 4 x n effectiveness matrix ``B`` with ``(u_z, τφ, τθ, τψ) = B f``.
+
+    Rows 3-6 of :func:`wrench_matrix`: body-z force and the three body moments. For a flat
+    rotor at azimuth α the column is ``(1, l sin α, -l cos α, -s k_m)``.
+    """
+    return wrench_matrix(geometry)[2:]
+
+
+def failed_effectiveness_matrix(
+    geometry: RotorGeometry, rotor: int, remaining_fraction: float
+) -> np.ndarray:
+    """``B`` with rotor ``rotor``'s column (0-based) scaled by ``remaining_fraction``.
+
+    This is what an allocator that has been told of the failure uses: its commands ``f`` then
+    produce the wrench ``B diag(health) f`` the damaged vehicle really delivers.
+    """
+    n = geometry.n_rotors
+    if isinstance(rotor, bool) or not isinstance(rotor, int | np.integer) or not 0 <= rotor < n:
+        raise ConfigError("rotor", rotor, f"must be a rotor index 0..{n - 1}")
+    fraction = float(remaining_fraction)
+    if not 0.0 <= fraction <= 1.0:
+        raise ConfigError("remaining_fraction", remaining_fraction, "must be in [0, 1]")
+    b = effectiveness_matrix(geometry)
+    b[:, int(rotor)] *= fraction
+    return b
+
+
+@dataclass(frozen=True)
+class RotorFailure:
+    """One rotor's thrust drops to a fraction of its (lagged) command from a given time.
+
+    Parameters
+    ----------
+    rotor
+        Index of the failed rotor, 0-based (rotor 1 of the docs is index 0).
+    time
+        Failure time, s; >= 0.
+    remaining_fraction
+        Thrust the rotor still produces, as a fraction of its motor state; in [0, 1).
+    allocator_informed
+        Whether the allocator is told (it then allocates with the scaled column from
+        ``time`` on); otherwise it keeps allocating for the healthy vehicle.
+    """
+
+    rotor: int
+    time: float
+    remaining_fraction: float = 0.0
+    allocator_informed: bool = False
+
+    def __post_init__(self) -> None:
+        if (
+            isinstance(self.rotor, bool)
+            or not isinstance(self.rotor, int | np.integer)
+            or not 0 <= self.rotor < N_ROTORS_MAX
+        ):
+            raise ConfigError("rotor", self.rotor, f"must be an integer in 0..{N_ROTORS_MAX - 1}")
+        t = float(self.time)
+        if not (math.isfinite(t) and t >= 0.0):
+            raise ConfigError("time", self.time, "must be finite and >= 0")
+        fraction = float(self.remaining_fraction)
+        if not 0.0 <= fraction < 1.0:
+            raise ConfigError("remaining_fraction", self.remaining_fraction, "must be in [0, 1)")
+        object.__setattr__(self, "rotor", int(self.rotor))
+        object.__setattr__(self, "time", t)
+        object.__setattr__(self, "remaining_fraction", fraction)
+        object.__setattr__(self, "allocator_informed", bool(self.allocator_informed))
+
+
+# --------------------------------------------------------------------------------------------
+# Compiled kernels
+# --------------------------------------------------------------------------------------------
+
+
+@njit(cache=True)
+def wrench_from_thrusts(B, thrusts, out):
+    """``out[:] = B @ thrusts``: rotor thrusts (n,) to the wrench (u_z, τφ, τθ, τψ) (4,).
+
+    ``B`` is the 4 x n effectiveness matrix of the *real* vehicle; pass thrusts already
+    multiplied by :func:`rotor_health` to model a failure.
+    """
+    m, n = B.shape
+    for r in range(m):
+        acc = 0.0
+        for i in range(n):
+            acc += B[r, i] * thrusts[i]
+        out[r] = acc
+
+
+@njit(cache=True)
+def motor_derivative(f_cmd, f, time_constant, max_rate):
+    """First-order motor lag ``ḟ = clip((f_cmd - f) / τ_m, -max_rate, max_rate)``, N/s.
+
+    ``time_constant`` must be > 0 (with ideal motors the closed loop uses the command as the
+    thrust and has no motor state); ``max_rate`` may be ``inf``.
+    """
+    rate = (f_cmd - f) / time_constant
+    if rate > max_rate:
+        return max_rate
+    if rate < -max_rate:
+        return -max_rate
+    return rate
+
+
+@njit(cache=True)
+def motor_derivatives(f_cmd, f, time_constant, max_rate, out):
+    """:func:`motor_derivative` for every rotor: ``out[i] = ḟ_i``, over ``len(f_cmd)``."""
+    for i in range(f_cmd.shape[0]):
+        out[i] = motor_derivative(f_cmd[i], f[i], time_constant, max_rate)
+
+
+@njit(cache=True)
+def rotor_health(t, failed_rotor, failure_time, remaining_fraction, i):
+    """Fraction of its motor thrust rotor ``i`` produces at time ``t``.
+
+    ``remaining_fraction`` for ``i == failed_rotor`` once ``t >= failure_time``, else 1.
+    ``failed_rotor = -1`` means no failure.
+    """
+    if i == failed_rotor and t >= failure_time:
+        return remaining_fraction
+    return 1.0
+
+
+@njit(cache=True)
+def _solve4(G, rhs, x):
+    """Solve the 4 x 4 system ``G x = rhs``; ``G`` is row-major flat (16,); both are overwritten.
+
+    Gaussian elimination with partial pivoting; returns False if a pivot is negligible.
+    """
+    scale = 0.0
+    for r in range(4):
+        for c in range(4):
+            scale = max(scale, abs(G[4 * r + c]))
+    if scale == 0.0:
+        return False
+    for k in range(4):
+        p = k
+        for r in range(k + 1, 4):
+            if abs(G[4 * r + k]) > abs(G[4 * p + k]):
+                p = r
+        if abs(G[4 * p + k]) <= 1e-13 * scale:
+            return False
+        if p != k:
+            for c in range(4):
+                tmp = G[4 * k + c]
+                G[4 * k + c] = G[4 * p + c]
+                G[4 * p + c] = tmp
+            tmp = rhs[k]
+            rhs[k] = rhs[p]
+            rhs[p] = tmp
+        for r in range(k + 1, 4):
+            factor = G[4 * r + k] / G[4 * k + k]
+            for c in range(k, 4):
+                G[4 * r + c] -= factor * G[4 * k + c]
+            rhs[r] -= factor * rhs[k]
+    for k in range(3, -1, -1):
+        acc = rhs[k]
+        for c in range(k + 1, 4):
+            acc -= G[4 * k + c] * x[c]
+        x[k] = acc / G[4 * k + k]
+    return True
+
+
+@njit(cache=True)
+def _nearest_on_line(
+    f_min, f_max, partitions, basis_inv, vertex_offsets, wa, wb, target, s_lo, s_hi, out, tmp
+):
+    """Reachable point of ``w(s) = wa + s wb``, ``s`` in [s_lo, s_hi], nearest to ``target``.
+
+    Enumerates the vertices of ``{f : B f = w(s), f_min <= f <= f_max}``: partition ``b`` puts
+    rotors ``partitions[b, :4]`` in the basis (``basis_inv[b]`` inverts their columns of B) and
+    the others at a limit, the lower or upper one by the bits of ``mask``
+    (``vertex_offsets[b, mask] = basis_inv[b] @ B_N f_N``). Writes the vertex thrusts to
+    ``out`` and returns ``(found, s)``. ``tmp`` is scratch of length 8.
+    """
+    nb = partitions.shape[0]
+    n = partitions.shape[1]
+    n_patterns = vertex_offsets.shape[1]
+    best_dist = np.inf
+    best_s = 0.0
+    best_b = -1
+    best_mask = 0
+    for b in range(nb):
+        for r in range(4):
+            acc_a = 0.0
+            acc_b = 0.0
+            for c in range(4):
+                acc_a += basis_inv[b, r, c] * wa[c]
+                acc_b += basis_inv[b, r, c] * wb[c]
+            tmp[r] = acc_a
+            tmp[4 + r] = acc_b
+        for mask in range(n_patterns):
+            lo = s_lo  # s-interval with the limits widened by the tolerance: feasibility
+            hi = s_hi
+            lo_exact = s_lo  # and with the exact limits: where to pick s if it is nonempty
+            hi_exact = s_hi
+            ok = True
+            for r in range(4):
+                j = partitions[b, r]
+                base = tmp[r] - vertex_offsets[b, mask, r]
+                d = tmp[4 + r]
+                if d == 0.0:
+                    if base < f_min - _THRUST_TOL or base > f_max[j] + _THRUST_TOL:
+                        ok = False
+                        break
+                    if base < f_min - _ROUND_TOL or base > f_max[j] + _ROUND_TOL:
+                        lo_exact = np.inf
+                else:
+                    t1 = (f_min - _ROUND_TOL - base) / d
+                    t2 = (f_max[j] + _ROUND_TOL - base) / d
+                    widen = (_THRUST_TOL - _ROUND_TOL) / abs(d)
+                    if t1 > t2:
+                        t1, t2 = t2, t1
+                    lo_exact = max(lo_exact, t1)
+                    hi_exact = min(hi_exact, t2)
+                    lo = max(lo, t1 - widen)
+                    hi = min(hi, t2 + widen)
+                    if lo > hi:
+                        ok = False
+                        break
+            if ok:
+                if lo_exact <= hi_exact:
+                    lo = lo_exact
+                    hi = hi_exact
+                s = min(max(target, lo), hi)
+                dist = abs(s - target)
+                if dist < best_dist:
+                    best_dist = dist
+                    best_s = s
+                    best_b = b
+                    best_mask = mask
+                    if dist == 0.0:
+                        break
+        if best_dist == 0.0:
+            break
+    if best_b < 0:
+        return False, 0.0
+    b = best_b
+    for r in range(4):
+        acc_a = 0.0
+        acc_b = 0.0
+        for c in range(4):
+            acc_a += basis_inv[b, r, c] * wa[c]
+            acc_b += basis_inv[b, r, c] * wb[c]
+        j = partitions[b, r]
+        out[j] = acc_a - vertex_offsets[b, best_mask, r] + best_s * acc_b
+    for k in range(n - 4):
+        j = partitions[b, 4 + k]
+        out[j] = f_max[j] if (best_mask >> k) & 1 else f_min
+    return True, best_s
+
+
+@njit(cache=True)
+def _min_norm_polish(B, f_min, f_max, w, f, work):
+    """Move feasible ``f`` (``B f = w``, within limits) to the minimum-norm such thrusts.
+
+    Primal active-set method for ``min ½|f|²  s.t.  B f = w, f_min <= f <= f_max``
+    (Nocedal & Wright, Algorithm 16.3) started from the vertex ``f``. Every iterate stays
+    feasible, so stopping early (iteration cap, near-singular system) still returns thrusts
+    that produce ``w``. ``work`` is scratch of length >= 28 + 3 n.
+    """
+    n = B.shape[1]
+    lam = work[0:4]
+    G = work[4:20]  # 4 x 4, row-major
+    rhs = work[20:24]
+    p = work[28 : 28 + n]
+    state = work[28 + n : 28 + 2 * n]  # -1 at f_min, +1 at f_max, 0 free
+    target = work[28 + 2 * n : 28 + 3 * n]
+    for i in range(n):
+        if f[i] <= f_min:
+            state[i] = -1.0
+            f[i] = f_min
+        elif f[i] >= f_max[i]:
+            state[i] = 1.0
+            f[i] = f_max[i]
+        else:
+            state[i] = 0.0
+    for _ in range(4 * n + 8):
+        # equality-constrained step: free thrusts f_F = B_F^T λ with B_F B_F^T λ = w - B_W f_W
+        for r in range(4):
+            acc = w[r]
+            for i in range(n):
+                if state[i] != 0.0:
+                    acc -= B[r, i] * f[i]
+            rhs[r] = acc
+            for c in range(4):
+                g = 0.0
+                for i in range(n):
+                    if state[i] == 0.0:
+                        g += B[r, i] * B[c, i]
+                G[4 * r + c] = g
+        if not _solve4(G, rhs, lam):
+            return
+        step = 0.0
+        for i in range(n):
+            t = 0.0
+            for r in range(4):
+                t += B[r, i] * lam[r]
+            target[i] = t
+            p[i] = t - f[i] if state[i] == 0.0 else 0.0
+            step = max(step, abs(p[i]))
+        if step <= _STEP_TOL:
+            # at the subproblem's minimum: check the bound multipliers
+            worst = -_MULTIPLIER_TOL
+            drop = -1
+            for i in range(n):
+                if state[i] != 0.0:
+                    mult = state[i] * (target[i] - f[i])  # must be >= 0 at the optimum
+                    if mult < worst:
+                        worst = mult
+                        drop = i
+            if drop < 0:
+                return
+            state[drop] = 0.0
+            continue
+        alpha = 1.0
+        block = -1
+        for i in range(n):
+            if state[i] == 0.0 and abs(p[i]) > _STEP_TOL:
+                if p[i] < 0.0:
+                    ratio = (f_min - f[i]) / p[i]
+                else:
+                    ratio = (f_max[i] - f[i]) / p[i]
+                ratio = max(ratio, 0.0)
+                if ratio < alpha:
+                    alpha = ratio
+                    block = i
+        for i in range(n):
+            f[i] += alpha * p[i]
+        if block >= 0:
+            if p[block] < 0.0:
+                state[block] = -1.0
+                f[block] = f_min
+            else:
+                state[block] = 1.0
+                f[block] = f_max[block]
+
+
+@njit(cache=True)
+def _solve_on_line(
+    B, f_min, f_max, partitions, basis_inv, vertex_offsets, wa, wb, target, s_lo, s_hi, out, work
+):
+    """Nearest reachable ``wa + s wb`` to ``s = target``; min-norm thrusts into ``out``."""
+    found, s = _nearest_on_line(
+        f_min, f_max, partitions, basis_inv, vertex_offsets, wa, wb, target, s_lo, s_hi, out,
+        work[0:8],
+    )  # fmt: skip
+    if not found:
+        return False, 0.0
+    w = work[8:12]
+    for r in range(4):
+        w[r] = wa[r] + s * wb[r]
+    _min_norm_polish(B, f_min, f_max, w, out, work[12:])
+    return True, s
+
+
+@njit(cache=True)
+def _clip_thrusts(f, f_min, f_max):
+    for i in range(f.shape[0]):
+        f[i] = min(max(f[i], f_min), f_max[i])
+
+
+@njit(cache=True)
+def allocate(
+    wrench, B, B_pinv, f_min, f_max, partitions, basis_inv, vertex_offsets, priority, out, work
+):
+    """Rotor thrusts for the wrench ``(u_z, τφ, τθ, τψ)``; returns 1 if saturated, else 0.
+
+    Parameters
+    ----------
+    wrench
+        Commanded ``(u_z, τφ, τθ, τψ)``, (4,), N and N m.
+    B, B_pinv
+        Effectiveness matrix the allocator believes in, (4, n), and its pseudo-inverse (n, 4).
+    f_min, f_max
+        Thrust limits: a float and an (n,) array, N.
+    partitions, basis_inv, vertex_offsets
+        Vertex tables precomputed by :class:`Allocator` (see ``_nearest_on_line``).
+    priority
+        ``int(Priority.THRUST)`` or ``int(Priority.ATTITUDE)``.
+    out
+        (n,) output thrust commands, N; always within ``[f_min, f_max]``.
+    work
+        float64 scratch of length :data:`ALLOCATION_WORK_SIZE`.
+
+    Returns 0 when ``B out = wrench`` (to rounding) and 1 when the wrench was unreachable and
+    axes were given up in the :class:`Priority` order (see the module docstring). No arrays
+    are allocated; the common unsaturated case costs one n x 4 product.
+    """
+    n = B.shape[1]
+    # 1. pseudo-inverse: the minimum-norm solution, accepted if within the limits
+    inside = True
+    for i in range(n):
+        acc = 0.0
+        for c in range(4):
+            acc += B_pinv[i, c] * wrench[c]
+        out[i] = acc
+        if acc < f_min - _THRUST_TOL or acc > f_max[i] + _THRUST_TOL:
+            inside = False
+    if inside:
+        scale = 1.0
+        worst = 0.0
+        for r in range(4):
+            acc = -wrench[r]
+            for i in range(n):
+                acc += B[r, i] * out[i]
+            worst = max(worst, abs(acc))
+            scale = max(scale, abs(wrench[r]))
+        if worst <= 1e-9 * scale:  # B has full rank, or the command lies in its range
+            _clip_thrusts(out, f_min, f_max)
+            return 0
+    wa = work[0:4]
+    wb = work[4:8]
+    sub = work[8:]
+    # 2. reachable after all (the null space of B is needed): exact wrench, minimum norm
+    for r in range(4):
+        wa[r] = wrench[r]
+        wb[r] = 0.0
+    found, s = _solve_on_line(
+        B, f_min, f_max, partitions, basis_inv, vertex_offsets, wa, wb, 0.0, 0.0, 0.0, out, sub
+    )
+    if found:
+        _clip_thrusts(out, f_min, f_max)
+        return 0
+    # 3. saturated. Give up yaw first: the largest reachable fraction of τψ.
+    wa[3] = 0.0
+    wb[3] = wrench[3]
+    found, s = _solve_on_line(
+        B, f_min, f_max, partitions, basis_inv, vertex_offsets, wa, wb, 1.0, 0.0, 1.0, out, sub
+    )
+    if not found:
+        wb[3] = 0.0
+        if priority == 0:
+            # 4. THRUST priority: scale roll/pitch at the commanded u_z, zero yaw
+            wa[1] = 0.0
+            wa[2] = 0.0
+            wb[1] = wrench[1]
+            wb[2] = wrench[2]
+            found, s = _solve_on_line(
+                B, f_min, f_max, partitions, basis_inv, vertex_offsets, wa, wb, 1.0, 0.0, 1.0,
+                out, sub,
+            )  # fmt: skip
+            if not found:
+                # 5. the nearest reachable u_z with zero torques
+                wb[1] = 0.0
+                wb[2] = 0.0
+                wb[0] = 1.0
+                found, s = _solve_on_line(
+                    B, f_min, f_max, partitions, basis_inv, vertex_offsets, wa, wb, 0.0,
+                    -_LINE_RANGE, _LINE_RANGE, out, sub,
+                )  # fmt: skip
+        else:
+            # 4. ATTITUDE priority: the nearest reachable u_z keeping τφ, τθ, zero yaw
+            wb[0] = 1.0
+            found, s = _solve_on_line(
+                B, f_min, f_max, partitions, basis_inv, vertex_offsets, wa, wb, 0.0,
+                -_LINE_RANGE, _LINE_RANGE, out, sub,
+            )  # fmt: skip
+            if not found:
+                # 5. nearest reachable zero-torque u_z, then scale roll/pitch there
+                wa[1] = 0.0
+                wa[2] = 0.0
+                found, s = _solve_on_line(
+                    B, f_min, f_max, partitions, basis_inv, vertex_offsets, wa, wb, 0.0,
+                    -_LINE_RANGE, _LINE_RANGE, out, sub,
+                )  # fmt: skip
+                if found:
+                    # anchor on the thrust actually reached, so the next line starts reachable
+                    _clip_thrusts(out, f_min, f_max)
+                    acc = 0.0
+                    for i in range(n):
+                        acc += B[0, i] * out[i]
+                    wa[0] = acc
+                    wb[0] = 0.0
+                    wb[1] = wrench[1]
+                    wb[2] = wrench[2]
+                    found, s = _solve_on_line(
+                        B, f_min, f_max, partitions, basis_inv, vertex_offsets, wa, wb, 1.0,
+                        0.0, 1.0, out, sub,
+                    )  # fmt: skip
+    if not found:
+        # no zero-torque thrust is reachable (a degenerate failed layout): clipped B⁺ w
+        for i in range(n):
+            acc = 0.0
+            for c in range(4):
+                acc += B_pinv[i, c] * wrench[c]
+            out[i] = acc
+    _clip_thrusts(out, f_min, f_max)
+    return 1
+
+
+# --------------------------------------------------------------------------------------------
+# Python wrapper
+# --------------------------------------------------------------------------------------------
+
+
+def _vertex_tables(
+    b: np.ndarray, f_min: float, f_max: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Partitions of the rotors into 4 basic + (n - 4) bounded ones, with the inverse blocks."""
+    n = b.shape[1]
+    partitions = []
+    inverses = []
+    for basis in itertools.combinations(range(n), 4):
+        block = b[:, basis]
+        if np.linalg.cond(block) > 1e10:
+            continue
+        partitions.append(list(basis) + [j for j in range(n) if j not in basis])
+        inverses.append(np.linalg.inv(block))
+    k = n - 4
+    n_patterns = 1 << k
+    parts = np.array(partitions, dtype=np.int64).reshape(len(partitions), n)
+    inv = np.array(inverses, dtype=float).reshape(len(partitions), 4, 4)
+    offsets = np.zeros((len(partitions), n_patterns, 4))
+    for idx in range(len(partitions)):
+        nonbasic = parts[idx, 4:]
+        for mask in range(n_patterns):
+            f_n = np.array([f_max[j] if (mask >> m) & 1 else f_min for m, j in enumerate(nonbasic)])
+            offsets[idx, mask] = inv[idx] @ (b[:, nonbasic] @ f_n) if k else 0.0
+    return parts, inv, offsets
+
+
+@dataclass(frozen=True, eq=False)
+class Allocator:
+    """Control allocation for one geometry, with its matrices precomputed once.
+
+    Parameters
+    ----------
+    geometry
+        The rotor layout and limits.
+    priority
+        Desaturation order (:class:`Priority`); yaw is always given up first.
+    failure
+        A rotor failure the allocator has been told of: it then allocates with that rotor's
+        column scaled by the remaining fraction. ``None`` for the healthy matrix (also the
+        right allocator for a failure it is not told of).
+
+    Use :meth:`allocate` from Python; pass ``kernel_args`` to :func:`allocate` in compiled
+    code: ``allocate(wrench, *alloc.kernel_args, out, work)``.
+    """
+
+    geometry: RotorGeometry
+    priority: Priority = Priority.THRUST
+    failure: RotorFailure | None = None
+    effectiveness: np.ndarray = field(init=False, repr=False)
+    """The (4, n) matrix allocated against (scaled column if told of a failure)."""
+    pseudo_inverse: np.ndarray = field(init=False, repr=False)
+    partitions: np.ndarray = field(init=False, repr=False)
+    basis_inv: np.ndarray = field(init=False, repr=False)
+    vertex_offsets: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.geometry, RotorGeometry):
+            raise ConfigError("geometry", self.geometry, "must be a RotorGeometry")
+        try:
+            priority = Priority(self.priority)
+        except ValueError as exc:
+            raise ConfigError(
+                "priority", self.priority, f"must be one of {[p.name for p in Priority]}"
+            ) from exc
+        object.__setattr__(self, "priority", priority)
+        if self.failure is None:
+            b = effectiveness_matrix(self.geometry)
+        else:
+            if not isinstance(self.failure, RotorFailure):
+                raise ConfigError("failure", self.failure, "must be a RotorFailure or None")
+            if self.failure.rotor >= self.geometry.n_rotors:
+                raise ConfigError(
+                    "failure.rotor",
+                    self.failure.rotor,
+                    f"must be < the number of rotors ({self.geometry.n_rotors})",
+                )
+            b = failed_effectiveness_matrix(
+                self.geometry, self.failure.rotor, self.failure.remaining_fraction
+            )
+        b = np.ascontiguousarray(b)
+        parts, inv, offsets = _vertex_tables(
+            b, self.geometry.min_thrust, self.geometry.max_thrust_array
+        )
+        for name, value in (
+            ("effectiveness", b),
+            ("pseudo_inverse", np.ascontiguousarray(np.linalg.pinv(b))),
+            ("partitions", parts),
+            ("basis_inv", inv),
+            ("vertex_offsets", offsets),
+        ):
+            object.__setattr__(self, name, _readonly(value))
+
+    @property
+    def kernel_args(self) -> tuple:
+        """``(B, B_pinv, f_min, f_max, partitions, basis_inv, vertex_offsets, priority)``."""
+        return (
+            self.effectiveness,
+            self.pseudo_inverse,
+            float(self.geometry.min_thrust),
+            self.geometry.max_thrust_array,
+            self.partitions,
+            self.basis_inv,
+            self.vertex_offsets,
+            int(self.priority),
+        )
+
+    def allocate(self, wrench: object) -> tuple[np.ndarray, bool]:
+        """Thrust commands (n,), N, for ``(u_z, τφ, τθ, τψ)``, and whether it saturated."""
+        w = np.asarray(wrench, dtype=float)
+        if w.shape != (4,) or not np.all(np.isfinite(w)):
+            raise ConfigError("wrench", wrench, "must be 4 finite numbers (u_z, τφ, τθ, τψ)")
+        out = np.empty(self.geometry.n_rotors)
+        work = np.empty(ALLOCATION_WORK_SIZE)
+        saturated = allocate(w, *self.kernel_args, out, work)
+        return out, bool(saturated)

@@ -1,0 +1,332 @@
+"""Scenarios: one closed-loop experiment, loaded from TOML and validated on load.
+
+A scenario file has the sections ``[simulation]``, ``[vehicle]``, ``[uncertainty]``,
+``[initial_state]``, ``[reference]``, ``[controller]``, ``[architecture]``, ``[disturbances]``
+(and ``[rotors]``). Unknown keys are errors that list the valid keys; every error names the
+field and its value (:class:`rotorsmc.errors.ConfigError`). The paper's Section V scenario
+ships as ``scenarios/paper.toml`` and as :func:`paper_scenario`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from .architecture import OuterLoop
+from .controllers import ISMC, PD, Controller, RobustController, RCSubsystem
+from .conventions import N_PLANT, STATE_NAMES
+from .disturbance import TERM_TYPES, Disturbances, paper_disturbances
+from .errors import ConfigError
+from .integrator import get_integrator
+from .reference import REFERENCES, Reference
+from .vehicle import Vehicle
+
+CONTROLLER_NAMES = ("pd", "ismc", "rc", "rc-paper", "rc-designed")
+
+
+@dataclass(frozen=True)
+class Uncertainty:
+    """Relative parameter errors of the true plant against the nominal model.
+
+    ``mass`` and ``inertia`` are fractions (0.1 = the plant is 10 % heavier than the
+    controllers believe); the controllers always use the nominal vehicle.
+    """
+
+    mass: float = 0.0
+    inertia: float = 0.0
+
+    def __post_init__(self) -> None:
+        for f in ("mass", "inertia"):
+            v = getattr(self, f)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise ConfigError(f"uncertainty.{f}", v, "must be a finite number")
+            if v <= -1.0:
+                raise ConfigError(f"uncertainty.{f}", v, "must be > -1 (a relative error)")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A closed-loop experiment.
+
+    Parameters
+    ----------
+    duration, step
+        Simulated time and fixed integration step, s. ``duration`` must be a whole number of
+        steps (integer step index, t = k h).
+    integrator
+        ``bs3`` (Bogacki-Shampine, default), ``rk4`` or ``euler``.
+    log_every
+        Log every n-th step (1 = all, 0 = metrics only).
+    vehicle
+        The nominal vehicle (what the controllers know).
+    uncertainty
+        Relative errors of the true plant.
+    initial_state
+        Plant state x̄0 in the paper order (conventions), SI units.
+    """
+
+    name: str = "custom"
+    duration: float = 100.0
+    step: float = 0.001
+    integrator: str = "bs3"
+    log_every: int = 1
+    vehicle: Vehicle = field(default_factory=Vehicle)
+    uncertainty: Uncertainty = field(default_factory=Uncertainty)
+    initial_state: tuple[float, ...] = (0.0,) * N_PLANT
+    reference: Reference = field(default_factory=lambda: REFERENCES["hover"]())
+    controller: Controller = field(default_factory=PD)
+    architecture: OuterLoop = field(default_factory=OuterLoop)
+    disturbances: Disturbances = field(default_factory=Disturbances)
+    rotors: object | None = None
+
+    def __post_init__(self) -> None:
+        for f in ("duration", "step"):
+            v = getattr(self, f)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise ConfigError(f"simulation.{f}", v, "must be a finite number of seconds")
+            object.__setattr__(self, f, float(v))
+        if self.step <= 0:
+            raise ConfigError("simulation.step", self.step, "must be > 0 s")
+        if self.duration <= 0:
+            raise ConfigError("simulation.duration", self.duration, "must be > 0 s")
+        n = round(self.duration / self.step)
+        if n < 1 or abs(n * self.step - self.duration) > 1e-9 * max(self.duration, 1.0):
+            raise ConfigError("simulation.duration", self.duration,
+                              f"must be a whole number of steps of {self.step} s")  # fmt: skip
+        get_integrator(self.integrator)
+        if isinstance(self.log_every, bool) or not isinstance(self.log_every, int):
+            raise ConfigError("simulation.log_every", self.log_every, "must be an integer")
+        if self.log_every < 0:
+            raise ConfigError("simulation.log_every", self.log_every, "must be >= 0")
+        x0 = tuple(self.initial_state)
+        if len(x0) != N_PLANT:
+            raise ConfigError("initial_state", x0, f"must have {N_PLANT} entries")
+        for i, v in enumerate(x0):
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise ConfigError(f"initial_state.{STATE_NAMES[i]}", v, "must be a finite number")
+        object.__setattr__(self, "initial_state", tuple(float(v) for v in x0))
+
+    @property
+    def n_steps(self) -> int:
+        return round(self.duration / self.step)
+
+    @property
+    def plant_vehicle(self) -> Vehicle:
+        """The true plant: the nominal vehicle with the relative errors applied."""
+        u = self.uncertainty
+        if u.mass == 0.0 and u.inertia == 0.0:
+            return self.vehicle
+        return self.vehicle.scaled(1.0 + u.mass, 1.0 + u.inertia)
+
+    def replace(self, **changes) -> Scenario:
+        """A copy with some fields changed (validated again)."""
+        return dataclasses.replace(self, **changes)
+
+    def with_controller(self, name: str) -> Scenario:
+        """A copy flown by the named controller preset (see :data:`CONTROLLER_NAMES`)."""
+        return self.replace(controller=controller_from_name(name, self))
+
+
+def controller_from_name(name: str, scenario: Scenario | None = None) -> Controller:
+    """Controller preset by name: ``pd``, ``ismc``, ``rc`` (= ``rc-paper``), ``rc-designed``."""
+    if name == "pd":
+        return PD()
+    if name == "ismc":
+        return ISMC()
+    if name in ("rc", "rc-paper"):
+        return RobustController.paper()
+    if name == "rc-designed":
+        from .presets import designed_rc
+
+        return designed_rc(scenario if scenario is not None else Scenario())
+    raise ConfigError("controller", name, f"unknown controller; valid: {list(CONTROLLER_NAMES)}")
+
+
+# ----------------------------------------------------------------------------- TOML loading
+
+_SECTIONS = ("name", "description", "simulation", "vehicle", "uncertainty", "initial_state",
+             "reference", "controller", "architecture", "disturbances", "rotors")  # fmt: skip
+
+
+def _check_keys(section: str, table: object, valid: tuple[str, ...]) -> dict:
+    if not isinstance(table, dict):
+        raise ConfigError(section, table, "must be a table")
+    for k in table:
+        if k not in valid:
+            raise ConfigError(f"{section}.{k}" if section else k, table[k],
+                              f"unknown key; valid keys: {', '.join(valid)}")  # fmt: skip
+    return table
+
+
+def _typed(field_name: str, value: object, kind: type | tuple[type, ...], what: str) -> object:
+    if isinstance(value, bool) and kind is not bool:
+        raise ConfigError(field_name, value, f"must be {what}")
+    if not isinstance(value, kind):
+        raise ConfigError(field_name, value, f"must be {what}")
+    return value
+
+
+def _dataclass_kwargs(section: str, table: dict, cls: type) -> dict:
+    names = tuple(f.name for f in dataclasses.fields(cls) if f.init and not f.name.startswith("_"))
+    _check_keys(section, table, names)
+    return dict(table)
+
+
+def _vehicle(table: dict) -> Vehicle:
+    return Vehicle(**_dataclass_kwargs("vehicle", table, Vehicle))
+
+
+def _initial_state(table: dict) -> tuple[float, ...]:
+    _check_keys("initial_state", table, STATE_NAMES)
+    return tuple(table.get(n, 0.0) for n in STATE_NAMES)
+
+
+def _reference(table: dict) -> Reference:
+    table = dict(table)
+    kind = table.pop("kind", "paper")
+    if kind not in REFERENCES:
+        raise ConfigError("reference.kind", kind, f"unknown reference; valid: {list(REFERENCES)}")
+    cls = REFERENCES[kind]
+    return cls(**_dataclass_kwargs("reference", table, cls))
+
+
+def _disturbances(table: dict) -> Disturbances:
+    valid = ("preset", "random_reading", "bipolar_sawtooth", "scale", "seed", "terms")
+    _check_keys("disturbances", table, valid)
+    preset = table.get("preset", "none")
+    scale = table.get("scale", 1.0)
+    seed = table.get("seed", 0)
+    if preset == "paper":
+        base = paper_disturbances(
+            table.get("random_reading", "zoh"),
+            bipolar_sawtooth=_typed("disturbances.bipolar_sawtooth",
+                                    table.get("bipolar_sawtooth", True), bool, "true or false"),
+            scale=scale, seed=seed,
+        )  # fmt: skip
+        terms = list(base.terms)
+    elif preset == "none":
+        terms = []
+    else:
+        raise ConfigError("disturbances.preset", preset, "must be 'paper' or 'none'")
+    extra = table.get("terms", [])
+    _typed("disturbances.terms", extra, list, "an array of tables")
+    for i, term in enumerate(extra):
+        f = f"disturbances.terms[{i}]"
+        _typed(f, term, dict, "a table")
+        term = dict(term)
+        ttype = term.pop("type", None)
+        if ttype not in TERM_TYPES:
+            raise ConfigError(f"{f}.type", ttype, f"unknown disturbance; valid: {list(TERM_TYPES)}")
+        cls = TERM_TYPES[ttype]
+        terms.append(cls(**_dataclass_kwargs(f, term, cls)))
+    label = f"paper-{table.get('random_reading', 'zoh')}" if preset == "paper" else "custom"
+    return Disturbances(tuple(terms), scale=scale, seed=seed, label=label)
+
+
+def _controller(table: dict, partial: Scenario) -> Controller:
+    table = dict(table)
+    kind = table.pop("kind", "pd")
+    if kind == "pd":
+        _check_keys("controller", table, ("gains",))
+        return PD(**table) if table else PD()
+    if kind == "ismc":
+        _check_keys("controller", table, ("gains", "G", "rho", "switching", "boundary_layer"))
+        gains = table.pop("gains", None)
+        pd = PD(gains) if gains is not None else PD()
+        return ISMC(pd=pd, **table)
+    if kind == "rc":
+        valid = ("preset", "law", "switching", "boundary_layer", "subsystems")
+        _check_keys("controller", table, valid)
+        preset = table.pop("preset", "paper")
+        subs = table.pop("subsystems", None)
+        if preset == "paper":
+            base = RobustController.paper()
+        elif preset == "designed":
+            base = controller_from_name("rc-designed", partial)
+        else:
+            raise ConfigError("controller.preset", preset, "must be 'paper' or 'designed'")
+        new_subs = dict(base.subsystems)
+        if subs is not None:
+            _typed("controller.subsystems", subs, dict, "a table")
+            for s, v in subs.items():
+                if s not in new_subs:
+                    raise ConfigError(f"controller.subsystems.{s}", v,
+                                      f"unknown subsystem; valid keys: {list(new_subs)}")  # fmt: skip
+                fields = ("T", "R", "K1", "K2", "K3", "rho")
+                _check_keys(f"controller.subsystems.{s}", v, fields)
+                new_subs[s] = dataclasses.replace(new_subs[s], **v)
+        opts = {k: table[k] for k in ("law", "switching", "boundary_layer") if k in table}
+        kw = dict(law=base.law, switching=base.switching, boundary_layer=base.boundary_layer)
+        kw.update(opts)
+        return RobustController(subsystems=new_subs, preset=preset, **kw)
+    raise ConfigError("controller.kind", kind, "unknown controller; valid: ['pd', 'ismc', 'rc']")
+
+
+def scenario_from_dict(data: dict, *, source: str = "<dict>") -> Scenario:
+    """Build and validate a scenario from a parsed TOML document."""
+    _check_keys("", data, _SECTIONS)
+    sim = _check_keys("simulation", data.get("simulation", {}),
+                      ("duration", "step", "integrator", "log_every"))  # fmt: skip
+    kw: dict = {"name": _typed("name", data.get("name", Path(source).stem), str, "a string")}
+    for k in ("duration", "step"):
+        if k in sim:
+            kw[k] = sim[k]
+    if "integrator" in sim:
+        kw["integrator"] = _typed("simulation.integrator", sim["integrator"], str, "a string")
+    if "log_every" in sim:
+        kw["log_every"] = sim["log_every"]
+    if "vehicle" in data:
+        kw["vehicle"] = _vehicle(data["vehicle"])
+    if "uncertainty" in data:
+        kw["uncertainty"] = Uncertainty(**_dataclass_kwargs("uncertainty", data["uncertainty"],
+                                                            Uncertainty))  # fmt: skip
+    if "initial_state" in data:
+        kw["initial_state"] = _initial_state(data["initial_state"])
+    if "reference" in data:
+        kw["reference"] = _reference(data["reference"])
+    if "architecture" in data:
+        kw["architecture"] = OuterLoop(**_dataclass_kwargs("architecture", data["architecture"],
+                                                           OuterLoop))  # fmt: skip
+    if "disturbances" in data:
+        kw["disturbances"] = _disturbances(data["disturbances"])
+    if "rotors" in data:
+        from .rotor_config import rotor_config_from_dict
+
+        kw["rotors"] = rotor_config_from_dict(data["rotors"])
+    partial = Scenario(**kw)
+    if "controller" in data:
+        return partial.replace(controller=_controller(data["controller"], partial))
+    return partial
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a scenario TOML file."""
+    p = Path(path)
+    try:
+        text = p.read_text()
+    except OSError as exc:
+        raise ConfigError("scenario", str(p), f"cannot be read ({exc.strerror})") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError("scenario", str(p), f"is not valid TOML ({exc})") from None
+    return scenario_from_dict(data, source=str(p))
+
+
+def paper_scenario_path() -> Path:
+    """Path of the shipped paper scenario (Section V)."""
+    return Path(str(resources.files("rotorsmc") / "data" / "paper.toml"))
+
+
+def paper_scenario(controller: str = "pd") -> Scenario:
+    """The paper's Section V scenario flown by ``controller``."""
+    return load_scenario(paper_scenario_path()).with_controller(controller)
+
+
+_ = np, RCSubsystem

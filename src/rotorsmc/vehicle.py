@@ -1,0 +1,253 @@
+"""The multirotor plant: parameters (Table 1) and the compiled equations of motion.
+
+Two models share the state layout of :mod:`rotorsmc.conventions`:
+
+* ``"paper"`` (default): eq 2-3 of the paper, the Newton-Euler model written in Euler angles
+  with the body rates taken equal to the Euler-angle rates (the paper's assumption for low
+  speeds), cross inertia ``Ixz`` kept.
+* ``"rigid_body"``: eq 1 with the full inertia tensor, ``I ω̇ = -ω × I ω + τ``, the body rates
+  ``ω = W(η) η̇`` of Z-Y-X Euler angles, and the exact kinematics ``η̈ = W⁻¹ (ω̇ - Ẇ η̇)``. It is
+  the higher-fidelity truth model; at small angles and rates it agrees with eq 2.
+
+Both have the same translational dynamics, ``m V̇ = R e3 u_z - m g e3`` (eq 1-2).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numba import njit
+
+from .conventions import GRAVITY, S
+from .errors import ConfigError
+
+PLANT_MODELS = ("paper", "rigid_body")
+PAPER, RIGID_BODY = 0, 1
+
+# Layout of the flat parameter array handed to the kernels.
+V_MASS, V_G, V_IXX, V_IYY, V_IZZ, V_IXY, V_IXZ, V_IYZ, V_A1 = range(9)
+V_INV0 = 9  # 9 entries of the inverse inertia tensor, row-major
+N_VEHICLE_PARAMS = V_INV0 + 9
+
+
+def _finite(name: str, value: object) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+        raise ConfigError(name, value, "must be a number")
+    v = float(value)
+    if not math.isfinite(v):
+        raise ConfigError(name, value, "must be finite")
+    return v
+
+
+@dataclass(frozen=True)
+class Vehicle:
+    """Rigid multirotor airframe.
+
+    Parameters
+    ----------
+    mass
+        Total mass m, kg (> 0). Table 1: 3.091.
+    Ixx, Iyy, Izz
+        Principal moments about the body axes, kg m^2. Table 1: 0.5059, 0.4119, 0.7822.
+    Ixz
+        Product of inertia Ixz = Izx, kg m^2. Table 1: -0.0910.
+    Ixy, Iyz
+        Other products of inertia, kg m^2. Table 1: 0. Eq 2 assumes them zero, so the
+        ``"paper"`` model rejects non-zero values; the ``"rigid_body"`` model accepts them.
+    gravity
+        g, m/s^2.
+    model
+        ``"paper"`` (eq 2-3) or ``"rigid_body"`` (eq 1).
+    """
+
+    mass: float = 3.091
+    Ixx: float = 0.5059
+    Iyy: float = 0.4119
+    Izz: float = 0.7822
+    Ixz: float = -0.0910
+    Ixy: float = 0.0
+    Iyz: float = 0.0
+    gravity: float = GRAVITY
+    model: str = "paper"
+    _array: np.ndarray = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        for name in ("mass", "Ixx", "Iyy", "Izz", "Ixz", "Ixy", "Iyz", "gravity"):
+            object.__setattr__(self, name, _finite(f"vehicle.{name}", getattr(self, name)))
+        if self.mass <= 0.0:
+            raise ConfigError("vehicle.mass", self.mass, "must be > 0 kg")
+        if self.gravity <= 0.0:
+            raise ConfigError("vehicle.gravity", self.gravity, "must be > 0 m/s^2")
+        if self.model not in PLANT_MODELS:
+            raise ConfigError("vehicle.model", self.model, f"must be one of {list(PLANT_MODELS)}")
+        eig = np.linalg.eigvalsh(self.inertia_matrix)
+        if eig[0] <= 0.0:
+            raise ConfigError(
+                "vehicle.inertia",
+                self.inertia_matrix.tolist(),
+                f"must be positive definite (smallest eigenvalue {eig[0]:.6g} kg m^2)",
+            )
+        if self.model == "paper" and (self.Ixy != 0.0 or self.Iyz != 0.0):
+            raise ConfigError(
+                "vehicle.Ixy" if self.Ixy != 0.0 else "vehicle.Iyz",
+                self.Ixy if self.Ixy != 0.0 else self.Iyz,
+                "eq 2 assumes Ixy = Iyz = 0; use model = 'rigid_body' for a full tensor",
+            )
+        if self.a1 <= 0.0:
+            raise ConfigError("vehicle.Ixz", self.Ixz, "gives a1 = Ixx Izz - Ixz^2 <= 0")
+        arr = np.zeros(N_VEHICLE_PARAMS)
+        arr[[V_MASS, V_G, V_IXX, V_IYY, V_IZZ, V_IXY, V_IXZ, V_IYZ, V_A1]] = (
+            self.mass, self.gravity, self.Ixx, self.Iyy, self.Izz,
+            self.Ixy, self.Ixz, self.Iyz, self.a1,
+        )  # fmt: skip
+        arr[V_INV0:] = np.linalg.inv(self.inertia_matrix).ravel()
+        arr.setflags(write=False)
+        object.__setattr__(self, "_array", arr)
+
+    @property
+    def inertia_matrix(self) -> np.ndarray:
+        """Inertia tensor about the centre of mass in body axes, kg m^2 (symmetric)."""
+        return np.array(
+            [
+                [self.Ixx, self.Ixy, self.Ixz],
+                [self.Ixy, self.Iyy, self.Iyz],
+                [self.Ixz, self.Iyz, self.Izz],
+            ]
+        )
+
+    @property
+    def a1(self) -> float:
+        """a1 = Ixx Izz - Ixz Izx of eq 3, kg^2 m^4."""
+        return self.Ixx * self.Izz - self.Ixz * self.Ixz
+
+    @property
+    def hover_thrust(self) -> float:
+        """Thrust that balances gravity, m g, N."""
+        return self.mass * self.gravity
+
+    @property
+    def input_gains(self) -> dict[str, float]:
+        """Input gain b of each subsystem's double integrator (SPEC section 4, from eq 2).
+
+        ``b_z = 1`` (ū_z is an acceleration), ``b_φ = Izz/a1``, ``b_θ = 1/Iyy``,
+        ``b_ψ = Ixx/a1`` in 1/(kg m^2). Eq 39 prints Izz/a1 for θ and ψ: an erratum.
+        """
+        return {
+            "z": 1.0,
+            "phi": self.Izz / self.a1,
+            "theta": 1.0 / self.Iyy,
+            "psi": self.Ixx / self.a1,
+        }
+
+    @property
+    def kind(self) -> int:
+        return PLANT_MODELS.index(self.model)
+
+    def to_array(self) -> np.ndarray:
+        """Flat, read-only parameter array in the layout the kernels expect."""
+        return self._array
+
+    def scaled(self, mass_scale: float = 1.0, inertia_scale: float = 1.0) -> Vehicle:
+        """A copy with mass and the whole inertia tensor scaled (parametric uncertainty)."""
+        return Vehicle(
+            mass=self.mass * mass_scale,
+            Ixx=self.Ixx * inertia_scale,
+            Iyy=self.Iyy * inertia_scale,
+            Izz=self.Izz * inertia_scale,
+            Ixz=self.Ixz * inertia_scale,
+            Ixy=self.Ixy * inertia_scale,
+            Iyz=self.Iyz * inertia_scale,
+            gravity=self.gravity,
+            model=self.model,
+        )
+
+
+@njit(cache=True, _nrt=False)
+def translational_accel(vp, cphi, sphi, cth, sth, cpsi, spsi, uz, out, o):
+    """ẍ, ÿ, z̈ of eq 2 (without ξ) for thrust ``uz`` in N; writes out[o:o+3], m/s^2.
+
+    Takes the cosines and sines of φ, θ, ψ, which the closed loop computes once per stage.
+    """
+    a = uz / vp[V_MASS]
+    out[o] = (cphi * sth * cpsi + sphi * spsi) * a
+    out[o + 1] = (cphi * sth * spsi - sphi * cpsi) * a
+    out[o + 2] = cphi * cth * a - vp[V_G]
+
+
+@njit(cache=True, _nrt=False)
+def paper_angular_accel(vp, dphi, dtheta, dpsi, tau_phi, tau_theta, tau_psi, out, o):
+    """φ̈, θ̈, ψ̈ of eq 2-3 (without ξ); torques in N m, writes out[o:o+3] in rad/s^2."""
+    ixx, iyy, izz, ixz, a1 = vp[V_IXX], vp[V_IYY], vp[V_IZZ], vp[V_IXZ], vp[V_A1]
+    a2 = dtheta * (dpsi * iyy - dphi * ixz - dpsi * izz)
+    a3 = dtheta * (dpsi * ixz + dphi * ixx - dphi * iyy)
+    a4 = dphi * (dphi * ixz + dpsi * izz - dpsi * ixx)
+    out[o] = (izz * (a2 + tau_phi) - ixz * (a3 + tau_psi)) / a1
+    out[o + 1] = (a4 - dpsi * dpsi * ixz + tau_theta) / iyy
+    out[o + 2] = (ixx * (a3 + tau_psi) - ixz * (a2 + tau_phi)) / a1
+
+
+@njit(cache=True, _nrt=False)
+def body_rates(phi, theta, dphi, dtheta, dpsi, out):
+    """Body angular velocity ω = W(η) η̇ of Z-Y-X Euler angles, rad/s (writes out[0:3])."""
+    cphi, sphi = math.cos(phi), math.sin(phi)
+    cth, sth = math.cos(theta), math.sin(theta)
+    out[0] = dphi - sth * dpsi
+    out[1] = cphi * dtheta + sphi * cth * dpsi
+    out[2] = -sphi * dtheta + cphi * cth * dpsi
+
+
+@njit(cache=True, _nrt=False)
+def rigid_body_angular_accel(vp, cphi, sphi, cth, sth, dphi, dtheta, dpsi, tau_phi, tau_theta,
+                             tau_psi, out, o):  # fmt: skip
+    """η̈ from eq 1: I ω̇ = -ω × I ω + τ, then η̈ = W⁻¹ (ω̇ - Ẇ η̇); writes out[o:o+3]."""
+    p = dphi - sth * dpsi
+    q = cphi * dtheta + sphi * cth * dpsi
+    r = -sphi * dtheta + cphi * cth * dpsi
+    ixx, iyy, izz = vp[V_IXX], vp[V_IYY], vp[V_IZZ]
+    ixy, ixz, iyz = vp[V_IXY], vp[V_IXZ], vp[V_IYZ]
+    hx = ixx * p + ixy * q + ixz * r
+    hy = ixy * p + iyy * q + iyz * r
+    hz = ixz * p + iyz * q + izz * r
+    mx = tau_phi - (q * hz - r * hy)
+    my = tau_theta - (r * hx - p * hz)
+    mz = tau_psi - (p * hy - q * hx)
+    j = V_INV0
+    dp = vp[j] * mx + vp[j + 1] * my + vp[j + 2] * mz
+    dq = vp[j + 3] * mx + vp[j + 4] * my + vp[j + 5] * mz
+    dr = vp[j + 6] * mx + vp[j + 7] * my + vp[j + 8] * mz
+    # Ẇ η̇: the part of ω̇ due to the changing angles at fixed Euler rates.
+    vx = dp + cth * dtheta * dpsi
+    vy = dq - (-sphi * dphi * dtheta + cphi * dphi * cth * dpsi - sphi * sth * dtheta * dpsi)
+    vz = dr - (-cphi * dphi * dtheta - sphi * dphi * cth * dpsi - cphi * sth * dtheta * dpsi)
+    tth = sth / cth
+    out[o] = vx + sphi * tth * vy + cphi * tth * vz
+    out[o + 1] = cphi * vy - sphi * vz
+    out[o + 2] = (sphi * vy + cphi * vz) / cth
+
+
+@njit(cache=True, _nrt=False)
+def plant_accel(kind, vp, x, cphi, sphi, cth, sth, cpsi, spsi, uz, tau_phi, tau_theta, tau_psi,
+                out, o):  # fmt: skip
+    """Accelerations (ẍ, ÿ, z̈, φ̈, θ̈, ψ̈) of the chosen model without ξ; writes out[o:o+6].
+
+    ``x`` is a state in the paper order (conventions.S); c*/s* are cos/sin of φ, θ, ψ.
+    """
+    translational_accel(vp, cphi, sphi, cth, sth, cpsi, spsi, uz, out, o)
+    if kind == PAPER:
+        paper_angular_accel(vp, x[S.P], x[S.Q], x[S.R], tau_phi, tau_theta, tau_psi, out, o + 3)
+    else:
+        rigid_body_angular_accel(vp, cphi, sphi, cth, sth, x[S.P], x[S.Q], x[S.R], tau_phi,
+                                 tau_theta, tau_psi, out, o + 3)  # fmt: skip
+
+
+def accelerations(vehicle: Vehicle, state: np.ndarray, thrust: float, torques) -> np.ndarray:
+    """(ẍ, ÿ, z̈, φ̈, θ̈, ψ̈) of ``vehicle`` at ``state`` (paper order) without ξ; SI units."""
+    x = np.ascontiguousarray(state, dtype=float)
+    out = np.zeros(6)
+    phi, theta, psi = x[S.PHI], x[S.THETA], x[S.PSI]
+    plant_accel(vehicle.kind, vehicle.to_array(), x, math.cos(phi), math.sin(phi),
+                math.cos(theta), math.sin(theta), math.cos(psi), math.sin(psi), float(thrust),
+                float(torques[0]), float(torques[1]), float(torques[2]), out, 0)  # fmt: skip
+    return out
