@@ -21,9 +21,11 @@ from numba import njit
 
 from .errors import ConfigError
 
-ANGLE_RATE_REFERENCES = ("zero",)
-N_ARCH_PARAMS = 8
-A_K1, A_K2, A_K3, A_K4, A_MAX_TILT, A_MIN_THRUST, A_POS_BOUND = range(7)
+ANGLE_RATE_REFERENCES = ("filtered", "zero")
+VIRTUAL_THRUSTS = ("filtered", "action")
+N_ARCH_PARAMS = 10
+(A_K1, A_K2, A_K3, A_K4, A_MAX_TILT, A_MIN_THRUST, A_POS_BOUND, A_RATE_FILTERED, A_FILTER_TAU,
+ A_THRUST_FILTERED) = range(10)  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -43,8 +45,17 @@ class OuterLoop:
     position_bound
         A run whose |x|, |y| or |z| exceeds this (m) is stopped as diverged.
     angle_rate_reference
-        How the angle subsystems see the rate of their virtual reference: ``"zero"`` (the
-        controllers regulate ``[φ - φ_ref, φ̇]``; the paper does not differentiate eq 47-48).
+        The rate of the virtual attitude references, which the paper does not give.
+        ``"filtered"`` (default): a dirty derivative ``s/(τ s + 1)`` of θ_ref and φ_ref, so the
+        angle errors ``e = [φ - φ_ref, φ̇ - φ̇_ref]`` satisfy ``ė1 = e2`` as the error models
+        of ISMC (eq 55) and RC (eq 13-16) assume. ``"zero"``: ``φ̇_ref = 0``.
+    filter_time_constant
+        τ of the derivative filter and of the ū_z low-pass, s (default 0.02 s: 50 rad/s, an
+        order of magnitude above the attitude loops).
+    virtual_thrust
+        The ū_z that eq 47-48 divide by. ``"filtered"`` (default): ū_z low-passed with τ, so a
+        switching ū_z (ISMC's u1 = ±ρ G B) does not make the attitude references switch at
+        the integration rate. ``"action"``: the instantaneous ū_z, as printed.
     """
 
     k1: float = 0.64
@@ -54,10 +65,13 @@ class OuterLoop:
     max_tilt_deg: float = 45.0
     min_thrust_accel: float = 0.5
     position_bound: float = 1000.0
-    angle_rate_reference: str = "zero"
+    angle_rate_reference: str = "filtered"
+    filter_time_constant: float = 0.02
+    virtual_thrust: str = "filtered"
 
     def __post_init__(self) -> None:
-        for f in ("k1", "k2", "k3", "k4", "max_tilt_deg", "min_thrust_accel", "position_bound"):
+        for f in ("k1", "k2", "k3", "k4", "max_tilt_deg", "min_thrust_accel", "position_bound",
+                  "filter_time_constant"):  # fmt: skip
             v = getattr(self, f)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
                 raise ConfigError(f"architecture.{f}", v, "must be a finite number")
@@ -69,6 +83,9 @@ class OuterLoop:
         if self.angle_rate_reference not in ANGLE_RATE_REFERENCES:
             raise ConfigError("architecture.angle_rate_reference", self.angle_rate_reference,
                               f"must be one of {list(ANGLE_RATE_REFERENCES)}")  # fmt: skip
+        if self.virtual_thrust not in VIRTUAL_THRUSTS:
+            raise ConfigError("architecture.virtual_thrust", self.virtual_thrust,
+                              f"must be one of {list(VIRTUAL_THRUSTS)}")  # fmt: skip
 
     def to_array(self) -> np.ndarray:
         p = np.zeros(N_ARCH_PARAMS)
@@ -76,6 +93,9 @@ class OuterLoop:
         p[A_MAX_TILT] = math.radians(self.max_tilt_deg)
         p[A_MIN_THRUST] = self.min_thrust_accel
         p[A_POS_BOUND] = self.position_bound
+        p[A_RATE_FILTERED] = float(self.angle_rate_reference == "filtered")
+        p[A_FILTER_TAU] = self.filter_time_constant
+        p[A_THRUST_FILTERED] = float(self.virtual_thrust == "filtered")
         return p
 
 

@@ -75,10 +75,15 @@ N_CONTROLLER = N_CONTROLLER_PER_SUBSYSTEM * len(SUBSYSTEMS)
 N_ROTORS_MAX = 8
 """Rotor-thrust states reserved in the closed-loop state (used when motor dynamics are on)."""
 
+N_FILTER = 3
+"""Outer-loop filter states: θ_ref and φ_ref dirty-derivative filters, low-passed ū_z."""
+
 CONTROLLER_OFFSET = N_PLANT
-ROTOR_OFFSET = N_PLANT + N_CONTROLLER
-N_STATE = N_PLANT + N_CONTROLLER + N_ROTORS_MAX
-"""Length of the closed-loop state: plant, controller states, rotor thrusts."""
+FILTER_OFFSET = N_PLANT + N_CONTROLLER
+F_THETA_REF, F_PHI_REF, F_UZ_BAR = FILTER_OFFSET, FILTER_OFFSET + 1, FILTER_OFFSET + 2
+ROTOR_OFFSET = FILTER_OFFSET + N_FILTER
+N_STATE = ROTOR_OFFSET + N_ROTORS_MAX
+"""Length of the closed-loop state: plant, controller states, outer-loop filters, rotors."""
 
 
 class Sig(IntEnum):

@@ -16,10 +16,20 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .architecture import A_POS_BOUND, feedback_linearised_thrust, virtual_attitude_references
+from .architecture import (
+    A_FILTER_TAU,
+    A_POS_BOUND,
+    A_RATE_FILTERED,
+    A_THRUST_FILTERED,
+    feedback_linearised_thrust,
+    virtual_attitude_references,
+)
 from .controllers import controller_law
 from .conventions import (
     CONTROLLER_OFFSET,
+    F_PHI_REF,
+    F_THETA_REF,
+    F_UZ_BAR,
     N_CHANNELS,
     N_PLANT,
     N_STATE,
@@ -111,12 +121,29 @@ def closed_loop_rhs(t, x, plant_kind, vp, vm, ctrl_kind, cp, arch, ref_kind, rp,
                         dx, row, sig)  # fmt: skip
     ex, evx = x[S.X] - ws[rf + R_X], x[S.VX] - ws[rf + R_VX]
     ey, evy = x[S.Y] - ws[rf + R_Y], x[S.VY] - ws[rf + R_VY]
+    tau_f = arch[A_FILTER_TAU]
+    if ws[W_INIT] != 0.0:
+        x[F_UZ_BAR] = uz_bar
+    uz_virtual = x[F_UZ_BAR] if arch[A_THRUST_FILTERED] != 0.0 else uz_bar
+    dx[row, F_UZ_BAR] = (uz_bar - x[F_UZ_BAR]) / tau_f
     phi_ref, theta_ref = virtual_attitude_references(
-        arch, g, uz_bar, ex, evx, ws[rf + R_AX], ey, evy, ws[rf + R_AY], cphi, sphi, cth, sth,
-        cpsi, spsi,
+        arch, g, uz_virtual, ex, evx, ws[rf + R_AX], ey, evy, ws[rf + R_AY], cphi, sphi, cth,
+        sth, cpsi, spsi,
     )
-    tau_phi = _subsystem(ctrl_kind, cp, 1, phi - phi_ref, x[S.P], x, ws, dx, row, sig)
-    tau_theta = _subsystem(ctrl_kind, cp, 2, theta - theta_ref, x[S.Q], x, ws, dx, row, sig)
+    # Dirty derivatives of the virtual references (their rates enter the angle errors).
+    if ws[W_INIT] != 0.0:
+        x[F_PHI_REF] = phi_ref
+        x[F_THETA_REF] = theta_ref
+    dphi_ref = (phi_ref - x[F_PHI_REF]) / tau_f
+    dtheta_ref = (theta_ref - x[F_THETA_REF]) / tau_f
+    dx[row, F_PHI_REF] = dphi_ref
+    dx[row, F_THETA_REF] = dtheta_ref
+    if arch[A_RATE_FILTERED] == 0.0:
+        dphi_ref = 0.0
+        dtheta_ref = 0.0
+    tau_phi = _subsystem(ctrl_kind, cp, 1, phi - phi_ref, x[S.P] - dphi_ref, x, ws, dx, row, sig)
+    tau_theta = _subsystem(ctrl_kind, cp, 2, theta - theta_ref, x[S.Q] - dtheta_ref, x, ws, dx,
+                           row, sig)  # fmt: skip
     tau_psi = _subsystem(ctrl_kind, cp, 3, psi - ws[rf + R_PSI], x[S.R] - ws[rf + R_DPSI], x, ws,
                          dx, row, sig)  # fmt: skip
 
@@ -149,8 +176,8 @@ def closed_loop_rhs(t, x, plant_kind, vp, vm, ctrl_kind, cp, arch, ref_kind, rp,
     sig[Sig.X_REF], sig[Sig.VX_REF] = ws[rf + R_X], ws[rf + R_VX]
     sig[Sig.Y_REF], sig[Sig.VY_REF] = ws[rf + R_Y], ws[rf + R_VY]
     sig[Sig.Z_REF], sig[Sig.VZ_REF] = ws[rf + R_Z], ws[rf + R_VZ]
-    sig[Sig.PHI_REF], sig[Sig.P_REF] = phi_ref, 0.0
-    sig[Sig.THETA_REF], sig[Sig.Q_REF] = theta_ref, 0.0
+    sig[Sig.PHI_REF], sig[Sig.P_REF] = phi_ref, dphi_ref
+    sig[Sig.THETA_REF], sig[Sig.Q_REF] = theta_ref, dtheta_ref
     sig[Sig.PSI_REF], sig[Sig.R_REF] = ws[rf + R_PSI], ws[rf + R_DPSI]
     sig[Sig.AX_REF], sig[Sig.AY_REF], sig[Sig.AZ_REF] = ws[rf + R_AX], ws[rf + R_AY], ws[rf + R_AZ]
     sig[Sig.UZ_BAR] = uz_bar
@@ -300,14 +327,30 @@ def run_batch(x0, h, n, ta, tb, tc, plant_kind, vp, vm, ctrl_kind, cp, arch, ref
 
 
 @njit(cache=True)
-def rhs_only(t, x, plant_kind, vp, vm, ctrl_kind, cp, arch, ref_kind, rp, drows, dtable, rot,
-             rot_mats):  # fmt: skip
-    """dx/dt as a new array (for scipy reference solutions and tests; not the hot path)."""
+def initialise(x0, plant_kind, vp, vm, ctrl_kind, cp, arch, ref_kind, rp, drows, dtable, rot,
+               rot_mats):  # fmt: skip
+    """(x, ws): the initial closed-loop state with its filter states set, and the workspace
+    holding the initial errors, exactly as :func:`run_one` prepares them."""
+    x = x0.copy()
     dx = np.zeros((1, N_STATE))
     sig = np.zeros(N_SIGNALS)
     ws = np.zeros(N_WORK)
-    closed_loop_rhs(t, x, plant_kind, vp, vm, ctrl_kind, cp, arch, ref_kind, rp, drows, dtable,
+    ws[W_INIT] = 1.0
+    closed_loop_rhs(0.0, x, plant_kind, vp, vm, ctrl_kind, cp, arch, ref_kind, rp, drows, dtable,
                     rot, rot_mats, ws, dx, 0, sig)  # fmt: skip
+    ws[W_INIT] = 0.0
+    return x, ws
+
+
+@njit(cache=True)
+def rhs_only(t, x, plant_kind, vp, vm, ctrl_kind, cp, arch, ref_kind, rp, drows, dtable, rot,
+             rot_mats, ws):  # fmt: skip
+    """dx/dt as a new array (for scipy reference solutions and tests; not the hot path)."""
+    dx = np.zeros((1, N_STATE))
+    sig = np.zeros(N_SIGNALS)
+    w = ws.copy()
+    closed_loop_rhs(t, x, plant_kind, vp, vm, ctrl_kind, cp, arch, ref_kind, rp, drows, dtable,
+                    rot, rot_mats, w, dx, 0, sig)  # fmt: skip
     return dx[0]
 
 

@@ -53,17 +53,16 @@ rotor 1 clockwise, which is PX4's hexa-X and hexa-+ pattern written in our FLU f
 - **Thrust limit** ``f_max = 10 N`` per rotor (:data:`DEFAULT_MAX_THRUST`), ``f_min = 0``.
   Hover needs ``m g / 6 = 5.05 N`` per rotor, so the thrust-to-weight ratio is
   ``6 * 10 / 30.32 = 1.98``, the usual design margin of about 2 (hover at half thrust).
-  At hover the hexa-X then has about ``13.6 N m`` of roll torque and ``0.49 N m`` of yaw torque
-  in reserve.
+  At hover the hexa-X can then produce at most ``10.2 N m`` of roll, ``11.8 N m`` of pitch or
+  ``0.47 N m`` of yaw torque (each alone, the others zero).
 - **Drag-to-thrust ratio** ``k_m = 0.016 m`` (:data:`DEFAULT_DRAG_TO_THRUST`). For a propeller
   ``Q / T = (C_P / (2π C_T)) D``; static coefficients of ``C_T ≈ 0.1, C_P ≈ 0.04`` and
-  ``D = 0.38-0.46 m`` give 0.015 to 0.03 m, and manufacturers' tables for 15-18 inch
-  propulsion sets give 0.015 to 0.02 m. We take the low end, which is the conservative choice
-  for yaw authority.
+  ``D = 0.38-0.46 m`` give 0.015 to 0.03 m (an engineering estimate, not a measurement of the
+  paper's vehicle). We take the low end, which is the conservative choice for yaw authority.
 - **Motor time constant** ``τ_m = 0.04 s`` (:data:`DEFAULT_MOTOR_TIME_CONSTANT`; bandwidth
   25 rad/s, 4 Hz). The electromechanical time constant ``J R / K^2`` of a 170 KV, 0.1 Ω motor
   driving an 18 inch propeller (``J ≈ 6e-4 kg m^2``) is about 0.02 s; ESC update and command
-  filtering roughly double it, and measured thrust lags of 15-18 inch sets are 0.02-0.08 s.
+  filtering add to it, so we double it (again an estimate: the paper gives no motor data).
   This is the "actuator bandwidth" of the paper's abstract. Thrust rate is unlimited by
   default (``max_thrust_rate = inf``).
 
@@ -244,14 +243,20 @@ class RotorGeometry:
         n = len(positions)
         if not N_ROTORS_MIN <= n <= N_ROTORS_MAX:
             raise ConfigError(
-                "positions", self.positions, f"needs {N_ROTORS_MIN} to {N_ROTORS_MAX} rotors, got {n}"
+                "positions",
+                self.positions,
+                f"needs {N_ROTORS_MIN} to {N_ROTORS_MAX} rotors, got {n}",
             )
         axes = _as_float_tuple_rows(self.axes, "axes")
         if len(axes) != n:
-            raise ConfigError("axes", self.axes, f"must have one row per rotor ({n}), got {len(axes)}")
+            raise ConfigError(
+                "axes", self.axes, f"must have one row per rotor ({n}), got {len(axes)}"
+            )
         norms = np.linalg.norm(np.array(axes), axis=1)
         if np.any(np.abs(norms - 1.0) > 1e-9):
-            raise ConfigError("axes", self.axes, f"rows must be unit vectors, norms {norms.tolist()}")
+            raise ConfigError(
+                "axes", self.axes, f"rows must be unit vectors, norms {norms.tolist()}"
+            )
 
         spins_arr = np.asarray(self.spins)
         if spins_arr.shape != (n,) or not np.all(np.isin(spins_arr, (-1, 1))):
@@ -815,27 +820,88 @@ def _min_norm_polish(B, f_min, f_max, w, f, work):
 
 
 @njit(cache=True)
-def _solve_on_line(
-    B, f_min, f_max, partitions, basis_inv, vertex_offsets, wa, wb, target, s_lo, s_hi, out, work
-):
-    """Nearest reachable ``wa + s wb`` to ``s = target``; min-norm thrusts into ``out``."""
+def _solve_on_line(tables, wa, wb, target, s_lo, s_hi, out, work):
+    """Nearest reachable ``wa + s wb`` to ``s = target``, s in [s_lo, s_hi]; True if any.
+
+    ``tables = (B, f_min, f_max, partitions, basis_inv, vertex_offsets)``. Writes the
+    minimum-norm thrusts for that wrench to ``out``; ``work`` is scratch of length >= 64.
+    """
+    B, f_min, f_max, partitions, basis_inv, vertex_offsets = tables
     found, s = _nearest_on_line(
         f_min, f_max, partitions, basis_inv, vertex_offsets, wa, wb, target, s_lo, s_hi, out,
         work[0:8],
     )  # fmt: skip
     if not found:
-        return False, 0.0
+        return False
     w = work[8:12]
     for r in range(4):
         w[r] = wa[r] + s * wb[r]
     _min_norm_polish(B, f_min, f_max, w, out, work[12:])
-    return True, s
+    return True
 
 
 @njit(cache=True)
 def _clip_thrusts(f, f_min, f_max):
     for i in range(f.shape[0]):
         f[i] = min(max(f[i], f_min), f_max[i])
+
+
+@njit(cache=True)
+def _set4(v, a, b, c, d):
+    v[0] = a
+    v[1] = b
+    v[2] = c
+    v[3] = d
+
+
+@njit(cache=True)
+def _desaturate(tables, wrench, priority, out, work):
+    """Stages 2-5 of :func:`allocate`; returns 0 if ``wrench`` is reachable, else 1."""
+    B, f_min, f_max = tables[0], tables[1], tables[2]
+    uz, tau_phi, tau_theta, tau_psi = wrench[0], wrench[1], wrench[2], wrench[3]
+    wa = work[0:4]
+    wb = work[4:8]
+    sub = work[8:]
+    full, zero = (0.0, 1.0), (0.0, 0.0)  # s ranges for fractions and for a single point
+    shift = (-_LINE_RANGE, _LINE_RANGE)  # s range for the nearest reachable u_z
+    # 2. reachable after all (the null space of B is needed): exact wrench, minimum norm
+    _set4(wa, uz, tau_phi, tau_theta, tau_psi)
+    _set4(wb, 0.0, 0.0, 0.0, 0.0)
+    if _solve_on_line(tables, wa, wb, 0.0, zero[0], zero[1], out, sub):
+        return 0
+    # 3. saturated; give up yaw first: the largest reachable fraction of τψ
+    _set4(wa, uz, tau_phi, tau_theta, 0.0)
+    _set4(wb, 0.0, 0.0, 0.0, tau_psi)
+    if _solve_on_line(tables, wa, wb, 1.0, full[0], full[1], out, sub):
+        return 1
+    if priority == 0:
+        # 4. THRUST priority: zero yaw, the largest fraction of (τφ, τθ) at the commanded u_z
+        _set4(wa, uz, 0.0, 0.0, 0.0)
+        _set4(wb, 0.0, tau_phi, tau_theta, 0.0)
+        if _solve_on_line(tables, wa, wb, 1.0, full[0], full[1], out, sub):
+            return 1
+        # 5. the nearest reachable u_z with zero torques
+        _set4(wb, 1.0, 0.0, 0.0, 0.0)
+        if _solve_on_line(tables, wa, wb, 0.0, shift[0], shift[1], out, sub):
+            return 1
+    else:
+        # 4. ATTITUDE priority: zero yaw, the nearest reachable u_z keeping τφ, τθ
+        _set4(wb, 1.0, 0.0, 0.0, 0.0)
+        if _solve_on_line(tables, wa, wb, 0.0, shift[0], shift[1], out, sub):
+            return 1
+        # 5. the nearest reachable zero-torque u_z, then the largest fraction of (τφ, τθ)
+        _set4(wa, uz, 0.0, 0.0, 0.0)
+        if _solve_on_line(tables, wa, wb, 0.0, shift[0], shift[1], out, sub):
+            # anchor on the thrust actually reached, so that the next line starts reachable
+            _clip_thrusts(out, f_min, f_max)
+            reached = 0.0
+            for i in range(B.shape[1]):
+                reached += B[0, i] * out[i]
+            _set4(wa, reached, 0.0, 0.0, 0.0)
+            _set4(wb, 0.0, tau_phi, tau_theta, 0.0)
+            if _solve_on_line(tables, wa, wb, 1.0, full[0], full[1], out, sub):
+                return 1
+    return -1  # no zero-torque thrust is reachable (a degenerate failed layout)
 
 
 @njit(cache=True)
@@ -887,84 +953,18 @@ def allocate(
         if worst <= 1e-9 * scale:  # B has full rank, or the command lies in its range
             _clip_thrusts(out, f_min, f_max)
             return 0
-    wa = work[0:4]
-    wb = work[4:8]
-    sub = work[8:]
-    # 2. reachable after all (the null space of B is needed): exact wrench, minimum norm
-    for r in range(4):
-        wa[r] = wrench[r]
-        wb[r] = 0.0
-    found, s = _solve_on_line(
-        B, f_min, f_max, partitions, basis_inv, vertex_offsets, wa, wb, 0.0, 0.0, 0.0, out, sub
-    )
-    if found:
-        _clip_thrusts(out, f_min, f_max)
-        return 0
-    # 3. saturated. Give up yaw first: the largest reachable fraction of τψ.
-    wa[3] = 0.0
-    wb[3] = wrench[3]
-    found, s = _solve_on_line(
-        B, f_min, f_max, partitions, basis_inv, vertex_offsets, wa, wb, 1.0, 0.0, 1.0, out, sub
-    )
-    if not found:
-        wb[3] = 0.0
-        if priority == 0:
-            # 4. THRUST priority: scale roll/pitch at the commanded u_z, zero yaw
-            wa[1] = 0.0
-            wa[2] = 0.0
-            wb[1] = wrench[1]
-            wb[2] = wrench[2]
-            found, s = _solve_on_line(
-                B, f_min, f_max, partitions, basis_inv, vertex_offsets, wa, wb, 1.0, 0.0, 1.0,
-                out, sub,
-            )  # fmt: skip
-            if not found:
-                # 5. the nearest reachable u_z with zero torques
-                wb[1] = 0.0
-                wb[2] = 0.0
-                wb[0] = 1.0
-                found, s = _solve_on_line(
-                    B, f_min, f_max, partitions, basis_inv, vertex_offsets, wa, wb, 0.0,
-                    -_LINE_RANGE, _LINE_RANGE, out, sub,
-                )  # fmt: skip
-        else:
-            # 4. ATTITUDE priority: the nearest reachable u_z keeping τφ, τθ, zero yaw
-            wb[0] = 1.0
-            found, s = _solve_on_line(
-                B, f_min, f_max, partitions, basis_inv, vertex_offsets, wa, wb, 0.0,
-                -_LINE_RANGE, _LINE_RANGE, out, sub,
-            )  # fmt: skip
-            if not found:
-                # 5. nearest reachable zero-torque u_z, then scale roll/pitch there
-                wa[1] = 0.0
-                wa[2] = 0.0
-                found, s = _solve_on_line(
-                    B, f_min, f_max, partitions, basis_inv, vertex_offsets, wa, wb, 0.0,
-                    -_LINE_RANGE, _LINE_RANGE, out, sub,
-                )  # fmt: skip
-                if found:
-                    # anchor on the thrust actually reached, so the next line starts reachable
-                    _clip_thrusts(out, f_min, f_max)
-                    acc = 0.0
-                    for i in range(n):
-                        acc += B[0, i] * out[i]
-                    wa[0] = acc
-                    wb[0] = 0.0
-                    wb[1] = wrench[1]
-                    wb[2] = wrench[2]
-                    found, s = _solve_on_line(
-                        B, f_min, f_max, partitions, basis_inv, vertex_offsets, wa, wb, 1.0,
-                        0.0, 1.0, out, sub,
-                    )  # fmt: skip
-    if not found:
-        # no zero-torque thrust is reachable (a degenerate failed layout): clipped B⁺ w
+    tables = (B, f_min, f_max, partitions, basis_inv, vertex_offsets)
+    status = _desaturate(tables, wrench, priority, out, work)
+    if status < 0:
+        # fall back to the clipped pseudo-inverse solution
         for i in range(n):
             acc = 0.0
             for c in range(4):
                 acc += B_pinv[i, c] * wrench[c]
             out[i] = acc
+        status = 1
     _clip_thrusts(out, f_min, f_max)
-    return 1
+    return status
 
 
 # --------------------------------------------------------------------------------------------
@@ -1008,18 +1008,18 @@ class Allocator:
         The rotor layout and limits.
     priority
         Desaturation order (:class:`Priority`); yaw is always given up first.
-    failure
-        A rotor failure the allocator has been told of: it then allocates with that rotor's
-        column scaled by the remaining fraction. ``None`` for the healthy matrix (also the
-        right allocator for a failure it is not told of).
+    informed_of
+        A rotor failure the allocator has been told of: it allocates with that rotor's column
+        scaled by the remaining fraction. ``None`` for the healthy matrix (also the right
+        allocator after a failure it is not told of, and before any failure).
 
     Use :meth:`allocate` from Python; pass ``kernel_args`` to :func:`allocate` in compiled
-    code: ``allocate(wrench, *alloc.kernel_args, out, work)``.
+    code: ``allocate(wrench, *alloc.kernel_args, out, work)``. The arrays are read-only.
     """
 
     geometry: RotorGeometry
     priority: Priority = Priority.THRUST
-    failure: RotorFailure | None = None
+    informed_of: RotorFailure | None = None
     effectiveness: np.ndarray = field(init=False, repr=False)
     """The (4, n) matrix allocated against (scaled column if told of a failure)."""
     pseudo_inverse: np.ndarray = field(init=False, repr=False)
@@ -1037,19 +1037,19 @@ class Allocator:
                 "priority", self.priority, f"must be one of {[p.name for p in Priority]}"
             ) from exc
         object.__setattr__(self, "priority", priority)
-        if self.failure is None:
+        if self.informed_of is None:
             b = effectiveness_matrix(self.geometry)
         else:
-            if not isinstance(self.failure, RotorFailure):
-                raise ConfigError("failure", self.failure, "must be a RotorFailure or None")
-            if self.failure.rotor >= self.geometry.n_rotors:
+            if not isinstance(self.informed_of, RotorFailure):
+                raise ConfigError("informed_of", self.informed_of, "must be a RotorFailure or None")
+            if self.informed_of.rotor >= self.geometry.n_rotors:
                 raise ConfigError(
-                    "failure.rotor",
-                    self.failure.rotor,
+                    "informed_of.rotor",
+                    self.informed_of.rotor,
                     f"must be < the number of rotors ({self.geometry.n_rotors})",
                 )
             b = failed_effectiveness_matrix(
-                self.geometry, self.failure.rotor, self.failure.remaining_fraction
+                self.geometry, self.informed_of.rotor, self.informed_of.remaining_fraction
             )
         b = np.ascontiguousarray(b)
         parts, inv, offsets = _vertex_tables(

@@ -251,15 +251,17 @@ def simulate(
 
 
 def closed_loop_derivative(scenario: Scenario, seed: int | None = None):
-    """A Python callable ``f(t, x) -> dx/dt`` of the closed loop (for scipy's solve_ivp)."""
+    """``(f, x0)``: ``f(t, x) -> dx/dt`` of the closed loop and its initial state, prepared as
+    the simulator prepares them (for scipy's solve_ivp in tests)."""
     run = compile_run(scenario, seed)
+    args = (run.plant_kind, run.vp, run.vm, run.ctrl_kind, run.cp, run.arch, run.ref_kind, run.rp,
+            run.drows, run.dtable, run.rot, run.rot_mats)  # fmt: skip
+    x0, ws = kernel.initialise(run.x0, *args)
 
     def f(t: float, x: np.ndarray) -> np.ndarray:
-        return kernel.rhs_only(float(t), np.ascontiguousarray(x, dtype=float), run.plant_kind,
-                               run.vp, run.vm, run.ctrl_kind, run.cp, run.arch, run.ref_kind,
-                               run.rp, run.drows, run.dtable, run.rot, run.rot_mats)  # fmt: skip
+        return kernel.rhs_only(float(t), np.ascontiguousarray(x, dtype=float), *args, ws)
 
-    return f, run.x0.copy()
+    return f, x0
 
 
 _ = json, math, CONTROL_NAMES, INPUT_NAMES, CHANNELS, _units

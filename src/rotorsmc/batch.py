@@ -1,0 +1,177 @@
+"""Batched simulation: many scenario variants through the same compiled kernel, in parallel.
+
+One implementation serves single and batched runs: :func:`simulate_batch` lays each variant out
+with :func:`rotorsmc.simulation.compile_run`, stacks the arrays along a leading axis and calls
+:func:`rotorsmc.kernel.run_batch`, which runs :func:`rotorsmc.kernel.run_one` (the very
+function :func:`rotorsmc.simulate` uses) over the runs with numba's ``prange``. Run ``i`` of a
+batch therefore gives bit for bit the numbers of the same run done alone with the same seed.
+
+Seeds: with ``seed`` given, run ``i`` draws its disturbances from child ``i`` of
+``SeedSequence(seed)`` (:func:`spawn_seeds`); without it, each scenario uses its own
+``disturbances.seed``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from . import kernel
+from .conventions import N_PLANT, N_SIGNALS, N_STATE
+from .errors import ConfigError
+from .integrator import get_integrator
+from .metrics import N_ACC, high_pass_alpha, summarize
+from .scenario import Scenario
+from .simulation import CompiledRun, compile_run, status_message
+
+
+def spawn_seeds(seed: int | np.random.SeedSequence, n: int) -> list[np.random.SeedSequence]:
+    """``n`` independent child seeds of one root (Gymnasium/numpy practice)."""
+    root = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(int(seed))
+    return root.spawn(n)
+
+
+@dataclass(frozen=True)
+class BatchResult:
+    """Per-run outcomes of a batch.
+
+    ``status`` ("completed"/"diverged"), ``t_end`` (s), ``messages`` and ``metrics`` (one dict
+    per run, as :attr:`SimulationResult.metrics`). With traces requested: ``time`` (n_log,) s,
+    ``states`` (runs, n_log, 12), ``signals`` (runs, n_log, Sig.N) and ``n_logged`` (runs,):
+    entries past ``n_logged[i]`` are zeros (a diverged run logs fewer samples).
+    """
+
+    status: tuple[str, ...]
+    status_code: np.ndarray
+    t_end: np.ndarray
+    messages: tuple[str, ...]
+    metrics: tuple[dict, ...]
+    time: np.ndarray | None = None
+    states: np.ndarray | None = None
+    signals: np.ndarray | None = None
+    n_logged: np.ndarray | None = None
+
+    def __len__(self) -> int:
+        return len(self.status)
+
+    def metric(self, name: str) -> np.ndarray:
+        """One metric across the runs."""
+        return np.array([m[name] for m in self.metrics])
+
+    def records(self) -> list[dict]:
+        """One flat dict per run: status, t_end, message and every metric."""
+        return [
+            {"status": s, "t_end": float(t), "message": msg, **m}
+            for s, t, msg, m in zip(self.status, self.t_end, self.messages, self.metrics, strict=True)
+        ]
+
+
+def _stack(runs: list[CompiledRun]) -> dict[str, np.ndarray]:
+    b = len(runs)
+    n_rows = max(r.drows.shape[0] for r in runs)
+    n_tab = max(r.dtable.size for r in runs)
+    drows = np.zeros((b, n_rows, runs[0].drows.shape[1]))
+    dtable = np.zeros((b, n_tab))
+    for i, r in enumerate(runs):
+        drows[i, : r.drows.shape[0]] = r.drows
+        dtable[i, : r.dtable.size] = r.dtable
+    return {
+        "x0": np.stack([r.x0 for r in runs]),
+        "plant_kind": np.array([r.plant_kind for r in runs], dtype=np.int64),
+        "vp": np.stack([r.vp for r in runs]),
+        "vm": np.stack([r.vm for r in runs]),
+        "ctrl_kind": np.array([r.ctrl_kind for r in runs], dtype=np.int64),
+        "cp": np.stack([r.cp for r in runs]),
+        "arch": np.stack([r.arch for r in runs]),
+        "ref_kind": np.array([r.ref_kind for r in runs], dtype=np.int64),
+        "rp": np.stack([r.rp for r in runs]),
+        "drows": drows,
+        "dtable": dtable,
+        "rot": np.stack([r.rot for r in runs]),
+        "rot_mats": np.stack([r.rot_mats for r in runs]),
+    }
+
+
+@contextlib.contextmanager
+def _threads(n: int | None):
+    if n is None:
+        yield
+        return
+    if n < 1 or n > numba.config.NUMBA_NUM_THREADS:
+        raise ConfigError("threads", n, f"must be in 1..{numba.config.NUMBA_NUM_THREADS}")
+    old = numba.get_num_threads()
+    numba.set_num_threads(n)
+    try:
+        yield
+    finally:
+        numba.set_num_threads(old)
+
+
+def simulate_batch(
+    scenarios: Sequence[Scenario],
+    *,
+    seed: int | np.random.SeedSequence | None = None,
+    seeds: Sequence[int | np.random.SeedSequence] | None = None,
+    log_every: int = 0,
+    threads: int | None = None,
+) -> BatchResult:
+    """Run every scenario (same duration, step and integrator) in parallel.
+
+    ``seed`` spawns one child seed per run; ``seeds`` gives them explicitly; neither keeps each
+    scenario's own seed. ``log_every`` > 0 also returns decimated traces. ``threads`` caps the
+    numba threads for this call (default: all cores).
+    """
+    scenarios = list(scenarios)
+    if not scenarios:
+        raise ConfigError("scenarios", [], "a batch needs at least one scenario")
+    first = scenarios[0]
+    for i, sc in enumerate(scenarios):
+        if not isinstance(sc, Scenario):
+            raise ConfigError(f"scenarios[{i}]", type(sc).__name__, "must be a Scenario")
+        for f in ("duration", "step", "integrator"):
+            if getattr(sc, f) != getattr(first, f):
+                raise ConfigError(f"scenarios[{i}].{f}", getattr(sc, f),
+                                  f"must equal the batch's {getattr(first, f)!r}")  # fmt: skip
+    if seed is not None and seeds is not None:
+        raise ConfigError("seed", seed, "give either seed or seeds, not both")
+    if seed is not None:
+        seeds = spawn_seeds(seed, len(scenarios))
+    if seeds is not None and len(seeds) != len(scenarios):
+        raise ConfigError("seeds", len(seeds), f"must have one seed per run ({len(scenarios)})")
+    if log_every < 0:
+        raise ConfigError("log_every", log_every, "must be >= 0")
+    runs = [compile_run(sc, None if seeds is None else seeds[i]) for i, sc in enumerate(scenarios)]
+    arr = _stack(runs)
+    b = len(runs)
+    n = first.n_steps
+    h = first.step
+    ta, tb, tc = get_integrator(first.integrator).arrays()
+    n_log = (n // log_every + 2) if log_every > 0 else 1
+    log_t = np.zeros((b, n_log))
+    log_x = np.zeros((b, n_log, N_STATE))
+    log_sig = np.zeros((b, n_log, N_SIGNALS))
+    acc = np.zeros((b, N_ACC))
+    out = np.zeros((b, 3), dtype=np.int64)
+    with _threads(threads):
+        kernel.run_batch(arr["x0"], h, n, ta, tb, tc, arr["plant_kind"], arr["vp"], arr["vm"],
+                         arr["ctrl_kind"], arr["cp"], arr["arch"], arr["ref_kind"], arr["rp"],
+                         arr["drows"], arr["dtable"], arr["rot"], arr["rot_mats"], log_every,
+                         high_pass_alpha(h), log_t, log_x, log_sig, acc, out)  # fmt: skip
+    codes = out[:, 0].copy()
+    k_end = out[:, 1]
+    t_end = k_end * h
+    metrics = tuple(
+        summarize(acc[i], float(t_end[i]), int(runs[i].rot[1]) if runs[i].rot[0] else 0)
+        for i in range(b)
+    )
+    messages = tuple(status_message(int(codes[i]), int(k_end[i]), h, None) for i in range(b))
+    status = tuple(kernel.STATUS_NAMES[int(c)] for c in codes)
+    if log_every > 0:
+        longest = int(np.argmax(out[:, 2]))
+        return BatchResult(status, codes, t_end, messages, metrics, log_t[longest],
+                           log_x[:, :, :N_PLANT], log_sig, out[:, 2].copy())  # fmt: skip
+    return BatchResult(status, codes, t_end, messages, metrics)

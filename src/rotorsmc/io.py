@@ -1,0 +1,127 @@
+"""Files: self-describing time series (Parquet), JSON, atomic writes.
+
+Every file is written to a temporary name in the same folder and renamed into place, so a
+reader never sees a half-written file and an interrupted run loses only what it was writing.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from .conventions import (
+    CHANNELS,
+    CONTROL_UNITS,
+    INPUT_UNITS,
+    N_ROTORS_MAX,
+    SIGNAL_NAMES,
+    STATE_NAMES,
+    STATE_UNITS,
+    SUBSYSTEMS,
+)
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .simulation import SimulationResult
+
+
+def atomic_write_bytes(path: Path, data: bytes) -> Path:
+    """Write ``data`` to ``path`` atomically (temporary file + rename)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return path
+
+
+def _jsonable(obj):
+    if isinstance(obj, dict):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return _jsonable(obj.tolist())
+    if isinstance(obj, (np.floating, float)):
+        v = float(obj)
+        return v if math.isfinite(v) else None
+    if isinstance(obj, (np.integer,)):
+        return int(obj)
+    return obj
+
+
+def write_json(path: Path, obj) -> Path:
+    """Write ``obj`` as indented JSON (NaN and inf become null), atomically."""
+    text = json.dumps(_jsonable(obj), indent=2, sort_keys=False) + "\n"
+    return atomic_write_bytes(Path(path), text.encode())
+
+
+def signal_units() -> dict[str, str]:
+    """Unit of every column of a run's time series."""
+    units = {"time": "s"}
+    units.update(dict(zip(STATE_NAMES, STATE_UNITS, strict=True)))
+    for i in range(8):
+        units[f"controller_state_{SUBSYSTEMS[i // 2]}_{i % 2}"] = "mixed (see docs/conventions.md)"
+    for name, unit in zip(STATE_NAMES, STATE_UNITS, strict=True):
+        units[f"{name}_ref"] = unit
+    units.update({"ax_ref": "m/s^2", "ay_ref": "m/s^2", "az_ref": "m/s^2"})
+    for n, u in zip(("uz_bar", "tau_phi_cmd", "tau_theta_cmd", "tau_psi_cmd"), CONTROL_UNITS,
+                    strict=True):  # fmt: skip
+        units[n] = u
+    for n, u in zip(("uz", "tau_phi", "tau_theta", "tau_psi"), INPUT_UNITS, strict=True):
+        units[n] = u
+    for c in CHANNELS:
+        if c.startswith("accel_"):
+            units[f"dist_{c}"] = "m/s^2" if c[6:] in "xyz" else "rad/s^2"
+        else:
+            units[f"dist_{c}"] = "m/s^2" if c.endswith("uz_bar") else "N m"
+    for s in SUBSYSTEMS:
+        units[f"surface_{s}"] = "controller units"
+        units[f"adjoint_{s}"] = "controller units"
+    units["saturated"] = "1"
+    for i in range(N_ROTORS_MAX):
+        units[f"rotor_thrust_{i + 1}"] = "N"
+    missing = [n for n in SIGNAL_NAMES if n not in units]
+    for n in missing:  # pragma: no cover - kept in step with conventions by a test
+        units[n] = ""
+    return units
+
+
+def write_timeseries(result: SimulationResult, path: Path, extra: dict | None = None) -> Path:
+    """Write one run's logged signals as Parquet; units, status and metrics in the metadata."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    cols = result.columns()
+    units = signal_units()
+    fields = [pa.field(n, pa.float64(), metadata={"unit": units.get(n, "")}) for n in cols]
+    table = pa.Table.from_arrays([pa.array(np.asarray(v, dtype=float)) for v in cols.values()],
+                                 schema=pa.schema(fields))  # fmt: skip
+    meta = {"rotorsmc": json.dumps(_jsonable({**result.summary(), **(extra or {})}))}
+    table = table.replace_schema_metadata(meta)
+    sink = pa.BufferOutputStream()
+    pq.write_table(table, sink, compression="zstd")
+    return atomic_write_bytes(Path(path), sink.getvalue().to_pybytes())
+
+
+def read_timeseries(path: Path) -> tuple[dict[str, np.ndarray], dict]:
+    """(columns, metadata) of a file written by :func:`write_timeseries`."""
+    import pyarrow.parquet as pq
+
+    table = pq.read_table(path)
+    meta = json.loads(table.schema.metadata[b"rotorsmc"])
+    return {n: table.column(n).to_numpy() for n in table.column_names}, meta
