@@ -26,6 +26,7 @@ from .errors import ConfigError
 from .integrator import get_integrator
 from .metrics import N_ACC, high_pass_alpha, summarize
 from .scenario import Scenario
+from .rotor_config import RotorArrays
 from .simulation import CompiledRun, compile_run, status_message
 
 
@@ -70,8 +71,28 @@ class BatchResult:
         ]
 
 
+def _n_rotors(run: CompiledRun) -> int:
+    return int(run.rotors.rot[1]) if run.rotors.rot[0] else 0
+
+
 def _stack(runs: list[CompiledRun]) -> dict[str, np.ndarray]:
     b = len(runs)
+    rots = [r.rotors for r in runs]
+    n = max(r.B.shape[2] for r in rots)
+    nb = max(r.partitions.shape[1] for r in rots)
+    npat = max(r.vertex_offsets.shape[2] for r in rots)
+    ra = RotorArrays.empty(2, n, nb, npat)
+    stacked = {name: np.zeros((b,) + getattr(ra, name).shape, dtype=getattr(ra, name).dtype)
+               for name in ("B", "B_pinv", "f_max", "partitions", "basis_inv", "vertex_offsets")}  # fmt: skip
+    for i, r in enumerate(rots):
+        rn = r.B.shape[2]
+        stacked["B"][i, :, :, :rn] = r.B
+        stacked["B_pinv"][i, :, :rn, :] = r.B_pinv
+        stacked["f_max"][i, :, :rn] = r.f_max
+        p = r.partitions.shape[1]
+        stacked["partitions"][i, :, :p, :rn] = r.partitions
+        stacked["basis_inv"][i, :, :p] = r.basis_inv
+        stacked["vertex_offsets"][i, :, :p, : r.vertex_offsets.shape[2]] = r.vertex_offsets
     n_rows = max(r.drows.shape[0] for r in runs)
     n_tab = max(r.dtable.size for r in runs)
     drows = np.zeros((b, n_rows, runs[0].drows.shape[1]))
@@ -91,8 +112,8 @@ def _stack(runs: list[CompiledRun]) -> dict[str, np.ndarray]:
         "rp": np.stack([r.rp for r in runs]),
         "drows": drows,
         "dtable": dtable,
-        "rot": np.stack([r.rot for r in runs]),
-        "rot_mats": np.stack([r.rot_mats for r in runs]),
+        "rot": np.stack([r.rot for r in rots]),
+        **stacked,
     }
 
 
@@ -159,13 +180,15 @@ def simulate_batch(
     with _threads(threads):
         kernel.run_batch(arr["x0"], h, n, ta, tb, tc, arr["plant_kind"], arr["vp"], arr["vm"],
                          arr["ctrl_kind"], arr["cp"], arr["arch"], arr["ref_kind"], arr["rp"],
-                         arr["drows"], arr["dtable"], arr["rot"], arr["rot_mats"], log_every,
+                         arr["drows"], arr["dtable"], arr["rot"], arr["B"], arr["B_pinv"],
+                         arr["f_max"], arr["partitions"], arr["basis_inv"], arr["vertex_offsets"],
+                         log_every,
                          high_pass_alpha(h), log_t, log_x, log_sig, acc, out)  # fmt: skip
     codes = out[:, 0].copy()
     k_end = out[:, 1]
     t_end = k_end * h
     metrics = tuple(
-        summarize(acc[i], float(t_end[i]), int(runs[i].rot[1]) if runs[i].rot[0] else 0)
+        summarize(acc[i], float(t_end[i]), _n_rotors(runs[i]))
         for i in range(b)
     )
     messages = tuple(status_message(int(codes[i]), int(k_end[i]), h, None) for i in range(b))

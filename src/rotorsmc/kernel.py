@@ -54,7 +54,8 @@ from .reference import (
     R_Z,
     reference_eval,
 )
-from .rotor_kernel import N_ROTOR_PARAMS, rotor_stage
+from .rotor_kernel import W_ROTOR_SCRATCH, rotor_stage
+from .rotor_config import N_ROTOR_PARAMS
 from .vehicle import V_G, V_MASS, plant_accel
 
 # Workspace layout.
@@ -66,7 +67,8 @@ W_ACC = W_DIST + N_CHANNELS
 W_DST = W_ACC + 6
 W_DIAG = W_DST + 2
 W_WRENCH = W_DIAG + 2  # applied (u_z, τφ, τθ, τψ) after the rotors
-N_WORK = W_WRENCH + 4
+W_ROTOR = W_WRENCH + 4
+N_WORK = W_ROTOR + W_ROTOR_SCRATCH
 
 STATUS_COMPLETED, STATUS_NONFINITE, STATUS_ATTITUDE, STATUS_POSITION = 0, 1, 2, 3
 STATUS_NAMES = ("completed", "diverged", "diverged", "diverged")
@@ -99,7 +101,7 @@ def _subsystem(kind, cp, i, e1, e2, x, ws, dx, row, sig):
 
 @njit(cache=True, _nrt=False)
 def closed_loop_rhs(t, x, plant_kind, vp, vm, ctrl_kind, cp, arch, ref_kind, rp, drows, dtable,
-                    rot, rot_mats, ws, dx, row, sig):  # fmt: skip
+                    rot, rB, rBp, rfmax, rpart, rbinv, rvoff, ws, dx, row, sig):  # fmt: skip
     """dx/dt of the closed loop at time t (s) into ``dx[row]``; also writes the signals ``sig``.
 
     ``vp`` is the true vehicle (plant), ``vm`` the nominal one the controllers use (eq 41, b).
@@ -155,7 +157,8 @@ def closed_loop_rhs(t, x, plant_kind, vp, vm, ctrl_kind, cp, arch, ref_kind, rp,
     ws[wr + 3] = tau_psi + ws[ds + 9]
     sat = 0.0
     if rot[0] != 0.0:
-        sat = rotor_stage(t, x, rot, rot_mats, ws, wr, dx, row, sig)
+        sat = rotor_stage(t, x, rot, rB, rBp, rfmax, rpart, rbinv, rvoff, ws, wr, W_ROTOR, dx, row,
+                          sig)  # fmt: skip
 
     a = W_ACC
     plant_accel(plant_kind, vp, x, cphi, sphi, cth, sth, cpsi, spsi, ws[wr], ws[wr + 1], ws[wr + 2],
@@ -222,7 +225,7 @@ def _log(log_t, log_x, log_sig, j, t, x, sig):
 
 @njit(cache=True, _nrt=False)
 def run_one(x0, h, n, ta, tb, tc, plant_kind, vp, vm, ctrl_kind, cp, arch, ref_kind, rp, drows,
-            dtable, rot, rot_mats, log_every, hp_alpha, log_t, log_x, log_sig, acc, out, kst, x, y,
+            dtable, rot, rB, rBp, rfmax, rpart, rbinv, rvoff, log_every, hp_alpha, log_t, log_x, log_sig, acc, out, kst, x, y,
             sig, scratch, ws):  # fmt: skip
     """Integrate one closed loop for ``n`` fixed steps of ``h`` s with the tableau (ta, tb, tc).
 
@@ -245,7 +248,7 @@ def run_one(x0, h, n, ta, tb, tc, plant_kind, vp, vm, ctrl_kind, cp, arch, ref_k
         acc[i] = 0.0
     ws[W_INIT] = 1.0
     closed_loop_rhs(0.0, x, plant_kind, vp, vm, ctrl_kind, cp, arch, ref_kind, rp, drows, dtable,
-                    rot, rot_mats, ws, kst, 0, sig)  # fmt: skip
+                    rot, rB, rBp, rfmax, rpart, rbinv, rvoff, ws, kst, 0, sig)  # fmt: skip
     ws[W_INIT] = 0.0
     status = STATUS_COMPLETED
     j = 0
@@ -254,7 +257,7 @@ def run_one(x0, h, n, ta, tb, tc, plant_kind, vp, vm, ctrl_kind, cp, arch, ref_k
     while True:
         t = k * h
         closed_loop_rhs(t, x, plant_kind, vp, vm, ctrl_kind, cp, arch, ref_kind, rp, drows,
-                        dtable, rot, rot_mats, ws, kst, 0, sig)  # fmt: skip
+                        dtable, rot, rB, rBp, rfmax, rpart, rbinv, rvoff, ws, kst, 0, sig)  # fmt: skip
         _sample(acc, k, h, t, x, sig, hp_alpha, n_rot, 0.5 * h if k == 0 else h)
         logged = False
         if log_every > 0:
@@ -274,7 +277,7 @@ def run_one(x0, h, n, ta, tb, tc, plant_kind, vp, vm, ctrl_kind, cp, arch, ref_k
                     v += h * ta[s, q] * kst[q, i]
                 y[i] = v
             closed_loop_rhs(t + tc[s] * h, y, plant_kind, vp, vm, ctrl_kind, cp, arch, ref_kind,
-                            rp, drows, dtable, rot, rot_mats, ws, kst, s, scratch)  # fmt: skip
+                            rp, drows, dtable, rot, rB, rBp, rfmax, rpart, rbinv, rvoff, ws, kst, s, scratch)  # fmt: skip
         for i in range(nx):
             v = 0.0
             for s in range(ns):
@@ -305,30 +308,30 @@ def _scratch(stages):
 
 @njit(cache=True)
 def run_single(x0, h, n, ta, tb, tc, plant_kind, vp, vm, ctrl_kind, cp, arch, ref_kind, rp,
-               drows, dtable, rot, rot_mats, log_every, hp_alpha, log_t, log_x, log_sig, acc,
+               drows, dtable, rot, rB, rBp, rfmax, rpart, rbinv, rvoff, log_every, hp_alpha, log_t, log_x, log_sig, acc,
                out):  # fmt: skip
     """One run (serial entry point; the same :func:`run_one` as a batch)."""
     kst, x, y, sig, scratch, ws = _scratch(tb.size)
     run_one(x0, h, n, ta, tb, tc, plant_kind, vp, vm, ctrl_kind, cp, arch, ref_kind, rp, drows,
-            dtable, rot, rot_mats, log_every, hp_alpha, log_t, log_x, log_sig, acc, out, kst, x,
+            dtable, rot, rB, rBp, rfmax, rpart, rbinv, rvoff, log_every, hp_alpha, log_t, log_x, log_sig, acc, out, kst, x,
             y, sig, scratch, ws)  # fmt: skip
 
 
 @njit(cache=True, parallel=True)
 def run_batch(x0, h, n, ta, tb, tc, plant_kind, vp, vm, ctrl_kind, cp, arch, ref_kind, rp, drows,
-              dtable, rot, rot_mats, log_every, hp_alpha, log_t, log_x, log_sig, acc, out):  # fmt: skip
+              dtable, rot, rB, rBp, rfmax, rpart, rbinv, rvoff, log_every, hp_alpha, log_t, log_x, log_sig, acc, out):  # fmt: skip
     """Many runs in parallel over the leading axis of every per-run array."""
     for b in prange(x0.shape[0]):
         kst, x, y, sig, scratch, ws = _scratch(tb.size)
         run_one(x0[b], h, n, ta, tb, tc, plant_kind[b], vp[b], vm[b], ctrl_kind[b], cp[b],
-                arch[b], ref_kind[b], rp[b], drows[b], dtable[b], rot[b], rot_mats[b],
+                arch[b], ref_kind[b], rp[b], drows[b], dtable[b], rot[b], rB[b], rBp[b], rfmax[b], rpart[b], rbinv[b], rvoff[b],
                 log_every, hp_alpha, log_t[b], log_x[b], log_sig[b], acc[b], out[b], kst, x, y,
                 sig, scratch, ws)  # fmt: skip
 
 
 @njit(cache=True)
 def initialise(x0, plant_kind, vp, vm, ctrl_kind, cp, arch, ref_kind, rp, drows, dtable, rot,
-               rot_mats):  # fmt: skip
+               rB, rBp, rfmax, rpart, rbinv, rvoff):  # fmt: skip
     """(x, ws): the initial closed-loop state with its filter states set, and the workspace
     holding the initial errors, exactly as :func:`run_one` prepares them."""
     x = x0.copy()
@@ -337,20 +340,20 @@ def initialise(x0, plant_kind, vp, vm, ctrl_kind, cp, arch, ref_kind, rp, drows,
     ws = np.zeros(N_WORK)
     ws[W_INIT] = 1.0
     closed_loop_rhs(0.0, x, plant_kind, vp, vm, ctrl_kind, cp, arch, ref_kind, rp, drows, dtable,
-                    rot, rot_mats, ws, dx, 0, sig)  # fmt: skip
+                    rot, rB, rBp, rfmax, rpart, rbinv, rvoff, ws, dx, 0, sig)  # fmt: skip
     ws[W_INIT] = 0.0
     return x, ws
 
 
 @njit(cache=True)
 def rhs_only(t, x, plant_kind, vp, vm, ctrl_kind, cp, arch, ref_kind, rp, drows, dtable, rot,
-             rot_mats, ws):  # fmt: skip
+             rB, rBp, rfmax, rpart, rbinv, rvoff, ws):  # fmt: skip
     """dx/dt as a new array (for scipy reference solutions and tests; not the hot path)."""
     dx = np.zeros((1, N_STATE))
     sig = np.zeros(N_SIGNALS)
     w = ws.copy()
     closed_loop_rhs(t, x, plant_kind, vp, vm, ctrl_kind, cp, arch, ref_kind, rp, drows, dtable,
-                    rot, rot_mats, w, dx, 0, sig)  # fmt: skip
+                    rot, rB, rBp, rfmax, rpart, rbinv, rvoff, w, dx, 0, sig)  # fmt: skip
     return dx[0]
 
 

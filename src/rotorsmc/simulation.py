@@ -34,10 +34,9 @@ from .conventions import (
 from .errors import ConfigError
 from .integrator import get_integrator
 from .metrics import N_ACC, high_pass_alpha, summarize
-from .rotor_kernel import N_ROTOR_PARAMS
+from .rotor_config import RotorArrays
 from .scenario import Scenario
 
-ROTOR_MATS_SHAPE = (3, 8, 8)
 
 
 @dataclass(frozen=True)
@@ -55,8 +54,13 @@ class CompiledRun:
     rp: np.ndarray
     drows: np.ndarray
     dtable: np.ndarray
-    rot: np.ndarray
-    rot_mats: np.ndarray
+    rotors: RotorArrays
+
+    @property
+    def args(self) -> tuple:
+        """Model arguments of the kernel, in order (after the integration arguments)."""
+        return (self.plant_kind, self.vp, self.vm, self.ctrl_kind, self.cp, self.arch,
+                self.ref_kind, self.rp, self.drows, self.dtable, *self.rotors.as_tuple())  # fmt: skip
 
 
 def compile_run(scenario: Scenario, seed: int | np.random.SeedSequence | None = None) -> CompiledRun:
@@ -66,12 +70,13 @@ def compile_run(scenario: Scenario, seed: int | np.random.SeedSequence | None = 
     plant = scenario.plant_vehicle
     drows, dtable = scenario.disturbances.compile(scenario.duration, scenario.step, seed)
     if scenario.rotors is not None:
-        rot, rot_mats = scenario.rotors.to_arrays(scenario.vehicle)
-        x0[ROTOR_OFFSET : ROTOR_OFFSET + int(rot[1])] = scenario.rotors.initial_thrusts(
+        rotors = scenario.rotors.to_arrays(scenario.vehicle)
+        n_rot = scenario.rotors.geometry.n_rotors
+        x0[ROTOR_OFFSET : ROTOR_OFFSET + n_rot] = scenario.rotors.initial_thrusts(
             scenario.vehicle, scenario.initial_state
         )
     else:
-        rot, rot_mats = np.zeros(N_ROTOR_PARAMS), np.zeros(ROTOR_MATS_SHAPE)
+        rotors = RotorArrays.empty()
     return CompiledRun(
         x0=x0,
         plant_kind=plant.kind,
@@ -84,8 +89,7 @@ def compile_run(scenario: Scenario, seed: int | np.random.SeedSequence | None = 
         rp=scenario.reference.to_array(),
         drows=drows,
         dtable=dtable,
-        rot=rot,
-        rot_mats=rot_mats,
+        rotors=rotors,
     )
 
 
@@ -228,12 +232,11 @@ def simulate(
     log_sig = np.zeros((n_log, Sig.N))
     acc = np.zeros(N_ACC)
     out = np.zeros(3, dtype=np.int64)
-    kernel.run_single(run.x0, h, n, ta, tb, tc, run.plant_kind, run.vp, run.vm, run.ctrl_kind,
-                      run.cp, run.arch, run.ref_kind, run.rp, run.drows, run.dtable, run.rot,
-                      run.rot_mats, le, high_pass_alpha(h), log_t, log_x, log_sig, acc, out)  # fmt: skip
+    kernel.run_single(run.x0, h, n, ta, tb, tc, *run.args, le, high_pass_alpha(h), log_t, log_x,
+                      log_sig, acc, out)  # fmt: skip
     status_code, k_end, j = int(out[0]), int(out[1]), int(out[2])
     t_end = k_end * h
-    n_rot = int(run.rot[1]) if run.rot[0] else 0
+    n_rot = int(run.rotors.rot[1]) if run.rotors.rot[0] else 0
     metrics = summarize(acc, t_end, n_rot)
     return SimulationResult(
         scenario=scenario,
@@ -254,8 +257,7 @@ def closed_loop_derivative(scenario: Scenario, seed: int | None = None):
     """``(f, x0)``: ``f(t, x) -> dx/dt`` of the closed loop and its initial state, prepared as
     the simulator prepares them (for scipy's solve_ivp in tests)."""
     run = compile_run(scenario, seed)
-    args = (run.plant_kind, run.vp, run.vm, run.ctrl_kind, run.cp, run.arch, run.ref_kind, run.rp,
-            run.drows, run.dtable, run.rot, run.rot_mats)  # fmt: skip
+    args = run.args
     x0, ws = kernel.initialise(run.x0, *args)
 
     def f(t: float, x: np.ndarray) -> np.ndarray:
