@@ -1,0 +1,30 @@
+"""Shared fixtures: small scenarios that compile once per session."""
+
+from __future__ import annotations
+
+import pytest
+
+import rotorsmc
+from rotorsmc.disturbance import Disturbances
+from rotorsmc.reference import Hover
+
+
+@pytest.fixture(scope="session")
+def paper():
+    return rotorsmc.paper_scenario("pd")
+
+
+@pytest.fixture(scope="session")
+def hover_scenario():
+    """PD hovering at (0, 0, 1) m, starting there, no disturbances."""
+    state = [0.0] * 12
+    state[4] = 1.0
+    return rotorsmc.Scenario(
+        name="hover",
+        duration=100.0,
+        step=0.001,
+        initial_state=tuple(state),
+        reference=Hover(position=(0.0, 0.0, 1.0)),
+        disturbances=Disturbances(),
+        log_every=100,
+    )
