@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import importlib.metadata
 import math
 import time
 
@@ -70,9 +71,10 @@ def rotorpy_parts():
                                     freq=np.array([FREQUENCY, FREQUENCY, 0.0]))  # fmt: skip
     hover = math.sqrt(quad_params["mass"] * 9.81 / (quad_params["num_rotors"]
                                                     * quad_params["k_eta"]))  # fmt: skip
+    start = trajectory.update(0.0)
     x0 = {
-        "x": trajectory.update(0.0)["x"],
-        "v": np.zeros(3),
+        "x": start["x"],
+        "v": start["x_dot"],
         "q": np.array([0.0, 0.0, 0.0, 1.0]),
         "w": np.zeros(3),
         "wind": np.zeros(3),
@@ -149,8 +151,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     import rotorpy
 
-    report.note(f"RotorPy {getattr(rotorpy, '__version__', '(version unknown)')} at "
-                f"{rotorpy.__file__}")  # fmt: skip
+    report.note(f"RotorPy {importlib.metadata.version('rotorpy')} at {rotorpy.__file__}")
     report.note("the vehicles differ: RotorPy flies its Crazyflie quadrotor (SE3Control, "
                 "solve_ivp RK45 per step, motor and drag models); rotorsmc the paper's "
                 "hexarotor (PD, fixed-step BS3). RotorPy cannot fly the hexarotor: its "

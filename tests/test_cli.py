@@ -89,7 +89,10 @@ def test_diverging_run_exits_3_and_keeps_results(tmp_path, capsys):
 
 def test_console_script_runs_without_traceback(tmp_path):
     scen = _write(tmp_path, _short().replace("mass = 3.091", "mass = -1"))
-    proc = subprocess.run([sys.executable, "-m", "rotorsmc", "simulate", str(scen), "--out",
-                           str(tmp_path)], capture_output=True, text=True)  # fmt: skip
+    proc = subprocess.run(
+        [sys.executable, "-m", "rotorsmc", "simulate", str(scen), "--out", str(tmp_path)],
+        capture_output=True,
+        text=True,
+    )
     assert proc.returncode == 2
     assert proc.stderr.strip() == "rotorsmc: error: vehicle.mass = -1.0: must be > 0 kg"

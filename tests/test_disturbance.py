@@ -44,7 +44,9 @@ def test_sawtooth_bipolar_and_unipolar():
     # period 1/1.5 s
     t0 = 0.1
     d = Disturbances((Sawtooth("control_uz_bar", 1.2, 1.5),))
-    assert d.evaluate(np.array([t0]))[0, 6] == pytest.approx(d.evaluate(np.array([t0 + 2 / 1.5]))[0, 6])
+    assert d.evaluate(np.array([t0]))[0, 6] == pytest.approx(
+        d.evaluate(np.array([t0 + 2 / 1.5]))[0, 6]
+    )
 
 
 def test_random_hold_is_held_bounded_and_seeded():

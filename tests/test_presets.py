@@ -369,3 +369,19 @@ def test_design_cli_rejects_unknown_design_keys(tmp_path, capsys):
     path.write_text(text + "\n[design]\npole_bnd = 1.0\n")
     assert main(["design", str(path), "--out", str(tmp_path)]) == 2
     assert "design.pole_bnd" in capsys.readouterr().err
+
+
+def test_simulate_reads_the_design_table_of_the_scenario_file(tmp_path):
+    """One file serves `rotorsmc design` and `rotorsmc simulate --controller rc-designed`."""
+    from rotorsmc.scenario import load_scenario, paper_scenario_path
+
+    text = paper_scenario_path().read_text().replace("duration = 100.0", "duration = 1.0")
+    text += "\n[design.pole_bound]\ntheta = 4.0\n"
+    path = tmp_path / "designed.toml"
+    path.write_text(text)
+    sc = load_scenario(path)
+    assert sc.design is not None
+    rc = sc.with_controller("rc-designed").controller
+    default = load_scenario(paper_scenario_path()).with_controller("rc-designed").controller
+    assert rc.subsystems["theta"].R != default.subsystems["theta"].R
+    assert rc.subsystems["phi"].R == default.subsystems["phi"].R

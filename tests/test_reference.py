@@ -41,8 +41,12 @@ def test_table2_xy_continuous_at_every_edge(edge, col):
 def test_table2_z_steps_as_printed_and_smoothed_variant():
     ref = PaperTrajectory()
     e1, e5 = EDGES[0], EDGES[4]
-    assert ref.evaluate(e1 + 1e-9)[R_Z] - ref.evaluate(e1 - 1e-9)[R_Z] == pytest.approx(-0.2, abs=1e-3)
-    assert ref.evaluate(e5 + 1e-9)[R_Z] - ref.evaluate(e5 - 1e-9)[R_Z] == pytest.approx(0.2, abs=1e-9)
+    assert ref.evaluate(e1 + 1e-9)[R_Z] - ref.evaluate(e1 - 1e-9)[R_Z] == pytest.approx(
+        -0.2, abs=1e-3
+    )
+    assert ref.evaluate(e5 + 1e-9)[R_Z] - ref.evaluate(e5 - 1e-9)[R_Z] == pytest.approx(
+        0.2, abs=1e-9
+    )
     smooth = PaperTrajectory(z_transition=2.0)
     for e in (e1, e5):
         assert abs(smooth.evaluate(e + 1e-9)[R_Z] - smooth.evaluate(e - 1e-9)[R_Z]) < 1e-7

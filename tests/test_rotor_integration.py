@@ -53,8 +53,12 @@ def test_motor_lag_in_the_loop_has_the_configured_time_constant(hover_scenario):
     tau = 0.04
     x0 = list(hover_scenario.initial_state)
     x0[4] = 0.5
-    sc = hover_scenario.replace(duration=0.2, initial_state=tuple(x0), log_every=1,
-                                rotors=RotorConfig(hexa_x(motor_time_constant=tau)))  # fmt: skip
+    sc = hover_scenario.replace(
+        duration=0.2,
+        initial_state=tuple(x0),
+        log_every=1,
+        rotors=RotorConfig(hexa_x(motor_time_constant=tau)),
+    )
     r = rotorsmc.simulate(sc)
     v = sc.vehicle
     uz_cmd = v.mass * (v.gravity + r.signals[0, Sig.UZ_BAR])
@@ -91,8 +95,11 @@ def test_rotor_failure_zeroes_the_rotor_and_the_allocator_may_be_told():
 
 def test_batch_mixes_ideal_and_rotor_runs_bit_for_bit(paper):
     sc = paper.replace(duration=2.0)
-    scs = [sc, sc.replace(rotors=realistic_rotors()),
-           sc.replace(rotors=RotorConfig(hexa_plus(), failure=RotorFailure(2, 1.0, 0.3)))]  # fmt: skip
+    scs = [
+        sc,
+        sc.replace(rotors=realistic_rotors()),
+        sc.replace(rotors=RotorConfig(hexa_plus(), failure=RotorFailure(2, 1.0, 0.3))),
+    ]
     b = simulate_batch(scs, seed=5)
     seeds = rotorsmc.batch.spawn_seeds(5, 3)
     for i, s in enumerate(scs):
@@ -110,3 +117,16 @@ def test_rotor_section_validation():
     assert rotor_config_from_dict({"enabled": False}) is None
     cfg = rotor_config_from_dict({"layout": "hexa_plus", "failure": {"rotor": 2, "time": 3.0}})
     assert cfg.failure.rotor == 1 and cfg.geometry.n_rotors == 6
+
+
+def test_study_actuator_variants():
+    from rotorsmc.study import actuator_text, study_scenario
+
+    assert study_scenario(actuators="ideal").rotors is None
+    real = study_scenario(actuators="realistic")
+    assert real.rotors.failure is None and actuator_text(real) == "realistic"
+    fail = study_scenario(actuators="rotor-failure")
+    assert fail.rotors.failure.rotor == 0 and fail.rotors.failure.time == 50.0
+    assert "rotor 1" in actuator_text(fail)
+    with pytest.raises(ConfigError, match="actuators"):
+        study_scenario(actuators="quantum")

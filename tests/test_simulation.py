@@ -40,17 +40,24 @@ def test_paper_scenario_pd_completes_100_s(paper):
     for k in ("iae", "itae", "ise", "itse", "energy_inputs", "energy_actions"):
         assert np.isfinite(r.metrics[k]) and r.metrics[k] > 0
     # thrust hovers around m g, so the energy on the applied inputs is about (m g)² T
-    assert r.metrics["energy_inputs"] == pytest.approx(
-        paper.vehicle.hover_thrust**2 * 100, rel=0.3
-    )
+    assert r.metrics["energy_inputs"] == pytest.approx(paper.vehicle.hover_thrust**2 * 100, rel=0.3)
 
 
 def test_online_metrics_equal_offline_metrics_on_the_full_log(paper):
     sc = paper.replace(duration=5.0)
     r = rotorsmc.simulate(sc, log_every=1)
     offline = compute_metrics(r.time, r.position_error, r.inputs, r.actions)
-    for k in ("iae", "itae", "ise", "itse", "energy_inputs", "energy_actions", "chattering",
-              "iae_norm", "hf_power_tau_phi"):  # fmt: skip
+    for k in (
+        "iae",
+        "itae",
+        "ise",
+        "itse",
+        "energy_inputs",
+        "energy_actions",
+        "chattering",
+        "iae_norm",
+        "hf_power_tau_phi",
+    ):
         assert offline[k] == pytest.approx(r.metrics[k], rel=1e-12), k
 
 
@@ -68,8 +75,9 @@ def test_decimated_log_keeps_endpoints_and_metrics(paper):
 
 def test_divergence_is_a_status_with_time_and_data_kept(paper):
     # A huge step of position with max tilt near 90° and slow inner loops drives φ past π/2.
-    unstable = rotorsmc.controllers.PD({"z": (2.0, 1.0), "phi": (0.05, 0.01),
-                                        "theta": (0.05, 0.01), "psi": (2.5, 1.0)})  # fmt: skip
+    unstable = rotorsmc.controllers.PD(
+        {"z": (2.0, 1.0), "phi": (0.05, 0.01), "theta": (0.05, 0.01), "psi": (2.5, 1.0)}
+    )
     sc = paper.replace(
         controller=unstable,
         reference=Step(start=(4.0, 2.0, 0.02), end=(40.0, 2.0, 0.02), time=0.5),

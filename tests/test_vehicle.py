@@ -82,8 +82,14 @@ def test_paper_and_rigid_body_agree_at_small_angles(direction, torque):
 
 
 def _rotation(phi, theta, psi):
-    cf, sf, ct, sth, cp, sp = (math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta),
-                               math.cos(psi), math.sin(psi))  # fmt: skip
+    cf, sf, ct, sth, cp, sp = (
+        math.cos(phi),
+        math.sin(phi),
+        math.cos(theta),
+        math.sin(theta),
+        math.cos(psi),
+        math.sin(psi),
+    )
     rz = np.array([[cp, -sp, 0], [sp, cp, 0], [0, 0, 1]])
     ry = np.array([[ct, 0, sth], [0, 1, 0], [-sth, 0, ct]])
     rx = np.array([[1, 0, 0], [0, cf, -sf], [0, sf, cf]])
@@ -92,11 +98,13 @@ def _rotation(phi, theta, psi):
 
 def _body_rates(x):
     phi, theta = x[S.PHI], x[S.THETA]
-    return np.array([
-        x[S.P] - math.sin(theta) * x[S.R],
-        math.cos(phi) * x[S.Q] + math.sin(phi) * math.cos(theta) * x[S.R],
-        -math.sin(phi) * x[S.Q] + math.cos(phi) * math.cos(theta) * x[S.R],
-    ])  # fmt: skip
+    return np.array(
+        [
+            x[S.P] - math.sin(theta) * x[S.R],
+            math.cos(phi) * x[S.Q] + math.sin(phi) * math.cos(theta) * x[S.R],
+            -math.sin(phi) * x[S.Q] + math.cos(phi) * math.cos(theta) * x[S.R],
+        ]
+    )
 
 
 def _invariants(v, x):

@@ -24,8 +24,18 @@ from .errors import ConfigError
 ANGLE_RATE_REFERENCES = ("filtered", "zero")
 VIRTUAL_THRUSTS = ("filtered", "action")
 N_ARCH_PARAMS = 10
-(A_K1, A_K2, A_K3, A_K4, A_MAX_TILT, A_MIN_THRUST, A_POS_BOUND, A_RATE_FILTERED, A_FILTER_TAU,
- A_THRUST_FILTERED) = range(10)  # fmt: skip
+(
+    A_K1,
+    A_K2,
+    A_K3,
+    A_K4,
+    A_MAX_TILT,
+    A_MIN_THRUST,
+    A_POS_BOUND,
+    A_RATE_FILTERED,
+    A_FILTER_TAU,
+    A_THRUST_FILTERED,
+) = range(10)
 
 
 @dataclass(frozen=True)
@@ -70,8 +80,16 @@ class OuterLoop:
     virtual_thrust: str = "filtered"
 
     def __post_init__(self) -> None:
-        for f in ("k1", "k2", "k3", "k4", "max_tilt_deg", "min_thrust_accel", "position_bound",
-                  "filter_time_constant"):  # fmt: skip
+        for f in (
+            "k1",
+            "k2",
+            "k3",
+            "k4",
+            "max_tilt_deg",
+            "min_thrust_accel",
+            "position_bound",
+            "filter_time_constant",
+        ):
             v = getattr(self, f)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
                 raise ConfigError(f"architecture.{f}", v, "must be a finite number")
@@ -81,11 +99,17 @@ class OuterLoop:
         if self.max_tilt_deg >= 90.0:
             raise ConfigError("architecture.max_tilt_deg", self.max_tilt_deg, "must be < 90")
         if self.angle_rate_reference not in ANGLE_RATE_REFERENCES:
-            raise ConfigError("architecture.angle_rate_reference", self.angle_rate_reference,
-                              f"must be one of {list(ANGLE_RATE_REFERENCES)}")  # fmt: skip
+            raise ConfigError(
+                "architecture.angle_rate_reference",
+                self.angle_rate_reference,
+                f"must be one of {list(ANGLE_RATE_REFERENCES)}",
+            )
         if self.virtual_thrust not in VIRTUAL_THRUSTS:
-            raise ConfigError("architecture.virtual_thrust", self.virtual_thrust,
-                              f"must be one of {list(VIRTUAL_THRUSTS)}")  # fmt: skip
+            raise ConfigError(
+                "architecture.virtual_thrust",
+                self.virtual_thrust,
+                f"must be one of {list(VIRTUAL_THRUSTS)}",
+            )
 
     def to_array(self) -> np.ndarray:
         p = np.zeros(N_ARCH_PARAMS)
@@ -111,8 +135,9 @@ def _clamp(v, lim):
 
 
 @njit(cache=True, _nrt=False)
-def virtual_attitude_references(arch, g, uz_bar, ex, evx, ax_ref, ey, evy, ay_ref, cphi, sphi,
-                                cth, sth, cpsi, spsi):  # fmt: skip
+def virtual_attitude_references(
+    arch, g, uz_bar, ex, evx, ax_ref, ey, evy, ay_ref, cphi, sphi, cth, sth, cpsi, spsi
+):
     """(φ_ref, θ_ref) of eq 48 and 47 in rad, clamped to ±max_tilt (takes cos/sin of φ, θ, ψ)."""
     gu = g + uz_bar
     if gu < arch[A_MIN_THRUST]:

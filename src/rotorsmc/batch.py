@@ -25,8 +25,8 @@ from .conventions import N_PLANT, N_SIGNALS, N_STATE
 from .errors import ConfigError
 from .integrator import get_integrator
 from .metrics import N_ACC, high_pass_alpha, summarize
-from .scenario import Scenario
 from .rotor_config import RotorArrays
+from .scenario import Scenario
 from .simulation import CompiledRun, compile_run, status_message
 
 
@@ -67,7 +67,9 @@ class BatchResult:
         """One flat dict per run: status, t_end, message and every metric."""
         return [
             {"status": s, "t_end": float(t), "message": msg, **m}
-            for s, t, msg, m in zip(self.status, self.t_end, self.messages, self.metrics, strict=True)
+            for s, t, msg, m in zip(
+                self.status, self.t_end, self.messages, self.metrics, strict=True
+            )
         ]
 
 
@@ -82,8 +84,10 @@ def _stack(runs: list[CompiledRun]) -> dict[str, np.ndarray]:
     nb = max(r.partitions.shape[1] for r in rots)
     npat = max(r.vertex_offsets.shape[2] for r in rots)
     ra = RotorArrays.empty(2, n, nb, npat)
-    stacked = {name: np.zeros((b,) + getattr(ra, name).shape, dtype=getattr(ra, name).dtype)
-               for name in ("B", "B_pinv", "f_max", "partitions", "basis_inv", "vertex_offsets")}  # fmt: skip
+    stacked = {
+        name: np.zeros((b,) + getattr(ra, name).shape, dtype=getattr(ra, name).dtype)
+        for name in ("B", "B_pinv", "f_max", "partitions", "basis_inv", "vertex_offsets")
+    }
     for i, r in enumerate(rots):
         rn = r.B.shape[2]
         stacked["B"][i, :, :, :rn] = r.B
@@ -155,8 +159,11 @@ def simulate_batch(
             raise ConfigError(f"scenarios[{i}]", type(sc).__name__, "must be a Scenario")
         for f in ("duration", "step", "integrator"):
             if getattr(sc, f) != getattr(first, f):
-                raise ConfigError(f"scenarios[{i}].{f}", getattr(sc, f),
-                                  f"must equal the batch's {getattr(first, f)!r}")  # fmt: skip
+                raise ConfigError(
+                    f"scenarios[{i}].{f}",
+                    getattr(sc, f),
+                    f"must equal the batch's {getattr(first, f)!r}",
+                )
     if seed is not None and seeds is not None:
         raise ConfigError("seed", seed, "give either seed or seeds, not both")
     if seed is not None:
@@ -178,23 +185,55 @@ def simulate_batch(
     acc = np.zeros((b, N_ACC))
     out = np.zeros((b, 3), dtype=np.int64)
     with _threads(threads):
-        kernel.run_batch(arr["x0"], h, n, ta, tb, tc, arr["plant_kind"], arr["vp"], arr["vm"],
-                         arr["ctrl_kind"], arr["cp"], arr["arch"], arr["ref_kind"], arr["rp"],
-                         arr["drows"], arr["dtable"], arr["rot"], arr["B"], arr["B_pinv"],
-                         arr["f_max"], arr["partitions"], arr["basis_inv"], arr["vertex_offsets"],
-                         log_every,
-                         high_pass_alpha(h), log_t, log_x, log_sig, acc, out)  # fmt: skip
+        kernel.run_batch(
+            arr["x0"],
+            h,
+            n,
+            ta,
+            tb,
+            tc,
+            arr["plant_kind"],
+            arr["vp"],
+            arr["vm"],
+            arr["ctrl_kind"],
+            arr["cp"],
+            arr["arch"],
+            arr["ref_kind"],
+            arr["rp"],
+            arr["drows"],
+            arr["dtable"],
+            arr["rot"],
+            arr["B"],
+            arr["B_pinv"],
+            arr["f_max"],
+            arr["partitions"],
+            arr["basis_inv"],
+            arr["vertex_offsets"],
+            log_every,
+            high_pass_alpha(h),
+            log_t,
+            log_x,
+            log_sig,
+            acc,
+            out,
+        )
     codes = out[:, 0].copy()
     k_end = out[:, 1]
     t_end = k_end * h
-    metrics = tuple(
-        summarize(acc[i], float(t_end[i]), _n_rotors(runs[i]))
-        for i in range(b)
-    )
+    metrics = tuple(summarize(acc[i], float(t_end[i]), _n_rotors(runs[i])) for i in range(b))
     messages = tuple(status_message(int(codes[i]), int(k_end[i]), h, None) for i in range(b))
     status = tuple(kernel.STATUS_NAMES[int(c)] for c in codes)
     if log_every > 0:
         longest = int(np.argmax(out[:, 2]))
-        return BatchResult(status, codes, t_end, messages, metrics, log_t[longest],
-                           log_x[:, :, :N_PLANT], log_sig, out[:, 2].copy())  # fmt: skip
+        return BatchResult(
+            status,
+            codes,
+            t_end,
+            messages,
+            metrics,
+            log_t[longest],
+            log_x[:, :, :N_PLANT],
+            log_sig,
+            out[:, 2].copy(),
+        )
     return BatchResult(status, codes, t_end, messages, metrics)

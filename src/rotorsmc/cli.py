@@ -50,11 +50,19 @@ def _parser() -> argparse.ArgumentParser:
     st.add_argument("--out", required=True, help="output folder")
     st.add_argument("--controllers", help="comma-separated, default pd,ismc,rc-paper,rc-designed")
     st.add_argument("--duration", type=float, help="simulated time, s (default 100)")
-    st.add_argument("--disturbance-reading", choices=["zoh", "per_step", "band_limited"],
-                    help="reading of the random torque disturbance (SPEC section 7)")  # fmt: skip
+    st.add_argument(
+        "--disturbance-reading",
+        choices=["zoh", "per_step", "band_limited"],
+        help="reading of the random torque disturbance (SPEC section 7)",
+    )
     st.add_argument("--seed", type=_positive_int, help="disturbance seed")
-    st.add_argument("--actuators", choices=["ideal", "realistic"], default="ideal",
-                    help="ideal wrench (paper) or rotors with limits and motor lag")  # fmt: skip
+    st.add_argument(
+        "--actuators",
+        choices=["ideal", "realistic", "rotor-failure"],
+        default="ideal",
+        help="ideal wrench (paper), hexa-X rotors with limits and motor lag, or "
+        "those rotors with rotor 1 lost at 50 s",
+    )
     st.add_argument("--no-progress", action="store_true", help="no progress display")
 
     sw = sub.add_parser("sweep", help="Monte Carlo / parameter sweep from a sweep TOML")
@@ -91,8 +99,10 @@ def _simulate(args: argparse.Namespace) -> int:
     m = result.metrics
     print(f"{scenario.name} / {label}: {result.message}")
     print(f"  IAE {m['iae']:.4f}  ITAE {m['itae']:.4f}  ISE {m['ise']:.4f}  ITSE {m['itse']:.4f}")
-    print(f"  energy (applied inputs) {m['energy_inputs']:.4f}  "
-          f"energy (control actions) {m['energy_actions']:.4f}")  # fmt: skip
+    print(
+        f"  energy (applied inputs) {m['energy_inputs']:.4f}  "
+        f"energy (control actions) {m['energy_actions']:.4f}"
+    )
     print(f"  wrote {out / 'metrics.json'}, {out / 'timeseries.parquet'}, {out / 'quicklook.png'}")
     return EXIT_DIVERGED if result.status != "completed" else 0
 

@@ -39,8 +39,26 @@ P_KP, P_KD = 0, 1
 # ISMC: kp, kd, G1, G2, rho, b, switching, boundary layer
 I_G1, I_G2, I_RHO, I_B, I_SW, I_EPS = 2, 3, 4, 5, 6, 7
 # RC
-(C_T00, C_T01, C_T10, C_T11, C_R, C_Q1, C_Q2, C_B2, C_K1, C_K2, C_K3, C_RHO,
- C_C1, C_C2, C_C3, C_SW, C_EPS, C_INV) = range(18)  # fmt: skip
+(
+    C_T00,
+    C_T01,
+    C_T10,
+    C_T11,
+    C_R,
+    C_Q1,
+    C_Q2,
+    C_B2,
+    C_K1,
+    C_K2,
+    C_K3,
+    C_RHO,
+    C_C1,
+    C_C2,
+    C_C3,
+    C_SW,
+    C_EPS,
+    C_INV,
+) = range(18)
 
 PAPER_PD_GAINS = {"z": (2.0, 1.0), "phi": (2.5, 1.0), "theta": (2.5, 1.0), "psi": (2.5, 1.0)}
 PAPER_ISMC_G = {"z": (0.15, 0.15), "phi": (0.11, 0.11), "theta": (0.11, 0.11), "psi": (0.11, 0.11)}
@@ -74,8 +92,11 @@ def _per_subsystem(name: str, value: object, width: int) -> dict[str, tuple[floa
         raise ConfigError(name, value, f"must be a table with keys {list(SUBSYSTEMS)}")
     unknown = set(value) - set(SUBSYSTEMS)
     if unknown:
-        raise ConfigError(f"{name}.{sorted(unknown)[0]}", value[sorted(unknown)[0]],
-                          f"unknown subsystem; valid keys: {list(SUBSYSTEMS)}")  # fmt: skip
+        raise ConfigError(
+            f"{name}.{sorted(unknown)[0]}",
+            value[sorted(unknown)[0]],
+            f"unknown subsystem; valid keys: {list(SUBSYSTEMS)}",
+        )
     out = {}
     for s in SUBSYSTEMS:
         if s not in value:
@@ -163,16 +184,27 @@ class ISMC(Controller):
                 raise ConfigError(f"controller.rho.{s}", r, "must be >= 0")
         object.__setattr__(self, "rho", rho)
         object.__setattr__(self, "switching", _switching("controller.switching", self.switching))
-        object.__setattr__(self, "boundary_layer",
-                           _num("controller.boundary_layer", self.boundary_layer, positive=True))  # fmt: skip
+        object.__setattr__(
+            self,
+            "boundary_layer",
+            _num("controller.boundary_layer", self.boundary_layer, positive=True),
+        )
         for s in SUBSYSTEMS:
             if self.G[s][1] == 0.0:
-                raise ConfigError(f"controller.G.{s}", list(self.G[s]),
-                                  "needs G B != 0, i.e. G2 != 0 (eq 55)")  # fmt: skip
+                raise ConfigError(
+                    f"controller.G.{s}", list(self.G[s]), "needs G B != 0, i.e. G2 != 0 (eq 55)"
+                )
 
     def __hash__(self) -> int:
-        return hash((self.pd, tuple(sorted(self.G.items())), tuple(sorted(self.rho.items())),
-                     self.switching, self.boundary_layer))  # fmt: skip
+        return hash(
+            (
+                self.pd,
+                tuple(sorted(self.G.items())),
+                tuple(sorted(self.rho.items())),
+                self.switching,
+                self.boundary_layer,
+            )
+        )
 
     def to_array(self, nominal: Vehicle) -> np.ndarray:
         p = self.pd.to_array(nominal)
@@ -238,20 +270,25 @@ class RobustController(Controller):
 
     def __post_init__(self) -> None:
         if not isinstance(self.subsystems, dict) or set(self.subsystems) != set(SUBSYSTEMS):
-            raise ConfigError("controller.subsystems", self.subsystems,
-                              f"must define each of {list(SUBSYSTEMS)}")  # fmt: skip
+            raise ConfigError(
+                "controller.subsystems", self.subsystems, f"must define each of {list(SUBSYSTEMS)}"
+            )
         for s, v in self.subsystems.items():
             if not isinstance(v, RCSubsystem):
                 raise ConfigError(f"controller.subsystems.{s}", v, "must be an RCSubsystem")
         if self.law not in LAWS:
             raise ConfigError("controller.law", self.law, f"must be one of {list(LAWS)}")
         object.__setattr__(self, "switching", _switching("controller.switching", self.switching))
-        object.__setattr__(self, "boundary_layer",
-                           _num("controller.boundary_layer", self.boundary_layer, positive=True))  # fmt: skip
+        object.__setattr__(
+            self,
+            "boundary_layer",
+            _num("controller.boundary_layer", self.boundary_layer, positive=True),
+        )
 
     def __hash__(self) -> int:
-        return hash((tuple(sorted(self.subsystems.items())), self.law, self.switching,
-                     self.boundary_layer))  # fmt: skip
+        return hash(
+            (tuple(sorted(self.subsystems.items())), self.law, self.switching, self.boundary_layer)
+        )
 
     @classmethod
     def paper(cls, **kwargs) -> RobustController:

@@ -47,7 +47,20 @@ class S(IntEnum):
 
 
 N_PLANT = 12
-STATE_NAMES = ("x", "vx", "y", "vy", "z", "vz", "phi", "phi_dot", "theta", "theta_dot", "psi", "psi_dot")
+STATE_NAMES = (
+    "x",
+    "vx",
+    "y",
+    "vy",
+    "z",
+    "vz",
+    "phi",
+    "phi_dot",
+    "theta",
+    "theta_dot",
+    "psi",
+    "psi_dot",
+)
 STATE_UNITS = ("m", "m/s", "m", "m/s", "m", "m/s", "rad", "rad/s", "rad", "rad/s", "rad", "rad/s")
 
 SUBSYSTEMS = ("z", "phi", "theta", "psi")
@@ -64,7 +77,9 @@ INPUT_UNITS = ("N", "N m", "N m", "N m")
 # Disturbance channels: six acceleration rows of eq 2 (ξ) and four control-signal channels.
 ACCEL_CHANNELS = ("x", "y", "z", "phi", "theta", "psi")
 CONTROL_CHANNELS = ("uz_bar", "tau_phi", "tau_theta", "tau_psi")
-CHANNELS = tuple(f"accel_{c}" for c in ACCEL_CHANNELS) + tuple(f"control_{c}" for c in CONTROL_CHANNELS)
+CHANNELS = tuple(f"accel_{c}" for c in ACCEL_CHANNELS) + tuple(
+    f"control_{c}" for c in CONTROL_CHANNELS
+)
 N_CHANNELS = len(CHANNELS)
 ACCEL_ROW = np.array([S.VX, S.VY, S.VZ, S.P, S.Q, S.R], dtype=np.int64)
 """State row that each acceleration channel adds to."""
@@ -137,6 +152,7 @@ SIGNAL_NAMES = (
 def wrap_angle(angle: float) -> float:
     """Wrap an angle in rad to [-π, π)."""
     return (angle + np.pi) % (2.0 * np.pi) - np.pi
+
 
 N_SIGNALS = int(Sig.N)
 """Length of the output signal vector (Sig)."""

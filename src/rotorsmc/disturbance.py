@@ -105,8 +105,9 @@ class Cosine(Term):
         return abs(self.amplitude * self.angular_frequency)
 
     def compile(self, scale, duration, step, rng):
-        row = self._row(COSINE, scale * self.amplitude, self.angular_frequency, self.phase,
-                        scale * self.offset)  # fmt: skip
+        row = self._row(
+            COSINE, scale * self.amplitude, self.angular_frequency, self.phase, scale * self.offset
+        )
         return row, np.zeros(0)
 
 
@@ -304,8 +305,10 @@ class Disturbances:
 
         ``seed`` overrides ``self.seed`` (a batch passes a spawned SeedSequence).
         """
-        ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(
-            self.seed if seed is None else int(seed)
+        ss = (
+            seed
+            if isinstance(seed, np.random.SeedSequence)
+            else np.random.SeedSequence(self.seed if seed is None else int(seed))
         )
         children = ss.spawn(len(self.terms)) if self.terms else []
         rows = np.zeros((max(len(self.terms), 1), N_TERM_COLS))
@@ -355,8 +358,9 @@ def paper_disturbances(
     (a random sum of cosines up to 2 Hz).
     """
     if reading not in RANDOM_READINGS:
-        raise ConfigError("disturbances.random_reading", reading,
-                          f"must be one of {list(RANDOM_READINGS)}")  # fmt: skip
+        raise ConfigError(
+            "disturbances.random_reading", reading, f"must be one of {list(RANDOM_READINGS)}"
+        )
     terms: list[Term] = [
         Cosine("accel_x", 0.1, 0.1),
         Cosine("accel_y", 0.1, 0.1),

@@ -46,8 +46,11 @@ class ButcherTableau:
 
     def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(a, b, c) as float arrays for the compiled stepper."""
-        return (np.asarray(self.a, dtype=float), np.asarray(self.b, dtype=float),
-                np.asarray(self.c, dtype=float))  # fmt: skip
+        return (
+            np.asarray(self.a, dtype=float),
+            np.asarray(self.b, dtype=float),
+            np.asarray(self.c, dtype=float),
+        )
 
 
 BOGACKI_SHAMPINE = ButcherTableau(
@@ -77,7 +80,7 @@ INTEGRATOR_ALIASES = {"bogacki_shampine": "bs3", "ode3": "bs3", "rk23": "bs3"}
 
 
 def get_integrator(name: str) -> ButcherTableau:
-    """The tableau called ``name`` (``bs3``, ``rk4``, ``euler``; ``ode3`` and ``rk23`` alias bs3)."""
+    """The tableau called ``name``: ``bs3``, ``rk4``, ``euler`` (``ode3``, ``rk23`` alias bs3)."""
     key = INTEGRATOR_ALIASES.get(name, name)
     if key not in INTEGRATORS:
         raise ConfigError("simulation.integrator", name, f"must be one of {sorted(INTEGRATORS)}")

@@ -79,8 +79,9 @@ def signal_units() -> dict[str, str]:
     for name, unit in zip(STATE_NAMES, STATE_UNITS, strict=True):
         units[f"{name}_ref"] = unit
     units.update({"ax_ref": "m/s^2", "ay_ref": "m/s^2", "az_ref": "m/s^2"})
-    for n, u in zip(("uz_bar", "tau_phi_cmd", "tau_theta_cmd", "tau_psi_cmd"), CONTROL_UNITS,
-                    strict=True):  # fmt: skip
+    for n, u in zip(
+        ("uz_bar", "tau_phi_cmd", "tau_theta_cmd", "tau_psi_cmd"), CONTROL_UNITS, strict=True
+    ):
         units[n] = u
     for n, u in zip(("uz", "tau_phi", "tau_theta", "tau_psi"), INPUT_UNITS, strict=True):
         units[n] = u
@@ -109,8 +110,9 @@ def write_timeseries(result: SimulationResult, path: Path, extra: dict | None = 
     cols = result.columns()
     units = signal_units()
     fields = [pa.field(n, pa.float64(), metadata={"unit": units.get(n, "")}) for n in cols]
-    table = pa.Table.from_arrays([pa.array(np.asarray(v, dtype=float)) for v in cols.values()],
-                                 schema=pa.schema(fields))  # fmt: skip
+    table = pa.Table.from_arrays(
+        [pa.array(np.asarray(v, dtype=float)) for v in cols.values()], schema=pa.schema(fields)
+    )
     meta = {"rotorsmc": json.dumps(_jsonable({**result.summary(), **(extra or {})}))}
     table = table.replace_schema_metadata(meta)
     sink = pa.BufferOutputStream()

@@ -32,9 +32,9 @@ from .conventions import (
     F_UZ_BAR,
     N_CHANNELS,
     N_PLANT,
+    N_SIGNALS,
     N_STATE,
     ROTOR_OFFSET,
-    N_SIGNALS,
     S,
     Sig,
 )
@@ -54,8 +54,8 @@ from .reference import (
     R_Z,
     reference_eval,
 )
-from .rotor_kernel import W_ROTOR_SCRATCH, rotor_stage
 from .rotor_config import N_ROTOR_PARAMS
+from .rotor_kernel import W_ROTOR_SCRATCH, rotor_stage
 from .vehicle import V_G, V_MASS, plant_accel
 
 # Workspace layout.
@@ -90,8 +90,9 @@ def _subsystem(kind, cp, i, e1, e2, x, ws, dx, row, sig):
         ws[W_E0 + 2 * i] = e1
         ws[W_E0 + 2 * i + 1] = e2
     c = CONTROLLER_OFFSET + 2 * i
-    u, d1, d2, surf, adj = controller_law(kind, cp, i, e1, e2, ws[W_E0 + 2 * i],
-                                          ws[W_E0 + 2 * i + 1], x[c], x[c + 1])  # fmt: skip
+    u, d1, d2, surf, adj = controller_law(
+        kind, cp, i, e1, e2, ws[W_E0 + 2 * i], ws[W_E0 + 2 * i + 1], x[c], x[c + 1]
+    )
     dx[row, c] = d1
     dx[row, c + 1] = d2
     sig[SIG_SURF0 + i] = surf
@@ -100,8 +101,31 @@ def _subsystem(kind, cp, i, e1, e2, x, ws, dx, row, sig):
 
 
 @njit(cache=True, _nrt=False)
-def closed_loop_rhs(t, x, plant_kind, vp, vm, ctrl_kind, cp, arch, ref_kind, rp, drows, dtable,
-                    rot, rB, rBp, rfmax, rpart, rbinv, rvoff, ws, dx, row, sig):  # fmt: skip
+def closed_loop_rhs(
+    t,
+    x,
+    plant_kind,
+    vp,
+    vm,
+    ctrl_kind,
+    cp,
+    arch,
+    ref_kind,
+    rp,
+    drows,
+    dtable,
+    rot,
+    rB,
+    rBp,
+    rfmax,
+    rpart,
+    rbinv,
+    rvoff,
+    ws,
+    dx,
+    row,
+    sig,
+):
     """dx/dt of the closed loop at time t (s) into ``dx[row]``; also writes the signals ``sig``.
 
     ``vp`` is the true vehicle (plant), ``vm`` the nominal one the controllers use (eq 41, b).
@@ -119,8 +143,9 @@ def closed_loop_rhs(t, x, plant_kind, vp, vm, ctrl_kind, cp, arch, ref_kind, rp,
     ds = W_DIST
 
     # Altitude first: ū_z feeds the virtual x/y loops (eq 47-48).
-    uz_bar = _subsystem(ctrl_kind, cp, 0, x[S.Z] - ws[rf + R_Z], x[S.VZ] - ws[rf + R_VZ], x, ws,
-                        dx, row, sig)  # fmt: skip
+    uz_bar = _subsystem(
+        ctrl_kind, cp, 0, x[S.Z] - ws[rf + R_Z], x[S.VZ] - ws[rf + R_VZ], x, ws, dx, row, sig
+    )
     ex, evx = x[S.X] - ws[rf + R_X], x[S.VX] - ws[rf + R_VX]
     ey, evy = x[S.Y] - ws[rf + R_Y], x[S.VY] - ws[rf + R_VY]
     tau_f = arch[A_FILTER_TAU]
@@ -129,8 +154,21 @@ def closed_loop_rhs(t, x, plant_kind, vp, vm, ctrl_kind, cp, arch, ref_kind, rp,
     uz_virtual = x[F_UZ_BAR] if arch[A_THRUST_FILTERED] != 0.0 else uz_bar
     dx[row, F_UZ_BAR] = (uz_bar - x[F_UZ_BAR]) / tau_f
     phi_ref, theta_ref = virtual_attitude_references(
-        arch, g, uz_virtual, ex, evx, ws[rf + R_AX], ey, evy, ws[rf + R_AY], cphi, sphi, cth,
-        sth, cpsi, spsi,
+        arch,
+        g,
+        uz_virtual,
+        ex,
+        evx,
+        ws[rf + R_AX],
+        ey,
+        evy,
+        ws[rf + R_AY],
+        cphi,
+        sphi,
+        cth,
+        sth,
+        cpsi,
+        spsi,
     )
     # Dirty derivatives of the virtual references (their rates enter the angle errors).
     if ws[W_INIT] != 0.0:
@@ -144,10 +182,12 @@ def closed_loop_rhs(t, x, plant_kind, vp, vm, ctrl_kind, cp, arch, ref_kind, rp,
         dphi_ref = 0.0
         dtheta_ref = 0.0
     tau_phi = _subsystem(ctrl_kind, cp, 1, phi - phi_ref, x[S.P] - dphi_ref, x, ws, dx, row, sig)
-    tau_theta = _subsystem(ctrl_kind, cp, 2, theta - theta_ref, x[S.Q] - dtheta_ref, x, ws, dx,
-                           row, sig)  # fmt: skip
-    tau_psi = _subsystem(ctrl_kind, cp, 3, psi - ws[rf + R_PSI], x[S.R] - ws[rf + R_DPSI], x, ws,
-                         dx, row, sig)  # fmt: skip
+    tau_theta = _subsystem(
+        ctrl_kind, cp, 2, theta - theta_ref, x[S.Q] - dtheta_ref, x, ws, dx, row, sig
+    )
+    tau_psi = _subsystem(
+        ctrl_kind, cp, 3, psi - ws[rf + R_PSI], x[S.R] - ws[rf + R_DPSI], x, ws, dx, row, sig
+    )
 
     # Disturbances on the control signals enter before the feedback linearisation.
     wr = W_WRENCH
@@ -157,12 +197,28 @@ def closed_loop_rhs(t, x, plant_kind, vp, vm, ctrl_kind, cp, arch, ref_kind, rp,
     ws[wr + 3] = tau_psi + ws[ds + 9]
     sat = 0.0
     if rot[0] != 0.0:
-        sat = rotor_stage(t, x, rot, rB, rBp, rfmax, rpart, rbinv, rvoff, ws, wr, W_ROTOR, dx, row,
-                          sig)  # fmt: skip
+        sat = rotor_stage(
+            t, x, rot, rB, rBp, rfmax, rpart, rbinv, rvoff, ws, wr, W_ROTOR, dx, row, sig
+        )
 
     a = W_ACC
-    plant_accel(plant_kind, vp, x, cphi, sphi, cth, sth, cpsi, spsi, ws[wr], ws[wr + 1], ws[wr + 2],
-                ws[wr + 3], ws, a)  # fmt: skip
+    plant_accel(
+        plant_kind,
+        vp,
+        x,
+        cphi,
+        sphi,
+        cth,
+        sth,
+        cpsi,
+        spsi,
+        ws[wr],
+        ws[wr + 1],
+        ws[wr + 2],
+        ws[wr + 3],
+        ws,
+        a,
+    )
     dx[row, S.X] = x[S.VX]
     dx[row, S.VX] = ws[a] + ws[ds]
     dx[row, S.Y] = x[S.VY]
@@ -210,8 +266,18 @@ def _diverged(x, nx, pos_bound):
 def _sample(acc, k, h, t, x, sig, hp_alpha, n_rot, weight):
     """Metrics of the sample at step k (``weight`` is its trapezoid weight, s)."""
     accumulate_sample(acc, k, sig, Sig.UZ, Sig.UZ_BAR, hp_alpha, Sig.F0, n_rot)
-    accumulate_weighted(acc, weight, t, x[S.X] - sig[Sig.X_REF], x[S.Y] - sig[Sig.Y_REF],
-                        x[S.Z] - sig[Sig.Z_REF], sig, Sig.UZ, Sig.UZ_BAR, sig[Sig.SAT])  # fmt: skip
+    accumulate_weighted(
+        acc,
+        weight,
+        t,
+        x[S.X] - sig[Sig.X_REF],
+        x[S.Y] - sig[Sig.Y_REF],
+        x[S.Z] - sig[Sig.Z_REF],
+        sig,
+        Sig.UZ,
+        Sig.UZ_BAR,
+        sig[Sig.SAT],
+    )
 
 
 @njit(cache=True, _nrt=False)
@@ -224,9 +290,44 @@ def _log(log_t, log_x, log_sig, j, t, x, sig):
 
 
 @njit(cache=True, _nrt=False)
-def run_one(x0, h, n, ta, tb, tc, plant_kind, vp, vm, ctrl_kind, cp, arch, ref_kind, rp, drows,
-            dtable, rot, rB, rBp, rfmax, rpart, rbinv, rvoff, log_every, hp_alpha, log_t, log_x, log_sig, acc, out, kst, x, y,
-            sig, scratch, ws):  # fmt: skip
+def run_one(
+    x0,
+    h,
+    n,
+    ta,
+    tb,
+    tc,
+    plant_kind,
+    vp,
+    vm,
+    ctrl_kind,
+    cp,
+    arch,
+    ref_kind,
+    rp,
+    drows,
+    dtable,
+    rot,
+    rB,
+    rBp,
+    rfmax,
+    rpart,
+    rbinv,
+    rvoff,
+    log_every,
+    hp_alpha,
+    log_t,
+    log_x,
+    log_sig,
+    acc,
+    out,
+    kst,
+    x,
+    y,
+    sig,
+    scratch,
+    ws,
+):
     """Integrate one closed loop for ``n`` fixed steps of ``h`` s with the tableau (ta, tb, tc).
 
     Metrics accumulate into ``acc`` (metrics.N_ACC) at every step; every ``log_every``-th
@@ -247,8 +348,31 @@ def run_one(x0, h, n, ta, tb, tc, plant_kind, vp, vm, ctrl_kind, cp, arch, ref_k
     for i in range(N_ACC):
         acc[i] = 0.0
     ws[W_INIT] = 1.0
-    closed_loop_rhs(0.0, x, plant_kind, vp, vm, ctrl_kind, cp, arch, ref_kind, rp, drows, dtable,
-                    rot, rB, rBp, rfmax, rpart, rbinv, rvoff, ws, kst, 0, sig)  # fmt: skip
+    closed_loop_rhs(
+        0.0,
+        x,
+        plant_kind,
+        vp,
+        vm,
+        ctrl_kind,
+        cp,
+        arch,
+        ref_kind,
+        rp,
+        drows,
+        dtable,
+        rot,
+        rB,
+        rBp,
+        rfmax,
+        rpart,
+        rbinv,
+        rvoff,
+        ws,
+        kst,
+        0,
+        sig,
+    )
     ws[W_INIT] = 0.0
     status = STATUS_COMPLETED
     j = 0
@@ -256,8 +380,31 @@ def run_one(x0, h, n, ta, tb, tc, plant_kind, vp, vm, ctrl_kind, cp, arch, ref_k
     until_log = 0  # steps until the next logged sample (a counter, not k % log_every)
     while True:
         t = k * h
-        closed_loop_rhs(t, x, plant_kind, vp, vm, ctrl_kind, cp, arch, ref_kind, rp, drows,
-                        dtable, rot, rB, rBp, rfmax, rpart, rbinv, rvoff, ws, kst, 0, sig)  # fmt: skip
+        closed_loop_rhs(
+            t,
+            x,
+            plant_kind,
+            vp,
+            vm,
+            ctrl_kind,
+            cp,
+            arch,
+            ref_kind,
+            rp,
+            drows,
+            dtable,
+            rot,
+            rB,
+            rBp,
+            rfmax,
+            rpart,
+            rbinv,
+            rvoff,
+            ws,
+            kst,
+            0,
+            sig,
+        )
         _sample(acc, k, h, t, x, sig, hp_alpha, n_rot, 0.5 * h if k == 0 else h)
         logged = False
         if log_every > 0:
@@ -276,8 +423,31 @@ def run_one(x0, h, n, ta, tb, tc, plant_kind, vp, vm, ctrl_kind, cp, arch, ref_k
                 for q in range(s):
                     v += h * ta[s, q] * kst[q, i]
                 y[i] = v
-            closed_loop_rhs(t + tc[s] * h, y, plant_kind, vp, vm, ctrl_kind, cp, arch, ref_kind,
-                            rp, drows, dtable, rot, rB, rBp, rfmax, rpart, rbinv, rvoff, ws, kst, s, scratch)  # fmt: skip
+            closed_loop_rhs(
+                t + tc[s] * h,
+                y,
+                plant_kind,
+                vp,
+                vm,
+                ctrl_kind,
+                cp,
+                arch,
+                ref_kind,
+                rp,
+                drows,
+                dtable,
+                rot,
+                rB,
+                rBp,
+                rfmax,
+                rpart,
+                rbinv,
+                rvoff,
+                ws,
+                kst,
+                s,
+                scratch,
+            )
         for i in range(nx):
             v = 0.0
             for s in range(ns):
@@ -293,8 +463,18 @@ def run_one(x0, h, n, ta, tb, tc, plant_kind, vp, vm, ctrl_kind, cp, arch, ref_k
             x[i] = y[i]
         k += 1
     # Trapezoid: the last sample carries half a step.
-    accumulate_weighted(acc, -0.5 * h, k * h, x[S.X] - sig[Sig.X_REF], x[S.Y] - sig[Sig.Y_REF],
-                        x[S.Z] - sig[Sig.Z_REF], sig, Sig.UZ, Sig.UZ_BAR, sig[Sig.SAT])  # fmt: skip
+    accumulate_weighted(
+        acc,
+        -0.5 * h,
+        k * h,
+        x[S.X] - sig[Sig.X_REF],
+        x[S.Y] - sig[Sig.Y_REF],
+        x[S.Z] - sig[Sig.Z_REF],
+        sig,
+        Sig.UZ,
+        Sig.UZ_BAR,
+        sig[Sig.SAT],
+    )
     out[0] = status
     out[1] = k
     out[2] = j
@@ -302,36 +482,188 @@ def run_one(x0, h, n, ta, tb, tc, plant_kind, vp, vm, ctrl_kind, cp, arch, ref_k
 
 @njit(cache=True)
 def _scratch(stages):
-    return (np.zeros((stages, N_STATE)), np.zeros(N_STATE), np.zeros(N_STATE),
-            np.zeros(N_SIGNALS), np.zeros(N_SIGNALS), np.zeros(N_WORK))  # fmt: skip
+    return (
+        np.zeros((stages, N_STATE)),
+        np.zeros(N_STATE),
+        np.zeros(N_STATE),
+        np.zeros(N_SIGNALS),
+        np.zeros(N_SIGNALS),
+        np.zeros(N_WORK),
+    )
 
 
 @njit(cache=True)
-def run_single(x0, h, n, ta, tb, tc, plant_kind, vp, vm, ctrl_kind, cp, arch, ref_kind, rp,
-               drows, dtable, rot, rB, rBp, rfmax, rpart, rbinv, rvoff, log_every, hp_alpha, log_t, log_x, log_sig, acc,
-               out):  # fmt: skip
+def run_single(
+    x0,
+    h,
+    n,
+    ta,
+    tb,
+    tc,
+    plant_kind,
+    vp,
+    vm,
+    ctrl_kind,
+    cp,
+    arch,
+    ref_kind,
+    rp,
+    drows,
+    dtable,
+    rot,
+    rB,
+    rBp,
+    rfmax,
+    rpart,
+    rbinv,
+    rvoff,
+    log_every,
+    hp_alpha,
+    log_t,
+    log_x,
+    log_sig,
+    acc,
+    out,
+):
     """One run (serial entry point; the same :func:`run_one` as a batch)."""
     kst, x, y, sig, scratch, ws = _scratch(tb.size)
-    run_one(x0, h, n, ta, tb, tc, plant_kind, vp, vm, ctrl_kind, cp, arch, ref_kind, rp, drows,
-            dtable, rot, rB, rBp, rfmax, rpart, rbinv, rvoff, log_every, hp_alpha, log_t, log_x, log_sig, acc, out, kst, x,
-            y, sig, scratch, ws)  # fmt: skip
+    run_one(
+        x0,
+        h,
+        n,
+        ta,
+        tb,
+        tc,
+        plant_kind,
+        vp,
+        vm,
+        ctrl_kind,
+        cp,
+        arch,
+        ref_kind,
+        rp,
+        drows,
+        dtable,
+        rot,
+        rB,
+        rBp,
+        rfmax,
+        rpart,
+        rbinv,
+        rvoff,
+        log_every,
+        hp_alpha,
+        log_t,
+        log_x,
+        log_sig,
+        acc,
+        out,
+        kst,
+        x,
+        y,
+        sig,
+        scratch,
+        ws,
+    )
 
 
 @njit(cache=True, parallel=True)
-def run_batch(x0, h, n, ta, tb, tc, plant_kind, vp, vm, ctrl_kind, cp, arch, ref_kind, rp, drows,
-              dtable, rot, rB, rBp, rfmax, rpart, rbinv, rvoff, log_every, hp_alpha, log_t, log_x, log_sig, acc, out):  # fmt: skip
+def run_batch(
+    x0,
+    h,
+    n,
+    ta,
+    tb,
+    tc,
+    plant_kind,
+    vp,
+    vm,
+    ctrl_kind,
+    cp,
+    arch,
+    ref_kind,
+    rp,
+    drows,
+    dtable,
+    rot,
+    rB,
+    rBp,
+    rfmax,
+    rpart,
+    rbinv,
+    rvoff,
+    log_every,
+    hp_alpha,
+    log_t,
+    log_x,
+    log_sig,
+    acc,
+    out,
+):
     """Many runs in parallel over the leading axis of every per-run array."""
     for b in prange(x0.shape[0]):
         kst, x, y, sig, scratch, ws = _scratch(tb.size)
-        run_one(x0[b], h, n, ta, tb, tc, plant_kind[b], vp[b], vm[b], ctrl_kind[b], cp[b],
-                arch[b], ref_kind[b], rp[b], drows[b], dtable[b], rot[b], rB[b], rBp[b], rfmax[b], rpart[b], rbinv[b], rvoff[b],
-                log_every, hp_alpha, log_t[b], log_x[b], log_sig[b], acc[b], out[b], kst, x, y,
-                sig, scratch, ws)  # fmt: skip
+        run_one(
+            x0[b],
+            h,
+            n,
+            ta,
+            tb,
+            tc,
+            plant_kind[b],
+            vp[b],
+            vm[b],
+            ctrl_kind[b],
+            cp[b],
+            arch[b],
+            ref_kind[b],
+            rp[b],
+            drows[b],
+            dtable[b],
+            rot[b],
+            rB[b],
+            rBp[b],
+            rfmax[b],
+            rpart[b],
+            rbinv[b],
+            rvoff[b],
+            log_every,
+            hp_alpha,
+            log_t[b],
+            log_x[b],
+            log_sig[b],
+            acc[b],
+            out[b],
+            kst,
+            x,
+            y,
+            sig,
+            scratch,
+            ws,
+        )
 
 
 @njit(cache=True)
-def initialise(x0, plant_kind, vp, vm, ctrl_kind, cp, arch, ref_kind, rp, drows, dtable, rot,
-               rB, rBp, rfmax, rpart, rbinv, rvoff):  # fmt: skip
+def initialise(
+    x0,
+    plant_kind,
+    vp,
+    vm,
+    ctrl_kind,
+    cp,
+    arch,
+    ref_kind,
+    rp,
+    drows,
+    dtable,
+    rot,
+    rB,
+    rBp,
+    rfmax,
+    rpart,
+    rbinv,
+    rvoff,
+):
     """(x, ws): the initial closed-loop state with its filter states set, and the workspace
     holding the initial errors, exactly as :func:`run_one` prepares them."""
     x = x0.copy()
@@ -339,21 +671,87 @@ def initialise(x0, plant_kind, vp, vm, ctrl_kind, cp, arch, ref_kind, rp, drows,
     sig = np.zeros(N_SIGNALS)
     ws = np.zeros(N_WORK)
     ws[W_INIT] = 1.0
-    closed_loop_rhs(0.0, x, plant_kind, vp, vm, ctrl_kind, cp, arch, ref_kind, rp, drows, dtable,
-                    rot, rB, rBp, rfmax, rpart, rbinv, rvoff, ws, dx, 0, sig)  # fmt: skip
+    closed_loop_rhs(
+        0.0,
+        x,
+        plant_kind,
+        vp,
+        vm,
+        ctrl_kind,
+        cp,
+        arch,
+        ref_kind,
+        rp,
+        drows,
+        dtable,
+        rot,
+        rB,
+        rBp,
+        rfmax,
+        rpart,
+        rbinv,
+        rvoff,
+        ws,
+        dx,
+        0,
+        sig,
+    )
     ws[W_INIT] = 0.0
     return x, ws
 
 
 @njit(cache=True)
-def rhs_only(t, x, plant_kind, vp, vm, ctrl_kind, cp, arch, ref_kind, rp, drows, dtable, rot,
-             rB, rBp, rfmax, rpart, rbinv, rvoff, ws):  # fmt: skip
+def rhs_only(
+    t,
+    x,
+    plant_kind,
+    vp,
+    vm,
+    ctrl_kind,
+    cp,
+    arch,
+    ref_kind,
+    rp,
+    drows,
+    dtable,
+    rot,
+    rB,
+    rBp,
+    rfmax,
+    rpart,
+    rbinv,
+    rvoff,
+    ws,
+):
     """dx/dt as a new array (for scipy reference solutions and tests; not the hot path)."""
     dx = np.zeros((1, N_STATE))
     sig = np.zeros(N_SIGNALS)
     w = ws.copy()
-    closed_loop_rhs(t, x, plant_kind, vp, vm, ctrl_kind, cp, arch, ref_kind, rp, drows, dtable,
-                    rot, rB, rBp, rfmax, rpart, rbinv, rvoff, w, dx, 0, sig)  # fmt: skip
+    closed_loop_rhs(
+        t,
+        x,
+        plant_kind,
+        vp,
+        vm,
+        ctrl_kind,
+        cp,
+        arch,
+        ref_kind,
+        rp,
+        drows,
+        dtable,
+        rot,
+        rB,
+        rBp,
+        rfmax,
+        rpart,
+        rbinv,
+        rvoff,
+        w,
+        dx,
+        0,
+        sig,
+    )
     return dx[0]
 
 

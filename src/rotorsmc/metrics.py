@@ -124,8 +124,16 @@ def compute_metrics(
     thr = np.zeros((n, 0)) if rotor_thrusts is None else np.asarray(rotor_thrusts, dtype=float)
     acc = np.zeros(N_ACC)
     u = np.ascontiguousarray(np.column_stack([inputs, actions, thr]), dtype=float)
-    _offline(acc, time, np.ascontiguousarray(error, dtype=float), u, sat, h,
-             high_pass_alpha(h, hf_cutoff), thr.shape[1])  # fmt: skip
+    _offline(
+        acc,
+        time,
+        np.ascontiguousarray(error, dtype=float),
+        u,
+        sat,
+        h,
+        high_pass_alpha(h, hf_cutoff),
+        thr.shape[1],
+    )
     return summarize(acc, float(time[-1] - time[0]), thr.shape[1])
 
 
@@ -162,11 +170,20 @@ def summarize(acc: np.ndarray, duration: float, n_rotors: int = 0) -> dict[str, 
 
 TABLE3_METRICS = ("iae", "itae", "ise", "itse")
 PAPER_TABLE3 = {
-    "pd": {"iae": 64.6069, "itae": 3248.7833, "ise": 43.1353, "itse": 2170.9200,
-           "energy": 8905.4839},
-    "rc": {"iae": 29.8830, "itae": 1442.2882, "ise": 9.8079, "itse": 450.7579,
-           "energy": 9041.6110},
-    "ismc": {"iae": 11.2153, "itae": 571.4193, "ise": 1.5070, "itse": 77.0232,
-             "energy": 28262.3408},
-}  # fmt: skip
+    "pd": {
+        "iae": 64.6069,
+        "itae": 3248.7833,
+        "ise": 43.1353,
+        "itse": 2170.9200,
+        "energy": 8905.4839,
+    },
+    "rc": {"iae": 29.8830, "itae": 1442.2882, "ise": 9.8079, "itse": 450.7579, "energy": 9041.6110},
+    "ismc": {
+        "iae": 11.2153,
+        "itae": 571.4193,
+        "ise": 1.5070,
+        "itse": 77.0232,
+        "energy": 28262.3408,
+    },
+}
 """The paper's Table 3 and the energies of eq 58 quoted after it (N² m² s)."""

@@ -71,7 +71,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -112,7 +111,7 @@ from .errors import ConfigError, DesignError
 from .integrator import get_integrator
 from .linear import DOUBLE_INTEGRATOR, LinearRC
 from .reference import R_AZ, R_DDPSI, R_DPSI, R_PSI, R_VZ, R_Z
-from .scenario import Scenario, paper_scenario_path, scenario_from_dict
+from .scenario import Scenario, load_scenario, paper_scenario_path
 
 DEFAULT_POLE_BOUND = MappingProxyType({"z": 2.0, "phi": 3.0, "theta": 3.0, "psi": 2.0})
 """Bound on the z1 pole of each subsystem, rad/s (the LMI places it there)."""
@@ -855,6 +854,8 @@ def design_rc(scenario: Scenario, options: DesignOptions | None = None, **kwargs
     for k, v in kwargs.items():
         if k not in names:
             raise ConfigError(f"design.{k}", v, f"unknown option; valid: {', '.join(names)}")
+    if options is None and scenario.design is not None:
+        options = scenario.design  # the scenario file's [design] table
     if options is None:
         options = DesignOptions(**kwargs)
     elif kwargs:
@@ -914,23 +915,13 @@ def design_report(scenario: Scenario, **kwargs) -> dict:
 def load_design_input(path: str | Path | None) -> tuple[Scenario, DesignOptions]:
     """A scenario and design options from a TOML file (default: the paper's scenario).
 
-    The file is a scenario file that may carry an extra ``[design]`` table with the fields
-    of :class:`DesignOptions` (per-subsystem values as sub-tables), e.g.
-    ``[design.pole_bound] theta = 4.0``. The table is read here and removed before the
-    scenario is validated.
+    The file is a scenario file that may carry a ``[design]`` table with the fields of
+    :class:`DesignOptions` (per-subsystem values as sub-tables), e.g.
+    ``[design.pole_bound] theta = 4.0``; ``rotorsmc simulate`` reads the same table for the
+    ``rc-designed`` controller.
     """
-    p = paper_scenario_path() if path is None else Path(path)
-    try:
-        text = p.read_text()
-    except OSError as exc:
-        raise ConfigError("scenario", str(p), f"cannot be read ({exc.strerror})") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError("scenario", str(p), f"is not valid TOML ({exc})") from None
-    table = data.pop("design", {})
-    options = DesignOptions.from_dict(table)
-    return scenario_from_dict(data, source=str(p)), options
+    scenario = load_scenario(paper_scenario_path() if path is None else Path(path))
+    return scenario, scenario.design if scenario.design is not None else DesignOptions()
 
 
 def _fmt(v, spec: str = ".4g") -> str:

@@ -155,8 +155,14 @@ class Lissajous(Reference):
     def to_array(self) -> np.ndarray:
         p = np.zeros(N_REF_PARAMS)
         p[0:3] = self.center
-        p[3:9] = (self.amplitude_x, self.amplitude_y, self.rate_x, self.rate_y,
-                  self.phase, self.yaw)  # fmt: skip
+        p[3:9] = (
+            self.amplitude_x,
+            self.amplitude_y,
+            self.rate_x,
+            self.rate_y,
+            self.phase,
+            self.yaw,
+        )
         return p
 
 
@@ -293,8 +299,16 @@ def reference_eval(kind, p, t, out, o):
         ax_, ay_, ox, oy, ph = p[3], p[4], p[5], p[6], p[7]
         sx, cx = math.sin(ox * t), math.cos(ox * t)
         sy, cy = math.sin(oy * t + ph), math.cos(oy * t + ph)
-        out[o + R_X], out[o + R_VX], out[o + R_AX] = p[0] + ax_ * sx, ax_ * ox * cx, -ax_ * ox * ox * sx
-        out[o + R_Y], out[o + R_VY], out[o + R_AY] = p[1] + ay_ * sy, ay_ * oy * cy, -ay_ * oy * oy * sy
+        out[o + R_X], out[o + R_VX], out[o + R_AX] = (
+            p[0] + ax_ * sx,
+            ax_ * ox * cx,
+            -ax_ * ox * ox * sx,
+        )
+        out[o + R_Y], out[o + R_VY], out[o + R_AY] = (
+            p[1] + ay_ * sy,
+            ay_ * oy * cy,
+            -ay_ * oy * oy * sy,
+        )
         out[o + R_Z] = p[2]
         out[o + R_PSI] = p[8]
 

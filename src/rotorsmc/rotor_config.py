@@ -28,8 +28,21 @@ from .rotors import (
 )
 
 # Layout of the flat rotor parameter array (kernel side: rotor_kernel.py).
-(R_ENABLED, R_N, R_TAU, R_MAX_RATE, R_FAILED, R_FAIL_TIME, R_FRACTION, R_INFORMED, R_PRIORITY,
- R_NB0, R_NB1, R_F_MIN, R_MOTOR) = range(13)  # fmt: skip
+(
+    R_ENABLED,
+    R_N,
+    R_TAU,
+    R_MAX_RATE,
+    R_FAILED,
+    R_FAIL_TIME,
+    R_FRACTION,
+    R_INFORMED,
+    R_PRIORITY,
+    R_NB0,
+    R_NB1,
+    R_F_MIN,
+    R_MOTOR,
+) = range(13)
 N_ROTOR_PARAMS = 16
 LAYOUTS = ("hexa_x", "hexa_plus", "custom")
 PRIORITIES = {"thrust": Priority.THRUST, "attitude": Priority.ATTITUDE}
@@ -62,13 +75,18 @@ class RotorConfig:
         if not isinstance(self.geometry, RotorGeometry):
             raise ConfigError("rotors.geometry", self.geometry, "must be a RotorGeometry")
         if self.priority not in PRIORITIES:
-            raise ConfigError("rotors.priority", self.priority, f"must be one of {list(PRIORITIES)}")
+            raise ConfigError(
+                "rotors.priority", self.priority, f"must be one of {list(PRIORITIES)}"
+            )
         if self.failure is not None:
             if not isinstance(self.failure, RotorFailure):
                 raise ConfigError("rotors.failure", self.failure, "must be a RotorFailure")
             if self.failure.rotor >= self.geometry.n_rotors:
-                raise ConfigError("rotors.failure.rotor", self.failure.rotor + 1,
-                                  f"must be in 1..{self.geometry.n_rotors}")  # fmt: skip
+                raise ConfigError(
+                    "rotors.failure.rotor",
+                    self.failure.rotor + 1,
+                    f"must be in 1..{self.geometry.n_rotors}",
+                )
 
     def allocators(self) -> tuple[Allocator, Allocator]:
         """(healthy allocator, allocator used after a failure it is told of)."""
@@ -147,8 +165,15 @@ class RotorArrays:
         )
 
     def as_tuple(self) -> tuple:
-        return (self.rot, self.B, self.B_pinv, self.f_max, self.partitions, self.basis_inv,
-                self.vertex_offsets)  # fmt: skip
+        return (
+            self.rot,
+            self.B,
+            self.B_pinv,
+            self.f_max,
+            self.partitions,
+            self.basis_inv,
+            self.vertex_offsets,
+        )
 
 
 def _num(field: str, value: object) -> float:
@@ -157,9 +182,22 @@ def _num(field: str, value: object) -> float:
     return float(value)
 
 
-_ROTOR_KEYS = ("enabled", "layout", "arm_length", "angles_deg", "spins", "tilt_deg",
-               "max_thrust", "min_thrust", "drag_to_thrust", "motor_time_constant",
-               "max_thrust_rate", "priority", "ideal", "failure")  # fmt: skip
+_ROTOR_KEYS = (
+    "enabled",
+    "layout",
+    "arm_length",
+    "angles_deg",
+    "spins",
+    "tilt_deg",
+    "max_thrust",
+    "min_thrust",
+    "drag_to_thrust",
+    "motor_time_constant",
+    "max_thrust_rate",
+    "priority",
+    "ideal",
+    "failure",
+)
 _FAILURE_KEYS = ("rotor", "time", "remaining_fraction", "allocator_informed")
 
 
@@ -172,7 +210,9 @@ def rotor_config_from_dict(table: dict) -> RotorConfig | None:
         raise ConfigError("rotors", table, "must be a table")
     for k in table:
         if k not in _ROTOR_KEYS:
-            raise ConfigError(f"rotors.{k}", table[k], f"unknown key; valid keys: {', '.join(_ROTOR_KEYS)}")
+            raise ConfigError(
+                f"rotors.{k}", table[k], f"unknown key; valid keys: {', '.join(_ROTOR_KEYS)}"
+            )
     enabled = table.get("enabled", True)
     if not isinstance(enabled, bool):
         raise ConfigError("rotors.enabled", enabled, "must be true or false")
@@ -182,12 +222,16 @@ def rotor_config_from_dict(table: dict) -> RotorConfig | None:
     if layout not in LAYOUTS:
         raise ConfigError("rotors.layout", layout, f"must be one of {list(LAYOUTS)}")
     kw = {
-        "drag_to_thrust": _num("rotors.drag_to_thrust", table.get("drag_to_thrust", DEFAULT_DRAG_TO_THRUST)),
+        "drag_to_thrust": _num(
+            "rotors.drag_to_thrust", table.get("drag_to_thrust", DEFAULT_DRAG_TO_THRUST)
+        ),
         "max_thrust": _num("rotors.max_thrust", table.get("max_thrust", DEFAULT_MAX_THRUST)),
         "min_thrust": _num("rotors.min_thrust", table.get("min_thrust", 0.0)),
-        "motor_time_constant": _num("rotors.motor_time_constant",
-                                    table.get("motor_time_constant", DEFAULT_MOTOR_TIME_CONSTANT)),
-    }  # fmt: skip
+        "motor_time_constant": _num(
+            "rotors.motor_time_constant",
+            table.get("motor_time_constant", DEFAULT_MOTOR_TIME_CONSTANT),
+        ),
+    }
     if "max_thrust_rate" in table:
         kw["max_thrust_rate"] = _num("rotors.max_thrust_rate", table["max_thrust_rate"])
     arm = _num("rotors.arm_length", table.get("arm_length", DEFAULT_ARM_LENGTH))
@@ -199,8 +243,13 @@ def rotor_config_from_dict(table: dict) -> RotorConfig | None:
         if "angles_deg" not in table:
             raise ConfigError("rotors.angles_deg", None, "is required for layout = 'custom'")
         spins = table.get("spins", list(HEXA_SPINS))
-        geometry = from_arms(table["angles_deg"], arm, spins,
-                             tilt_deg=_num("rotors.tilt_deg", table.get("tilt_deg", 0.0)), **kw)  # fmt: skip
+        geometry = from_arms(
+            table["angles_deg"],
+            arm,
+            spins,
+            tilt_deg=_num("rotors.tilt_deg", table.get("tilt_deg", 0.0)),
+            **kw,
+        )
     failure = None
     if "failure" in table:
         f = table["failure"]
@@ -208,20 +257,37 @@ def rotor_config_from_dict(table: dict) -> RotorConfig | None:
             raise ConfigError("rotors.failure", f, "must be a table")
         for k in f:
             if k not in _FAILURE_KEYS:
-                raise ConfigError(f"rotors.failure.{k}", f[k], f"unknown key; valid keys: {', '.join(_FAILURE_KEYS)}")
+                raise ConfigError(
+                    f"rotors.failure.{k}",
+                    f[k],
+                    f"unknown key; valid keys: {', '.join(_FAILURE_KEYS)}",
+                )
         rotor = f.get("rotor")
-        if isinstance(rotor, bool) or not isinstance(rotor, int) or not 1 <= rotor <= geometry.n_rotors:
-            raise ConfigError("rotors.failure.rotor", rotor, f"must be an integer in 1..{geometry.n_rotors}")
+        if (
+            isinstance(rotor, bool)
+            or not isinstance(rotor, int)
+            or not 1 <= rotor <= geometry.n_rotors
+        ):
+            raise ConfigError(
+                "rotors.failure.rotor", rotor, f"must be an integer in 1..{geometry.n_rotors}"
+            )
         informed = f.get("allocator_informed", False)
         if not isinstance(informed, bool):
-            raise ConfigError("rotors.failure.allocator_informed", informed, "must be true or false")
-        failure = RotorFailure(rotor - 1, _num("rotors.failure.time", f.get("time", 0.0)),
-                               _num("rotors.failure.remaining_fraction", f.get("remaining_fraction", 0.0)),
-                               informed)  # fmt: skip
+            raise ConfigError(
+                "rotors.failure.allocator_informed", informed, "must be true or false"
+            )
+        failure = RotorFailure(
+            rotor - 1,
+            _num("rotors.failure.time", f.get("time", 0.0)),
+            _num("rotors.failure.remaining_fraction", f.get("remaining_fraction", 0.0)),
+            informed,
+        )
     ideal = table.get("ideal", False)
     if not isinstance(ideal, bool):
         raise ConfigError("rotors.ideal", ideal, "must be true or false")
-    return RotorConfig(geometry, priority=table.get("priority", "thrust"), failure=failure, ideal=ideal)
+    return RotorConfig(
+        geometry, priority=table.get("priority", "thrust"), failure=failure, ideal=ideal
+    )
 
 
 def realistic_rotors(failure: RotorFailure | None = None) -> RotorConfig:

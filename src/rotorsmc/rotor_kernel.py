@@ -48,9 +48,19 @@ def rotor_stage(t, x, rot, rB, rBp, rfmax, rpart, rbinv, rvoff, ws, wr, wsr, dx,
     f_act = ws[wsr + 8 : wsr + 8 + n]
     work = ws[wsr + 16 : wsr + 16 + 96]
     wrench = ws[wr : wr + 4]
-    sat = allocate(wrench, rB[k, :, :n], rBp[k, :n, :], rot[R_F_MIN], rfmax[k, :n],
-                   rpart[k, :nb, :n], rbinv[k, :nb], rvoff[k, :nb], int(rot[R_PRIORITY]), f_cmd,
-                   work)  # fmt: skip
+    sat = allocate(
+        wrench,
+        rB[k, :, :n],
+        rBp[k, :n, :],
+        rot[R_F_MIN],
+        rfmax[k, :n],
+        rpart[k, :nb, :n],
+        rbinv[k, :nb],
+        rvoff[k, :nb],
+        int(rot[R_PRIORITY]),
+        f_cmd,
+        work,
+    )
     failed = int(rot[R_FAILED])
     motor = rot[R_MOTOR] != 0.0
     for i in range(n):

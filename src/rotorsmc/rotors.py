@@ -828,9 +828,19 @@ def _solve_on_line(tables, wa, wb, target, s_lo, s_hi, out, work):
     """
     B, f_min, f_max, partitions, basis_inv, vertex_offsets = tables
     found, s = _nearest_on_line(
-        f_min, f_max, partitions, basis_inv, vertex_offsets, wa, wb, target, s_lo, s_hi, out,
+        f_min,
+        f_max,
+        partitions,
+        basis_inv,
+        vertex_offsets,
+        wa,
+        wb,
+        target,
+        s_lo,
+        s_hi,
+        out,
         work[0:8],
-    )  # fmt: skip
+    )
     if not found:
         return False
     w = work[8:12]

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from .architecture import OuterLoop
-from .controllers import ISMC, PD, Controller, RobustController, RCSubsystem
+from .controllers import ISMC, PD, Controller, RCSubsystem, RobustController
 from .conventions import N_PLANT, STATE_NAMES
 from .disturbance import TERM_TYPES, Disturbances, paper_disturbances
 from .errors import ConfigError
@@ -69,6 +69,14 @@ class Scenario:
         Relative errors of the true plant.
     initial_state
         Plant state x̄0 in the paper order (conventions), SI units.
+    reference, controller, architecture, disturbances
+        See :mod:`rotorsmc.reference`, :mod:`rotorsmc.controllers`,
+        :mod:`rotorsmc.architecture`, :mod:`rotorsmc.disturbance`.
+    rotors
+        ``None`` (ideal actuators, the paper) or a :class:`rotorsmc.rotor_config.RotorConfig`.
+    design
+        Options of the ``rc-designed`` preset (:class:`rotorsmc.presets.DesignOptions`, the
+        file's ``[design]`` table), or ``None`` for the defaults.
     """
 
     name: str = "custom"
@@ -84,6 +92,7 @@ class Scenario:
     architecture: OuterLoop = field(default_factory=OuterLoop)
     disturbances: Disturbances = field(default_factory=Disturbances)
     rotors: object | None = None
+    design: object | None = None
 
     def __post_init__(self) -> None:
         for f in ("duration", "step"):
@@ -97,8 +106,11 @@ class Scenario:
             raise ConfigError("simulation.duration", self.duration, "must be > 0 s")
         n = round(self.duration / self.step)
         if n < 1 or abs(n * self.step - self.duration) > 1e-9 * max(self.duration, 1.0):
-            raise ConfigError("simulation.duration", self.duration,
-                              f"must be a whole number of steps of {self.step} s")  # fmt: skip
+            raise ConfigError(
+                "simulation.duration",
+                self.duration,
+                f"must be a whole number of steps of {self.step} s",
+            )
         get_integrator(self.integrator)
         if isinstance(self.log_every, bool) or not isinstance(self.log_every, int):
             raise ConfigError("simulation.log_every", self.log_every, "must be an integer")
@@ -150,8 +162,20 @@ def controller_from_name(name: str, scenario: Scenario | None = None) -> Control
 
 # ----------------------------------------------------------------------------- TOML loading
 
-_SECTIONS = ("name", "description", "simulation", "vehicle", "uncertainty", "initial_state",
-             "reference", "controller", "architecture", "disturbances", "rotors")  # fmt: skip
+_SECTIONS = (
+    "name",
+    "description",
+    "simulation",
+    "vehicle",
+    "uncertainty",
+    "initial_state",
+    "reference",
+    "controller",
+    "architecture",
+    "disturbances",
+    "rotors",
+    "design",
+)
 
 
 def _check_keys(section: str, table: object, valid: tuple[str, ...]) -> dict:
@@ -159,8 +183,11 @@ def _check_keys(section: str, table: object, valid: tuple[str, ...]) -> dict:
         raise ConfigError(section, table, "must be a table")
     for k in table:
         if k not in valid:
-            raise ConfigError(f"{section}.{k}" if section else k, table[k],
-                              f"unknown key; valid keys: {', '.join(valid)}")  # fmt: skip
+            raise ConfigError(
+                f"{section}.{k}" if section else k,
+                table[k],
+                f"unknown key; valid keys: {', '.join(valid)}",
+            )
     return table
 
 
@@ -205,10 +232,15 @@ def _disturbances(table: dict) -> Disturbances:
     if preset == "paper":
         base = paper_disturbances(
             table.get("random_reading", "zoh"),
-            bipolar_sawtooth=_typed("disturbances.bipolar_sawtooth",
-                                    table.get("bipolar_sawtooth", True), bool, "true or false"),
-            scale=scale, seed=seed,
-        )  # fmt: skip
+            bipolar_sawtooth=_typed(
+                "disturbances.bipolar_sawtooth",
+                table.get("bipolar_sawtooth", True),
+                bool,
+                "true or false",
+            ),
+            scale=scale,
+            seed=seed,
+        )
         terms = list(base.terms)
     elif preset == "none":
         terms = []
@@ -256,8 +288,11 @@ def _controller(table: dict, partial: Scenario) -> Controller:
             _typed("controller.subsystems", subs, dict, "a table")
             for s, v in subs.items():
                 if s not in new_subs:
-                    raise ConfigError(f"controller.subsystems.{s}", v,
-                                      f"unknown subsystem; valid keys: {list(new_subs)}")  # fmt: skip
+                    raise ConfigError(
+                        f"controller.subsystems.{s}",
+                        v,
+                        f"unknown subsystem; valid keys: {list(new_subs)}",
+                    )
                 fields = ("T", "R", "K1", "K2", "K3", "rho")
                 _check_keys(f"controller.subsystems.{s}", v, fields)
                 new_subs[s] = dataclasses.replace(new_subs[s], **v)
@@ -271,8 +306,9 @@ def _controller(table: dict, partial: Scenario) -> Controller:
 def scenario_from_dict(data: dict, *, source: str = "<dict>") -> Scenario:
     """Build and validate a scenario from a parsed TOML document."""
     _check_keys("", data, _SECTIONS)
-    sim = _check_keys("simulation", data.get("simulation", {}),
-                      ("duration", "step", "integrator", "log_every"))  # fmt: skip
+    sim = _check_keys(
+        "simulation", data.get("simulation", {}), ("duration", "step", "integrator", "log_every")
+    )
     kw: dict = {"name": _typed("name", data.get("name", Path(source).stem), str, "a string")}
     for k in ("duration", "step"):
         if k in sim:
@@ -284,21 +320,27 @@ def scenario_from_dict(data: dict, *, source: str = "<dict>") -> Scenario:
     if "vehicle" in data:
         kw["vehicle"] = _vehicle(data["vehicle"])
     if "uncertainty" in data:
-        kw["uncertainty"] = Uncertainty(**_dataclass_kwargs("uncertainty", data["uncertainty"],
-                                                            Uncertainty))  # fmt: skip
+        kw["uncertainty"] = Uncertainty(
+            **_dataclass_kwargs("uncertainty", data["uncertainty"], Uncertainty)
+        )
     if "initial_state" in data:
         kw["initial_state"] = _initial_state(data["initial_state"])
     if "reference" in data:
         kw["reference"] = _reference(data["reference"])
     if "architecture" in data:
-        kw["architecture"] = OuterLoop(**_dataclass_kwargs("architecture", data["architecture"],
-                                                           OuterLoop))  # fmt: skip
+        kw["architecture"] = OuterLoop(
+            **_dataclass_kwargs("architecture", data["architecture"], OuterLoop)
+        )
     if "disturbances" in data:
         kw["disturbances"] = _disturbances(data["disturbances"])
     if "rotors" in data:
         from .rotor_config import rotor_config_from_dict
 
         kw["rotors"] = rotor_config_from_dict(data["rotors"])
+    if "design" in data:
+        from .presets import DesignOptions
+
+        kw["design"] = DesignOptions.from_dict(data["design"])
     partial = Scenario(**kw)
     if "controller" in data:
         return partial.replace(controller=_controller(data["controller"], partial))

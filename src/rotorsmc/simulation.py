@@ -15,6 +15,7 @@ import numpy as np
 
 from . import kernel
 from .conventions import (
+    CHANNELS,
     CONTROL_NAMES,
     CONTROLLER_OFFSET,
     INPUT_NAMES,
@@ -27,8 +28,6 @@ from .conventions import (
     STATE_NAMES,
     STATE_UNITS,
     SUBSYSTEMS,
-    CHANNELS,
-    N_SIGNALS,
     Sig,
 )
 from .errors import ConfigError
@@ -36,7 +35,6 @@ from .integrator import get_integrator
 from .metrics import N_ACC, high_pass_alpha, summarize
 from .rotor_config import RotorArrays
 from .scenario import Scenario
-
 
 
 @dataclass(frozen=True)
@@ -59,11 +57,24 @@ class CompiledRun:
     @property
     def args(self) -> tuple:
         """Model arguments of the kernel, in order (after the integration arguments)."""
-        return (self.plant_kind, self.vp, self.vm, self.ctrl_kind, self.cp, self.arch,
-                self.ref_kind, self.rp, self.drows, self.dtable, *self.rotors.as_tuple())  # fmt: skip
+        return (
+            self.plant_kind,
+            self.vp,
+            self.vm,
+            self.ctrl_kind,
+            self.cp,
+            self.arch,
+            self.ref_kind,
+            self.rp,
+            self.drows,
+            self.dtable,
+            *self.rotors.as_tuple(),
+        )
 
 
-def compile_run(scenario: Scenario, seed: int | np.random.SeedSequence | None = None) -> CompiledRun:
+def compile_run(
+    scenario: Scenario, seed: int | np.random.SeedSequence | None = None
+) -> CompiledRun:
     """Lay out ``scenario`` as kernel arrays; ``seed`` overrides the disturbance seed."""
     x0 = np.zeros(N_STATE)
     x0[:N_PLANT] = scenario.initial_state
@@ -97,8 +108,10 @@ def status_message(status: int, k: int, step: float, state: np.ndarray) -> str:
     """One line describing how a run ended."""
     if status == kernel.STATUS_COMPLETED:
         return f"completed at t = {k * step:.6g} s"
-    return (f"diverged at t = {(k + 1) * step:.6g} s: {kernel.STATUS_REASONS[status]} "
-            f"(last finite state kept at t = {k * step:.6g} s)")  # fmt: skip
+    return (
+        f"diverged at t = {(k + 1) * step:.6g} s: {kernel.STATUS_REASONS[status]} "
+        f"(last finite state kept at t = {k * step:.6g} s)"
+    )
 
 
 @dataclass(frozen=True)
@@ -232,8 +245,9 @@ def simulate(
     log_sig = np.zeros((n_log, Sig.N))
     acc = np.zeros(N_ACC)
     out = np.zeros(3, dtype=np.int64)
-    kernel.run_single(run.x0, h, n, ta, tb, tc, *run.args, le, high_pass_alpha(h), log_t, log_x,
-                      log_sig, acc, out)  # fmt: skip
+    kernel.run_single(
+        run.x0, h, n, ta, tb, tc, *run.args, le, high_pass_alpha(h), log_t, log_x, log_sig, acc, out
+    )
     status_code, k_end, j = int(out[0]), int(out[1]), int(out[2])
     t_end = k_end * h
     n_rot = int(run.rotors.rot[1]) if run.rotors.rot[0] else 0

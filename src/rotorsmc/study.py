@@ -93,7 +93,9 @@ ENERGY_CLOSE_FRACTION = 0.10
 SENSITIVITY_SEED_COUNT = 3
 """Seeds per random-torque reading in the sensitivity table (seed, seed + 1, ...)."""
 
-ACTUATORS = ("ideal", "realistic")
+ACTUATORS = ("ideal", "realistic", "rotor-failure")
+FAILED_ROTOR, FAILURE_TIME = 0, 50.0
+"""``--actuators rotor-failure``: rotor 1 (index 0) stops at 50 s; the allocator is told."""
 
 FIGURE_FILES = ("fig2", "fig3", "fig4", "fig5", "fig6")
 
@@ -293,16 +295,27 @@ def _with_actuators(scenario: Scenario, actuators: str) -> Scenario:
         raise ConfigError("actuators", actuators, f"must be one of {list(ACTUATORS)}")
     if actuators == "ideal":
         return scenario.replace(rotors=None)
-    try:
-        from .rotor_config import realistic_rotors
-    except ImportError:
-        raise ConfigError(
-            "actuators",
-            "realistic",
-            "realistic actuators (rotor limits and motor lag) are not available "
-            "in this version yet; use --actuators ideal",
-        ) from None
+    from .rotor_config import realistic_rotors
+    from .rotors import RotorFailure
+
+    if actuators == "rotor-failure":
+        failure = RotorFailure(FAILED_ROTOR, FAILURE_TIME, 0.0, allocator_informed=True)
+        return scenario.replace(rotors=realistic_rotors(failure))
     return scenario.replace(rotors=realistic_rotors())
+
+
+def actuator_text(scenario: Scenario) -> str:
+    """``ideal``, ``realistic`` or ``realistic, rotor N fails at T s`` for reports."""
+    if scenario.rotors is None:
+        return "ideal"
+    f = scenario.rotors.failure
+    if f is None:
+        return "realistic"
+    told = "told" if f.allocator_informed else "not told"
+    return (
+        f"realistic, rotor {f.rotor + 1} at {100 * f.remaining_fraction:g} % thrust from "
+        f"t = {f.time:g} s (allocator {told})"
+    )
 
 
 def study_scenario(
@@ -323,8 +336,9 @@ def study_scenario(
     seed
         Disturbance seed (default: the file's).
     actuators
-        ``"ideal"`` (the paper: the wrench is applied directly) or ``"realistic"`` (rotors with
-        thrust limits and motor lag).
+        ``"ideal"`` (the paper: the wrench is applied directly), ``"realistic"`` (hexa-X rotors
+        with thrust limits and motor lag) or ``"rotor-failure"`` (realistic, and rotor 1 stops
+        at 50 s; the allocator is told).
     """
     scenario = load_scenario(paper_scenario_path())
     if duration is not None:
@@ -863,7 +877,7 @@ def interpretation_items(scenario: Scenario, results: Mapping[str, SimulationRes
     act = (
         "ideal (the wrench is applied directly, as in the paper)"
         if scenario.rotors is None
-        else "realistic (rotor thrust limits and motor lag)"
+        else f"{actuator_text(scenario)}: hexa-X rotors with thrust limits and motor lag"
     )
     items.append(f"**Actuators**: {act}.")
     items.append("**Diverged runs** stop with a status; their metrics are over [0, t_end].")
@@ -1040,7 +1054,7 @@ def _scenario_dict(scenario: Scenario) -> dict:
             "scale": scenario.disturbances.scale,
             "terms": [f"{t.channel}: {_term_text(t)}" for t in scenario.disturbances.terms],
         },
-        "actuators": "ideal" if scenario.rotors is None else "realistic",
+        "actuators": actuator_text(scenario),
     }
 
 
@@ -1261,7 +1275,7 @@ def _report_blocks(scenario, results, claims, sensitivity, files, out, labels) -
                 f"`{scenario.integrator}`, logged every {scenario.log_every} steps.",
                 f"Controllers: {', '.join(f'`{k}`' for k in labels)}.",
                 f"Random torque reading `{reading}`, seed {scenario.disturbances.seed}, actuators "
-                f"{'ideal' if scenario.rotors is None else 'realistic'}.",
+                f"{actuator_text(scenario)}.",
             ],
         )
     )
@@ -1359,7 +1373,7 @@ def run_study_command(args) -> int:
     print(
         f"paper study: {sc.duration:g} s, random torque "
         f"'{random_torque_reading(sc.disturbances)}', seed {sc.disturbances.seed}, "
-        f"{'ideal' if sc.rotors is None else 'realistic'} actuators"
+        f"actuators {actuator_text(sc)}"
     )
     for label, r in res.results.items():
         m = r.metrics

@@ -99,9 +99,16 @@ class Vehicle:
             raise ConfigError("vehicle.Ixz", self.Ixz, "gives a1 = Ixx Izz - Ixz^2 <= 0")
         arr = np.zeros(N_VEHICLE_PARAMS)
         arr[[V_MASS, V_G, V_IXX, V_IYY, V_IZZ, V_IXY, V_IXZ, V_IYZ, V_A1]] = (
-            self.mass, self.gravity, self.Ixx, self.Iyy, self.Izz,
-            self.Ixy, self.Ixz, self.Iyz, self.a1,
-        )  # fmt: skip
+            self.mass,
+            self.gravity,
+            self.Ixx,
+            self.Iyy,
+            self.Izz,
+            self.Ixy,
+            self.Ixz,
+            self.Iyz,
+            self.a1,
+        )
         arr[V_INV0:] = np.linalg.inv(self.inertia_matrix).ravel()
         arr.setflags(write=False)
         object.__setattr__(self, "_array", arr)
@@ -199,8 +206,9 @@ def body_rates(phi, theta, dphi, dtheta, dpsi, out):
 
 
 @njit(cache=True, _nrt=False)
-def rigid_body_angular_accel(vp, cphi, sphi, cth, sth, dphi, dtheta, dpsi, tau_phi, tau_theta,
-                             tau_psi, out, o):  # fmt: skip
+def rigid_body_angular_accel(
+    vp, cphi, sphi, cth, sth, dphi, dtheta, dpsi, tau_phi, tau_theta, tau_psi, out, o
+):
     """η̈ from eq 1: I ω̇ = -ω × I ω + τ, then η̈ = W⁻¹ (ω̇ - Ẇ η̇); writes out[o:o+3]."""
     p = dphi - sth * dpsi
     q = cphi * dtheta + sphi * cth * dpsi
@@ -228,8 +236,9 @@ def rigid_body_angular_accel(vp, cphi, sphi, cth, sth, dphi, dtheta, dpsi, tau_p
 
 
 @njit(cache=True, _nrt=False)
-def plant_accel(kind, vp, x, cphi, sphi, cth, sth, cpsi, spsi, uz, tau_phi, tau_theta, tau_psi,
-                out, o):  # fmt: skip
+def plant_accel(
+    kind, vp, x, cphi, sphi, cth, sth, cpsi, spsi, uz, tau_phi, tau_theta, tau_psi, out, o
+):
     """Accelerations (ẍ, ÿ, z̈, φ̈, θ̈, ψ̈) of the chosen model without ξ; writes out[o:o+6].
 
     ``x`` is a state in the paper order (conventions.S); c*/s* are cos/sin of φ, θ, ψ.
@@ -238,8 +247,21 @@ def plant_accel(kind, vp, x, cphi, sphi, cth, sth, cpsi, spsi, uz, tau_phi, tau_
     if kind == PAPER:
         paper_angular_accel(vp, x[S.P], x[S.Q], x[S.R], tau_phi, tau_theta, tau_psi, out, o + 3)
     else:
-        rigid_body_angular_accel(vp, cphi, sphi, cth, sth, x[S.P], x[S.Q], x[S.R], tau_phi,
-                                 tau_theta, tau_psi, out, o + 3)  # fmt: skip
+        rigid_body_angular_accel(
+            vp,
+            cphi,
+            sphi,
+            cth,
+            sth,
+            x[S.P],
+            x[S.Q],
+            x[S.R],
+            tau_phi,
+            tau_theta,
+            tau_psi,
+            out,
+            o + 3,
+        )
 
 
 def accelerations(vehicle: Vehicle, state: np.ndarray, thrust: float, torques) -> np.ndarray:
@@ -247,7 +269,21 @@ def accelerations(vehicle: Vehicle, state: np.ndarray, thrust: float, torques) -
     x = np.ascontiguousarray(state, dtype=float)
     out = np.zeros(6)
     phi, theta, psi = x[S.PHI], x[S.THETA], x[S.PSI]
-    plant_accel(vehicle.kind, vehicle.to_array(), x, math.cos(phi), math.sin(phi),
-                math.cos(theta), math.sin(theta), math.cos(psi), math.sin(psi), float(thrust),
-                float(torques[0]), float(torques[1]), float(torques[2]), out, 0)  # fmt: skip
+    plant_accel(
+        vehicle.kind,
+        vehicle.to_array(),
+        x,
+        math.cos(phi),
+        math.sin(phi),
+        math.cos(theta),
+        math.sin(theta),
+        math.cos(psi),
+        math.sin(psi),
+        float(thrust),
+        float(torques[0]),
+        float(torques[1]),
+        float(torques[2]),
+        out,
+        0,
+    )
     return out
