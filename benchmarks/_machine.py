@@ -105,7 +105,7 @@ class Timing:
 
 
 def best_of(fn: Callable[[], object], repeats: int, warmup: int = 1) -> tuple[Timing, object]:
-    """Call ``fn`` ``warmup`` times untimed, then ``repeats`` times timed; (timings, last result)."""
+    """Call ``fn`` ``warmup`` times untimed, then ``repeats`` times timed: (timings, result)."""
     result = None
     for _ in range(warmup):
         result = fn()
@@ -140,7 +140,9 @@ class Report:
     def add(self, name: str, value: float, unit: str, note: str = "") -> Figure:
         fig = Figure(name, float(value), unit, note)
         self.figures.append(fig)
-        print(f"  {name}: {format_value(value, unit)}" + (f"  ({note})" if note else ""), flush=True)
+        print(
+            f"  {name}: {format_value(value, unit)}" + (f"  ({note})" if note else ""), flush=True
+        )
         return fig
 
     def note(self, text: str) -> None:

@@ -27,7 +27,7 @@ import time
 
 import numba
 import numpy as np
-from _machine import best_of, common_arguments, start
+from _machine import Timing, common_arguments, start
 
 from rotorsmc import paper_scenario
 from rotorsmc.batch import simulate_batch, spawn_seeds
@@ -45,8 +45,11 @@ def variants(controller: str, n: int, duration: float) -> list:
     out = []
     for i in range(n):
         dist = dataclasses.replace(base.disturbances, scale=float(scales[i % scales.size]))
-        out.append(base.replace(disturbances=dist,
-                                uncertainty=Uncertainty(mass=float(masses[i % masses.size]))))  # fmt: skip
+        out.append(
+            base.replace(
+                disturbances=dist, uncertainty=Uncertainty(mass=float(masses[i % masses.size]))
+            )
+        )
     return out
 
 
@@ -70,8 +73,10 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     report = start("bench_batch", "batched runs of the paper scenario, 1 and all cores")
     threads = thread_counts()
-    report.note(f"{args.controller}, {args.duration:g} s per run at h = 1 ms; "
-                f"thread counts {threads}; best of {args.repeats}")  # fmt: skip
+    report.note(
+        f"{args.controller}, {args.duration:g} s per run at h = 1 ms; "
+        f"thread counts {threads}; best of {args.repeats}"
+    )
 
     # Load (or compile) the parallel kernel before timing anything.
     simulate_batch(variants(args.controller, 2, 0.01), seed=ROOT_SEED)
@@ -84,25 +89,42 @@ def main(argv: list[str] | None = None) -> int:
         for sc, s in zip(scs, seeds, strict=True):
             compile_run(sc, s)
         prep = time.perf_counter() - start_prep
+        # Thread counts alternate within each repeat, so that a burst of load on a shared
+        # machine does not fall on one thread count only.
+        times = {nt: [] for nt in threads}
+        results = {}
+        for _ in range(max(args.repeats, 1)):
+            for nt in threads:
+                t0 = time.perf_counter()
+                results[nt] = simulate_batch(scs, seed=ROOT_SEED, threads=nt)
+                times[nt].append(time.perf_counter() - t0)
         per_thread = {}
         for nt in threads:
-            timing, res = best_of(lambda scs=scs, nt=nt: simulate_batch(scs, seed=ROOT_SEED,
-                                                                       threads=nt),
-                                  args.repeats, warmup=0)  # fmt: skip
+            timing, res = Timing(tuple(times[nt])), results[nt]
             steps = int(np.rint(res.t_end / h).sum())
             diverged = sum(s != "completed" for s in res.status)
             rate = steps / timing.best
             per_thread[nt] = rate
-            report.add(f"batch of {n}, {nt} thread{'s' if nt > 1 else ''}: vehicle-steps per second",
-                       rate, "vehicle-steps/s",
-                       f"best {timing.best:.2f} s, median {timing.median:.2f} s for {steps} steps"
-                       + (f"; {diverged} runs diverged" if diverged else ""))  # fmt: skip
-        report.add(f"batch of {n}: laying out the scenarios (compile_run)", prep, "s",
-                   f"{prep / n * 1e3:.2f} ms per run, inside every timing above")  # fmt: skip
+            report.add(
+                f"batch of {n}, {nt} thread{'s' if nt > 1 else ''}: vehicle-steps per second",
+                rate,
+                "vehicle-steps/s",
+                f"best {timing.best:.2f} s, median {timing.median:.2f} s for {steps} steps"
+                + (f"; {diverged} runs diverged" if diverged else ""),
+            )
+        report.add(
+            f"batch of {n}: laying out the scenarios (compile_run)",
+            prep,
+            "s",
+            f"{prep / n * 1e3:.2f} ms per run, inside every timing above",
+        )
         if len(threads) > 1:
             top = threads[-1]
-            report.add(f"batch of {n}: scaling {top} threads / 1 thread",
-                       per_thread[top] / per_thread[1], "x")  # fmt: skip
+            report.add(
+                f"batch of {n}: scaling {top} threads / 1 thread",
+                per_thread[top] / per_thread[1],
+                "x",
+            )
     report.write(args.json)
     return 0
 

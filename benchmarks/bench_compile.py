@@ -79,8 +79,9 @@ def child(cache_dir: str | None) -> dict:
     else:
         env["NUMBA_CACHE_DIR"] = cache_dir
     t0 = time.perf_counter()
-    proc = subprocess.run([sys.executable, "-c", CHILD], env=env, capture_output=True,
-                          text=True, check=False)  # fmt: skip
+    proc = subprocess.run(
+        [sys.executable, "-c", CHILD], env=env, capture_output=True, text=True, check=False
+    )
     wall = time.perf_counter() - t0
     if proc.returncode != 0:
         raise RuntimeError(f"child process failed:\n{proc.stderr}")
@@ -104,17 +105,29 @@ def main(argv: list[str] | None = None) -> int:
     print(f"warm cache (best of {len(warm_runs)} fresh processes):", flush=True)
     for key, label in LABELS.items():
         vals = [w[key] for w in warm_runs]
-        report.add(f"warm cache: {label}", min(vals), "s",
-                   f"best of {len(vals)}, worst {max(vals):.3g} s")  # fmt: skip
-    report.note("the first run's time minus the second run's is the compile (cold) or "
-                "cache-load (warm) time")  # fmt: skip
-    report.add("cold cache: compile time of the single-run kernel",
-               cold["first_run"] - cold["second_run"], "s")  # fmt: skip
-    report.add("cold cache: compile time of the batch kernel",
-               cold["first_batch"] - cold["second_batch"], "s")  # fmt: skip
+        report.add(
+            f"warm cache: {label}", min(vals), "s", f"best of {len(vals)}, worst {max(vals):.3g} s"
+        )
+    report.note(
+        "the first run's time minus the second run's is the compile (cold) or "
+        "cache-load (warm) time"
+    )
+    report.add(
+        "cold cache: compile time of the single-run kernel",
+        cold["first_run"] - cold["second_run"],
+        "s",
+    )
+    report.add(
+        "cold cache: compile time of the batch kernel",
+        cold["first_batch"] - cold["second_batch"],
+        "s",
+    )
     best = min(warm_runs, key=lambda w: w["first_run"])
-    report.add("warm cache: load time of the single-run kernel",
-               best["first_run"] - best["second_run"], "s")  # fmt: skip
+    report.add(
+        "warm cache: load time of the single-run kernel",
+        best["first_run"] - best["second_run"],
+        "s",
+    )
     report.write(args.json)
     return 0
 

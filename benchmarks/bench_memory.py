@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import subprocess
 import sys
 import tracemalloc
@@ -54,8 +53,9 @@ print("RESULT " + json.dumps({"peak_before": peak0, "peak_after": peak1, "rss_be
 
 
 def rss_growth(log_every: int) -> dict:
-    proc = subprocess.run([sys.executable, "-c", CHILD, str(log_every)], capture_output=True,
-                          text=True, check=False)  # fmt: skip
+    proc = subprocess.run(
+        [sys.executable, "-c", CHILD, str(log_every)], capture_output=True, text=True, check=False
+    )
     if proc.returncode != 0:
         raise RuntimeError(f"child process failed:\n{proc.stderr}")
     line = next(ln for ln in proc.stdout.splitlines() if ln.startswith("RESULT "))
@@ -78,16 +78,27 @@ def main(argv: list[str] | None = None) -> int:
         tracemalloc.stop()
         samples = res.time.size
         expected = (sc.n_steps // le + 2) * (N_STATE + N_SIGNALS + 1) * 8 if le else 0
-        report.add(f"{what}: tracemalloc peak", peak / MIB, "MiB",
-                   f"{samples} samples logged; log buffers {expected / MIB:.1f} MiB")  # fmt: skip
+        report.add(
+            f"{what}: tracemalloc peak",
+            peak / MIB,
+            "MiB",
+            f"{samples} samples logged; log buffers {expected / MIB:.1f} MiB",
+        )
         del res
         grown = rss_growth(le)
-        report.add(f"{what}: RSS held by the result (fresh process)",
-                   grown["held_growth"] / MIB, "MiB",
-                   f"RSS {grown['rss_before'] / MIB:.0f} MiB before the run")  # fmt: skip
-        report.add(f"{what}: peak RSS of that process", grown["peak_after"] / MIB, "MiB",
-                   f"{grown['peak_before'] / MIB:.0f} MiB before the run: importing and loading "
-                   "the kernels peak higher than a run")  # fmt: skip
+        report.add(
+            f"{what}: RSS held by the result (fresh process)",
+            grown["held_growth"] / MIB,
+            "MiB",
+            f"RSS {grown['rss_before'] / MIB:.0f} MiB before the run",
+        )
+        report.add(
+            f"{what}: peak RSS of that process",
+            grown["peak_after"] / MIB,
+            "MiB",
+            f"{grown['peak_before'] / MIB:.0f} MiB before the run: importing and loading "
+            "the kernels peak higher than a run",
+        )
     report.write(args.json)
     return 0
 

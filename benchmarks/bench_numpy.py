@@ -236,12 +236,17 @@ def main(argv: list[str] | None = None) -> int:
     iae, states = PlainLoop(short).run(n_check, record=True)
     worst = float(np.max(np.abs(states - ours.states)))
     worst_iae = float(np.max(np.abs(iae - [ours.metrics[f"iae_{a}"] for a in "xyz"])))
-    report.add(f"largest state difference over {args.check_duration:g} s", worst, "",
-               f"{n_check} steps, tolerance {TOLERANCE:g}")  # fmt: skip
+    report.add(
+        f"largest state difference over {args.check_duration:g} s",
+        worst,
+        "",
+        f"{n_check} steps, tolerance {TOLERANCE:g}",
+    )
     report.add(f"largest IAE difference over {args.check_duration:g} s", worst_iae, "m s")
     if not worst < TOLERANCE:
-        print(f"the plain loop does not reproduce rotorsmc (difference {worst:.3g})",
-              file=sys.stderr)  # fmt: skip
+        print(
+            f"the plain loop does not reproduce rotorsmc (difference {worst:.3g})", file=sys.stderr
+        )
         report.write(args.json)
         return 1
 
@@ -252,12 +257,19 @@ def main(argv: list[str] | None = None) -> int:
     numpy_rate = n_timed / numpy_t.best
     ours_t, res = best_of(lambda: simulate(sc, log_every=0), max(args.repeats, 5))
     ours_rate = round(res.t_end / h) / ours_t.best
-    report.add("plain numpy loop: steps per second", numpy_rate, "steps/s",
-               f"{n_timed} steps ({args.duration:g} s simulated), best {numpy_t.best:.2f} s of "
-               f"{len(numpy_t)}; a 100 s run would take ~{sc.n_steps / numpy_rate:.0f} s")  # fmt: skip
-    report.add("rotorsmc: steps per second", ours_rate, "steps/s",
-               f"100 s paper run, PD, metrics only, best {ours_t.best * 1e3:.1f} ms of "
-               f"{len(ours_t)}")  # fmt: skip
+    report.add(
+        "plain numpy loop: steps per second",
+        numpy_rate,
+        "steps/s",
+        f"{n_timed} steps ({args.duration:g} s simulated), best {numpy_t.best:.2f} s of "
+        f"{len(numpy_t)}; a 100 s run would take ~{sc.n_steps / numpy_rate:.0f} s",
+    )
+    report.add(
+        "rotorsmc: steps per second",
+        ours_rate,
+        "steps/s",
+        f"100 s paper run, PD, metrics only, best {ours_t.best * 1e3:.1f} ms of {len(ours_t)}",
+    )
     report.add("ratio rotorsmc / plain numpy", ours_rate / numpy_rate, "x", "same process")
     report.write(args.json)
     return 0

@@ -33,8 +33,9 @@ from rotorsmc.simulation import compile_run
 def cases() -> list[tuple[str, object]]:
     """(label, scenario) for every controller that can be built here."""
     out = [(c, paper_scenario(c)) for c in ("pd", "ismc", "rc-paper")]
-    out.append(("rc-paper, no disturbances", paper_scenario("rc").replace(
-        disturbances=Disturbances())))  # fmt: skip
+    out.append(
+        ("rc-paper, no disturbances", paper_scenario("rc").replace(disturbances=Disturbances()))
+    )
     if importlib.util.find_spec("rotorsmc.presets") is not None:
         out.append(("rc-designed", paper_scenario("rc-designed")))
     return out
@@ -43,8 +44,13 @@ def cases() -> list[tuple[str, object]]:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     common_arguments(parser, repeats=10)
-    parser.add_argument("--log-every", type=int, nargs="+", default=[0, 1, 10],
-                        help="logging decimations to time (0: metrics only)")  # fmt: skip
+    parser.add_argument(
+        "--log-every",
+        type=int,
+        nargs="+",
+        default=[0, 1, 10],
+        help="logging decimations to time (0: metrics only)",
+    )
     args = parser.parse_args(argv)
     report = start("bench_single", "one 100 s, 1 kHz paper run per controller")
     if importlib.util.find_spec("rotorsmc.presets") is None:
@@ -54,18 +60,29 @@ def main(argv: list[str] | None = None) -> int:
         h = sc.step
         print(f"{label}: {sc.duration:g} s at h = {h * 1e3:g} ms ({sc.n_steps} steps)", flush=True)
         prep, _ = best_of(lambda sc=sc: compile_run(sc), args.repeats)
-        report.add(f"{label}: scenario to arrays (compile_run)", prep.best * 1e3, "ms",
-                   f"best of {len(prep)}, median {prep.median * 1e3:.2f} ms")  # fmt: skip
+        report.add(
+            f"{label}: scenario to arrays (compile_run)",
+            prep.best * 1e3,
+            "ms",
+            f"best of {len(prep)}, median {prep.median * 1e3:.2f} ms",
+        )
         for le in args.log_every:
             timing, res = best_of(lambda sc=sc, le=le: simulate(sc, log_every=le), args.repeats)
             steps = round(res.t_end / h)
             what = "metrics only" if le == 0 else f"log_every={le}"
             end = "" if res.status == "completed" else f", {res.status} at t = {res.t_end:g} s"
-            report.add(f"{label} ({what}): wall time per run", timing.best * 1e3, "ms",
-                       f"best of {len(timing)}, median {timing.median * 1e3:.1f} ms, "
-                       f"{steps} steps{end}")  # fmt: skip
-            report.add(f"{label} ({what}): steps per second", steps / timing.best, "steps/s",
-                       "one core, from the best time")  # fmt: skip
+            report.add(
+                f"{label} ({what}): wall time per run",
+                timing.best * 1e3,
+                "ms",
+                f"best of {len(timing)}, median {timing.median * 1e3:.1f} ms, {steps} steps{end}",
+            )
+            report.add(
+                f"{label} ({what}): steps per second",
+                steps / timing.best,
+                "steps/s",
+                "one core, from the best time",
+            )
     report.write(args.json)
     return 0
 

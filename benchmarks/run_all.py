@@ -74,8 +74,15 @@ def run_script(name: str, extra: list[str], python: str) -> tuple[dict, str, int
             report = design_report(proc.stdout)
             return report, shown, rc if report["figures"] else (rc or 1)
         if rc != 0 or not out.exists():
-            return {"benchmark": f"bench_{name}", "figures": [],
-                    "notes": [f"failed with exit code {rc}"]}, shown, rc or 1  # fmt: skip
+            return (
+                {
+                    "benchmark": f"bench_{name}",
+                    "figures": [],
+                    "notes": [f"failed with exit code {rc}"],
+                },
+                shown,
+                rc or 1,
+            )
         return json.loads(out.read_text()), shown, rc
 
 
@@ -85,9 +92,14 @@ def design_report(stdout: str) -> dict:
     for line in stdout.splitlines():
         m = DESIGN_ROW.match(line)
         if m:
-            figures.append({"name": f"LMI design, {m['sub']}, {m['design'].strip()}",
-                            "value": float(m["median"]), "unit": "ms",
-                            "note": f"median; min {m['min']}, max {m['max']} ms"})  # fmt: skip
+            figures.append(
+                {
+                    "name": f"LMI design, {m['sub']}, {m['design'].strip()}",
+                    "value": float(m["median"]),
+                    "unit": "ms",
+                    "note": f"median; min {m['min']}, max {m['max']} ms",
+                }
+            )
     return {"benchmark": "bench_design", "figures": figures, "notes": []}
 
 
@@ -106,24 +118,35 @@ def summary_rows(reports: dict) -> list[tuple[str, str, str]]:
     wall = find(reports, "single", r"^pd \(metrics only\): wall time")
     if single is not None:
         ok = "met" if single >= TARGET_SINGLE else "NOT met"
-        rows.append(("one 100 s, 1 kHz paper run (PD), one core",
-                     f"{wall:.1f} ms, {format_value(single, 'steps/s')}",
-                     f"< 50 ms, >= 2 M steps/s: {ok}"))  # fmt: skip
+        rows.append(
+            (
+                "one 100 s, 1 kHz paper run (PD), one core",
+                f"{wall:.1f} ms, {format_value(single, 'steps/s')}",
+                f"< 50 ms, >= 2 M steps/s: {ok}",
+            )
+        )
     figs = reports.get("batch", {}).get("figures", [])
     tops = [f for f in figs if re.search(r"threads: vehicle-steps per second", f["name"])]
     if tops:
         best = max(tops, key=lambda f: f["value"])
         ok = "met" if best["value"] >= TARGET_BATCH else "NOT met"
-        rows.append((f"batched runs, all cores ({best['name'].split(':')[0]})",
-                     format_value(best["value"], "vehicle-steps/s"),
-                     f">= 5 M vehicle-steps/s on 2 cores: {ok}"))  # fmt: skip
+        rows.append(
+            (
+                f"batched runs, all cores ({best['name'].split(':')[0]})",
+                format_value(best["value"], "vehicle-steps/s"),
+                f">= 5 M vehicle-steps/s on 2 cores: {ok}",
+            )
+        )
     for f in figs:
         if "scaling" in f["name"]:
             rows.append((f["name"], f"{f['value']:.2f} x", "rises with the core count"))
     for name, pattern, label in (
         ("numpy", r"^ratio", "rotorsmc / plain numpy loop, same closed loop"),
-        ("rotorpy", r"^ratio rotorsmc \(paper run\) / RotorPy Environment",
-         "rotorsmc / RotorPy (different vehicles)"),
+        (
+            "rotorpy",
+            r"^ratio rotorsmc \(paper run\) / RotorPy Environment",
+            "rotorsmc / RotorPy (different vehicles)",
+        ),
         ("compile", r"^cold cache: compile time of the single", "first-call compile, cold cache"),
         ("compile", r"^warm cache: first simulate", "first run in a new process, warm cache"),
         ("memory", r"^log_every=1: tracemalloc", "one 100 s run with full logging"),
@@ -135,8 +158,13 @@ def summary_rows(reports: dict) -> list[tuple[str, str, str]]:
     design = reports.get("design", {}).get("figures", [])
     if design:
         worst = max(design, key=lambda f: f["value"])
-        rows.append(("LMI design, slowest subsystem (median)", f"{worst['value']:.1f} ms",
-                     worst["name"].removeprefix("LMI design, ")))  # fmt: skip
+        rows.append(
+            (
+                "LMI design, slowest subsystem (median)",
+                f"{worst['value']:.1f} ms",
+                worst["name"].removeprefix("LMI design, "),
+            )
+        )
     return rows
 
 
@@ -146,8 +174,10 @@ def markdown(reports: dict, commands: dict) -> str:
     lines += ["", "## All figures", "", "| benchmark | figure | value | how |", "|---|---|---|---|"]
     for name, rep in reports.items():
         for fig in rep.get("figures", []):
-            lines.append(f"| {name} | {fig['name']} | {format_value(fig['value'], fig['unit'])} "
-                         f"| {fig.get('note', '')} |")  # fmt: skip
+            lines.append(
+                f"| {name} | {fig['name']} | {format_value(fig['value'], fig['unit'])} "
+                f"| {fig.get('note', '')} |"
+            )
     notes = [(name, n) for name, rep in reports.items() for n in rep.get("notes", [])]
     if notes:
         lines += ["", "Notes:", ""] + [f"* {name}: {n}" for name, n in notes]
@@ -161,8 +191,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--quick", action="store_true", help="short settings (smoke test)")
     parser.add_argument("--only", nargs="+", choices=sorted(FULL), help="benchmarks to run")
     parser.add_argument("--out", help="also write the Markdown here")
-    parser.add_argument("--rotorpy-python", default=sys.executable,
-                        help="interpreter for bench_rotorpy.py (one with RotorPy installed)")  # fmt: skip
+    parser.add_argument(
+        "--rotorpy-python",
+        default=sys.executable,
+        help="interpreter for bench_rotorpy.py (one with RotorPy installed)",
+    )
     args = parser.parse_args(argv)
     settings = QUICK if args.quick else FULL
     print(machine_line(machine_info()), flush=True)

@@ -153,7 +153,9 @@ def test_transformation_matrix_general_properties(data):
     np.testing.assert_allclose(ts.A_cal @ T, T @ A, atol=1e-9)  # 𝒜 = T A T^-1
     for row in ts.A12:
         if np.max(np.abs(row)) > 1e-9:
-            assert row[np.argmax(np.abs(row))] < 0.0  # the documented sign rule
+            # the documented sign rule: the largest entry (first among near-ties) is negative
+            k = np.flatnonzero(np.abs(row) >= np.abs(row).max() * (1 - 1e-9))[0]
+            assert row[k] < 0.0
 
 
 # ---------------------------------------------------------------------------------------------

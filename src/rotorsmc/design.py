@@ -162,6 +162,12 @@ def _lambda_max_sym(M: np.ndarray) -> float:
 # --------------------------------------------------------------------------------------------
 
 
+def _largest_entry(v: np.ndarray, rel_tie: float = 1e-9) -> int:
+    """Index of the largest-magnitude entry, the first one among near-ties (rounding-proof)."""
+    mag = np.abs(v)
+    return int(np.flatnonzero(mag >= mag.max() * (1.0 - rel_tie))[0])
+
+
 def transformation_matrix(A: object, B: object) -> np.ndarray:
     """Regular-form transformation ``T = [N_B  B]^T`` of eq 6, with a deterministic sign.
 
@@ -216,12 +222,9 @@ def transformation_matrix(A: object, B: object) -> np.ndarray:
     signs = np.ones(N.shape[1])
     for i in range(N.shape[1]):
         row = A12[i]
-        if np.max(np.abs(row)) > row_tol:
-            k = int(np.argmax(np.abs(row)))
-            signs[i] = -np.sign(row[k])
-        else:
-            k = int(np.argmax(np.abs(N[:, i])))
-            signs[i] = -np.sign(N[k, i])
+        vec = row if np.max(np.abs(row)) > row_tol else N[:, i]
+        k = _largest_entry(vec)
+        signs[i] = -np.sign(vec[k])
     return np.vstack([(N * signs).T, B_arr.T])
 
 
