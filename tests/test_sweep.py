@@ -357,9 +357,7 @@ def dask_cluster():
     cluster.close(timeout=30)
 
 
-def test_lost_worker_is_handled_by_dask_on_an_existing_scheduler(
-    tmp_path, small_reference, dask_cluster
-):
+def test_lost_worker_is_handled_by_dask_on_an_existing_scheduler(tmp_path, dask_cluster):
     cluster, client = dask_cluster
     killed: list[int] = []
 
@@ -372,10 +370,16 @@ def test_lost_worker_is_handled_by_dask_on_an_existing_scheduler(
             os.kill(pid, signal.SIGKILL)
             killed.append(pid)
 
+    # Longer runs than SMALL's, so that chunks are still running when the first one is back
+    longer = SMALL.replace("duration = 2.0", "duration = 60.0").replace(
+        "replicate = 2", "replicate = 4"
+    )
+    path = write(tmp_path, longer)
+    reference = run_sweep(path, tmp_path / "ref", workers=0, progress=False, summaries=False)
     # WHEN a worker holding chunks is killed after the first chunk of a sweep sent to the
     # cluster's scheduler
     res = run_sweep(
-        write(tmp_path, SMALL),
+        path,
         tmp_path / "out",
         scheduler=cluster.scheduler_address,
         progress=False,
@@ -384,8 +388,11 @@ def test_lost_worker_is_handled_by_dask_on_an_existing_scheduler(
     )
     # THEN Dask reschedules its chunks and the sweep ends with every run once, as in-process
     assert killed, "no worker was busy when the first chunk came back"
-    assert res.backend.startswith("Dask scheduler") and res.n_executed == 8
-    assert sorted_table(tmp_path / "out" / RESULTS_FILE).equals(sorted_table(small_reference))
+    assert res.backend.startswith("Dask scheduler") and res.n_executed == 16
+    assert reference.n_executed == 16
+    assert sorted_table(tmp_path / "out" / RESULTS_FILE).equals(
+        sorted_table(tmp_path / "ref" / RESULTS_FILE)
+    )
 
 
 def test_unreachable_scheduler_is_one_clear_line(tmp_path, capsys):
