@@ -73,6 +73,28 @@ class BatchResult:
         ]
 
 
+_MODEL_KEYS = (
+    "plant_kind",
+    "vp",
+    "vm",
+    "ctrl_kind",
+    "cp",
+    "arch",
+    "ref_kind",
+    "rp",
+    "drows",
+    "dtable",
+    "rot",
+    "B",
+    "B_pinv",
+    "f_max",
+    "partitions",
+    "basis_inv",
+    "vertex_offsets",
+)
+"""Keys of the stacked arrays, in the kernel's model order (kernel.MODEL_FIELDS)."""
+
+
 def _n_rotors(run: CompiledRun) -> int:
     return int(run.rotors.rot[1]) if run.rotors.rot[0] else 0
 
@@ -189,31 +211,11 @@ def simulate_batch(
             arr["x0"],
             h,
             n,
-            ta,
-            tb,
-            tc,
-            arr["plant_kind"],
-            arr["vp"],
-            arr["vm"],
-            arr["ctrl_kind"],
-            arr["cp"],
-            arr["arch"],
-            arr["ref_kind"],
-            arr["rp"],
-            arr["drows"],
-            arr["dtable"],
-            arr["rot"],
-            arr["B"],
-            arr["B_pinv"],
-            arr["f_max"],
-            arr["partitions"],
-            arr["basis_inv"],
-            arr["vertex_offsets"],
+            (ta, tb, tc),
+            tuple(arr[f] for f in _MODEL_KEYS),
             log_every,
             high_pass_alpha(h),
-            log_t,
-            log_x,
-            log_sig,
+            (log_t, log_x, log_sig),
             acc,
             out,
         )

@@ -381,6 +381,36 @@ def paper_disturbances(
 
 
 @njit(cache=True, _nrt=False)
+def _term_value(kind, rows, k, table, t):
+    """Value of the non-cosine term ``k`` at time ``t`` (cosines are handled by the callers)."""
+    a = rows[k, D_P0]
+    if kind == SAWTOOTH:
+        ph = rows[k, D_P1] * t
+        frac = ph - math.floor(ph)
+        return a * (2.0 * frac - 1.0) if rows[k, D_P2] != 0.0 else a * frac
+    if kind == RANDOM_HOLD:
+        n = int(rows[k, D_TABLE_LEN])
+        j = int(math.floor(t * rows[k, D_P1] + 1e-9))
+        if j >= n:
+            j = n - 1
+        if j < 0:
+            j = 0
+        return a * table[int(rows[k, D_TABLE_START]) + j]
+    if kind == CONSTANT:
+        return a
+    if kind == PULSE:
+        return a if rows[k, D_P1] <= t < rows[k, D_P2] else 0.0
+    if kind == BAND_LIMITED:
+        s0 = int(rows[k, D_TABLE_START])
+        m = int(rows[k, D_TABLE_LEN]) // 2
+        acc = 0.0
+        for j in range(m):
+            acc += math.cos(table[s0 + 2 * j] * t + table[s0 + 2 * j + 1])
+        return a * acc
+    return 0.0
+
+
+@njit(cache=True, _nrt=False)
 def disturbance_eval(rows, table, t, out, o):
     """Sum of the compiled terms at time ``t`` (s) into ``out[o:o+N_CHANNELS]``, zeroed first."""
     for i in range(N_CHANNELS):
@@ -393,39 +423,55 @@ def disturbance_eval(rows, table, t, out, o):
         if kind == NONE:
             continue
         ch = o + int(rows[k, D_CHANNEL])
-        a = rows[k, D_P0]
         if kind == COSINE:
             w, ph = rows[k, D_P1], rows[k, D_P2]
             if w != last_w or ph != last_ph:
                 last_w, last_ph, last_c = w, ph, math.cos(w * t + ph)
-            out[ch] += a * last_c + rows[k, D_P3]
-        elif kind == SAWTOOTH:
-            ph = rows[k, D_P1] * t
-            frac = ph - math.floor(ph)
-            if rows[k, D_P2] != 0.0:
-                out[ch] += a * (2.0 * frac - 1.0)
-            else:
-                out[ch] += a * frac
-        elif kind == RANDOM_HOLD:
-            n = int(rows[k, D_TABLE_LEN])
-            j = int(math.floor(t * rows[k, D_P1] + 1e-9))
-            if j >= n:
-                j = n - 1
-            if j < 0:
-                j = 0
-            out[ch] += a * table[int(rows[k, D_TABLE_START]) + j]
-        elif kind == CONSTANT:
-            out[ch] += a
-        elif kind == PULSE:
-            if rows[k, D_P1] <= t < rows[k, D_P2]:
-                out[ch] += a
-        elif kind == BAND_LIMITED:
-            s0 = int(rows[k, D_TABLE_START])
-            m = int(rows[k, D_TABLE_LEN]) // 2
-            acc = 0.0
-            for j in range(m):
-                acc += math.cos(table[s0 + 2 * j] * t + table[s0 + 2 * j + 1])
-            out[ch] += a * acc
+            out[ch] += rows[k, D_P0] * last_c + rows[k, D_P3]
+        else:
+            out[ch] += _term_value(kind, rows, k, table, t)
+
+
+@njit(cache=True, _nrt=False)
+def stage_rotations(rows, offsets, trig):
+    """``trig[k, s] = (cos ω_k δ_s, sin ω_k δ_s)`` for each cosine row k and stage offset δ_s."""
+    for k in range(rows.shape[0]):
+        for s in range(offsets.size):
+            if int(rows[k, D_KIND]) == COSINE:
+                a = rows[k, D_P1] * offsets[s]
+                trig[k, s, 0] = math.cos(a)
+                trig[k, s, 1] = math.sin(a)
+
+
+@njit(cache=True, _nrt=False)
+def disturbance_eval_stages(rows, table, t, offsets, trig, out, o, stride):
+    """The terms at every stage time ``t + offsets[s]`` into ``out[o + s*stride + channel]``.
+
+    Each distinct cosine costs one cos/sin pair per step: the stage values follow from
+    ``cos(a + ω δ) = cos a cos ωδ - sin a sin ωδ`` with the rotations of :func:`stage_rotations`
+    (exact to rounding, no recurrence across steps).
+    """
+    ns = offsets.size
+    for s in range(ns):
+        for i in range(N_CHANNELS):
+            out[o + s * stride + i] = 0.0
+    last_w, last_ph, c0, s0 = math.nan, math.nan, 0.0, 0.0
+    for k in range(rows.shape[0]):
+        kind = int(rows[k, D_KIND])
+        if kind == NONE:
+            continue
+        ch = o + int(rows[k, D_CHANNEL])
+        if kind == COSINE:
+            w, ph = rows[k, D_P1], rows[k, D_P2]
+            if w != last_w or ph != last_ph:
+                arg = w * t + ph
+                last_w, last_ph, c0, s0 = w, ph, math.cos(arg), math.sin(arg)
+            a, off = rows[k, D_P0], rows[k, D_P3]
+            for s in range(ns):
+                out[ch + s * stride] += a * (c0 * trig[k, s, 0] - s0 * trig[k, s, 1]) + off
+        else:
+            for s in range(ns):
+                out[ch + s * stride] += _term_value(kind, rows, k, table, t + offsets[s])
 
 
 @njit(cache=True)

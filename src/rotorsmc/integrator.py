@@ -39,6 +39,8 @@ class ButcherTableau:
             raise ConfigError(f"tableau {self.name}", self.c, "c must equal the row sums of a")
         if abs(sum(self.b) - 1.0) > 1e-14:
             raise ConfigError(f"tableau {self.name}", self.b, "weights b must sum to 1")
+        if s > 4:
+            raise ConfigError(f"tableau {self.name}", s, "at most 4 stages (MAX_STAGES)")
 
     @property
     def stages(self) -> int:
@@ -76,6 +78,8 @@ EULER = ButcherTableau(name="euler", a=((0.0,),), b=(1.0,), c=(0.0,), order=1)
 """Forward Euler."""
 
 INTEGRATORS = {t.name: t for t in (BOGACKI_SHAMPINE, RK4, EULER)}
+MAX_STAGES = 4
+"""Most stages of any registered tableau (sizes the kernel's per-stage workspace)."""
 INTEGRATOR_ALIASES = {"bogacki_shampine": "bs3", "ode3": "bs3", "rk23": "bs3"}
 
 

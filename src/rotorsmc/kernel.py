@@ -6,7 +6,11 @@ reference and disturbance are selected by integer kind codes inside the kernel (
 docs/performance.md for why this composition rather than first-class function arguments).
 
 Closed-loop state (conventions): plant [0:12], controller states [12:20] (two per subsystem),
-rotor thrusts [20:28] (motor dynamics, when enabled).
+outer-loop filters [20:23], rotor thrusts [23:31] (motor dynamics, when enabled).
+
+The model of one run travels as one tuple (:data:`MODEL_FIELDS`, built by
+``simulation.CompiledRun.model``): ``(plant_kind, vp, vm, ctrl_kind, cp, arch, ref_kind, rp,
+drows, dtable, rot, rB, rBp, rfmax, rpart, rbinv, rvoff)``.
 """
 
 from __future__ import annotations
@@ -38,7 +42,8 @@ from .conventions import (
     S,
     Sig,
 )
-from .disturbance import disturbance_eval
+from .disturbance import disturbance_eval, disturbance_eval_stages, stage_rotations
+from .integrator import MAX_STAGES
 from .metrics import N_ACC, accumulate_sample, accumulate_weighted
 from .reference import (
     R_AX,
@@ -53,6 +58,8 @@ from .reference import (
     R_Y,
     R_Z,
     reference_eval,
+    reference_eval_stages,
+    stage_rotation,
 )
 from .rotor_config import N_ROTOR_PARAMS
 from .rotor_kernel import W_ROTOR_SCRATCH, rotor_stage
@@ -61,9 +68,9 @@ from .vehicle import V_G, V_MASS, plant_accel
 # Workspace layout.
 W_E0 = 0  # initial errors, 2 per subsystem (ISMC)
 W_INIT = 8  # 1 while the initial errors are being recorded
-W_REF = 9
-W_DIST = W_REF + 12
-W_ACC = W_DIST + N_CHANNELS
+W_TIME = 9  # per stage: the reference (12) then the disturbances (N_CHANNELS)
+TIME_BLOCK = 12 + N_CHANNELS
+W_ACC = W_TIME + MAX_STAGES * TIME_BLOCK
 W_DST = W_ACC + 6
 W_DIAG = W_DST + 2
 W_WRENCH = W_DIAG + 2  # applied (u_z, τφ, τθ, τψ) after the rotors
@@ -79,6 +86,25 @@ STATUS_REASONS = (
     "position beyond the divergence bound",
 )
 HALF_PI = 0.5 * math.pi
+MODEL_FIELDS = (
+    "plant_kind",
+    "vp",
+    "vm",
+    "ctrl_kind",
+    "cp",
+    "arch",
+    "ref_kind",
+    "rp",
+    "drows",
+    "dtable",
+    "rot",
+    "rB",
+    "rBp",
+    "rfmax",
+    "rpart",
+    "rbinv",
+    "rvoff",
+)
 SIG_SURF0 = int(Sig.SURF0)
 SIG_ADJ0 = int(Sig.ADJ0)
 
@@ -101,46 +127,41 @@ def _subsystem(kind, cp, i, e1, e2, x, ws, dx, row, sig):
 
 
 @njit(cache=True, _nrt=False)
-def closed_loop_rhs(
-    t,
-    x,
-    plant_kind,
-    vp,
-    vm,
-    ctrl_kind,
-    cp,
-    arch,
-    ref_kind,
-    rp,
-    drows,
-    dtable,
-    rot,
-    rB,
-    rBp,
-    rfmax,
-    rpart,
-    rbinv,
-    rvoff,
-    ws,
-    dx,
-    row,
-    sig,
-):
+def closed_loop_rhs(t, x, model, ws, toff, dx, row, sig):
     """dx/dt of the closed loop at time t (s) into ``dx[row]``; also writes the signals ``sig``.
 
-    ``vp`` is the true vehicle (plant), ``vm`` the nominal one the controllers use (eq 41, b).
-    Scratch values live at fixed offsets of ``ws``: array views would cost reference counting
-    in this, the hottest function.
+    ``model`` is the run's tuple (module docstring): ``vp`` is the true vehicle (the plant),
+    ``vm`` the nominal one the controllers use (eq 41, input gains). The reference and the
+    disturbances at ``t`` are read from ``ws[toff:toff + TIME_BLOCK]`` (written for all the
+    stages of a step at once by :func:`run_one`, or by :func:`_time_signals`). Scratch values
+    live at fixed offsets of ``ws``: array views would cost reference counting here.
     """
-    reference_eval(ref_kind, rp, t, ws, W_REF)
-    disturbance_eval(drows, dtable, t, ws, W_DIST)
+    (
+        plant_kind,
+        vp,
+        vm,
+        ctrl_kind,
+        cp,
+        arch,
+        _,
+        _,
+        _,
+        _,
+        rot,
+        rB,
+        rBp,
+        rfmax,
+        rpart,
+        rbinv,
+        rvoff,
+    ) = model
     g = vm[V_G]
     phi, theta, psi = x[S.PHI], x[S.THETA], x[S.PSI]
     cphi, sphi = math.cos(phi), math.sin(phi)
     cth, sth = math.cos(theta), math.sin(theta)
     cpsi, spsi = math.cos(psi), math.sin(psi)
-    rf = W_REF
-    ds = W_DIST
+    rf = toff
+    ds = toff + 12
 
     # Altitude first: ū_z feeds the virtual x/y loops (eq 47-48).
     uz_bar = _subsystem(
@@ -263,7 +284,7 @@ def _diverged(x, nx, pos_bound):
 
 
 @njit(cache=True, _nrt=False)
-def _sample(acc, k, h, t, x, sig, hp_alpha, n_rot, weight):
+def _sample(acc, k, t, x, sig, hp_alpha, n_rot, weight):
     """Metrics of the sample at step k (``weight`` is its trapezoid weight, s)."""
     accumulate_sample(acc, k, sig, Sig.UZ, Sig.UZ_BAR, hp_alpha, Sig.F0, n_rot)
     accumulate_weighted(
@@ -290,57 +311,42 @@ def _log(log_t, log_x, log_sig, j, t, x, sig):
 
 
 @njit(cache=True, _nrt=False)
-def run_one(
-    x0,
-    h,
-    n,
-    ta,
-    tb,
-    tc,
-    plant_kind,
-    vp,
-    vm,
-    ctrl_kind,
-    cp,
-    arch,
-    ref_kind,
-    rp,
-    drows,
-    dtable,
-    rot,
-    rB,
-    rBp,
-    rfmax,
-    rpart,
-    rbinv,
-    rvoff,
-    log_every,
-    hp_alpha,
-    log_t,
-    log_x,
-    log_sig,
-    acc,
-    out,
-    kst,
-    x,
-    y,
-    sig,
-    scratch,
-    ws,
-):
-    """Integrate one closed loop for ``n`` fixed steps of ``h`` s with the tableau (ta, tb, tc).
+def _time_signals(t, model, ws):
+    """The reference and disturbances at one time ``t`` into the first time block of ``ws``."""
+    reference_eval(model[6], model[7], t, ws, W_TIME)
+    disturbance_eval(model[8], model[9], t, ws, W_TIME + 12)
+
+
+@njit(cache=True, _nrt=False)
+def run_one(x0, h, n, tableau, model, log_every, hp_alpha, logs, acc, out, scratch):
+    """Integrate one closed loop for ``n`` fixed steps of ``h`` s with ``tableau = (a, b, c)``.
 
     Metrics accumulate into ``acc`` (metrics.N_ACC) at every step; every ``log_every``-th
-    sample (0: none) and the last one go to ``log_t``, ``log_x``, ``log_sig``. Writes
-    ``out = [status, last valid step, logged samples]``. The remaining arguments are scratch
-    arrays from :func:`_scratch` (this function allocates nothing, so it runs without numba's
-    reference counting).
+    sample (0: none) and the last one go to ``logs = (log_t, log_x, log_sig)``. Writes
+    ``out = [status, last valid step, logged samples]``. ``scratch`` comes from
+    :func:`_scratch`; this function allocates nothing, so it runs without numba's reference
+    counting.
     """
+    ta, tb, tc = tableau
+    log_t, log_x, log_sig = logs
+    kst, x, y, sig, stage_sig, ws, offsets, ref_trig, dist_trig = scratch
+    ref_kind, rp, drows, dtable, rot, arch = (
+        model[6],
+        model[7],
+        model[8],
+        model[9],
+        model[10],
+        model[5],
+    )
     ns = tb.size
     for i in range(N_STATE):
         x[i] = x0[i]
     for i in range(N_WORK):
         ws[i] = 0.0
+    for s in range(ns):
+        offsets[s] = tc[s] * h
+    stage_rotation(ref_kind, rp, offsets, ref_trig)
+    stage_rotations(drows, offsets, dist_trig)
     n_rot = int(rot[1]) if rot[0] != 0.0 else 0
     # Rotor states are integrated only when the rotor model is on.
     nx = N_STATE if n_rot > 0 else ROTOR_OFFSET
@@ -348,31 +354,8 @@ def run_one(
     for i in range(N_ACC):
         acc[i] = 0.0
     ws[W_INIT] = 1.0
-    closed_loop_rhs(
-        0.0,
-        x,
-        plant_kind,
-        vp,
-        vm,
-        ctrl_kind,
-        cp,
-        arch,
-        ref_kind,
-        rp,
-        drows,
-        dtable,
-        rot,
-        rB,
-        rBp,
-        rfmax,
-        rpart,
-        rbinv,
-        rvoff,
-        ws,
-        kst,
-        0,
-        sig,
-    )
+    _time_signals(0.0, model, ws)
+    closed_loop_rhs(0.0, x, model, ws, W_TIME, kst, 0, sig)
     ws[W_INIT] = 0.0
     status = STATUS_COMPLETED
     j = 0
@@ -380,32 +363,11 @@ def run_one(
     until_log = 0  # steps until the next logged sample (a counter, not k % log_every)
     while True:
         t = k * h
-        closed_loop_rhs(
-            t,
-            x,
-            plant_kind,
-            vp,
-            vm,
-            ctrl_kind,
-            cp,
-            arch,
-            ref_kind,
-            rp,
-            drows,
-            dtable,
-            rot,
-            rB,
-            rBp,
-            rfmax,
-            rpart,
-            rbinv,
-            rvoff,
-            ws,
-            kst,
-            0,
-            sig,
-        )
-        _sample(acc, k, h, t, x, sig, hp_alpha, n_rot, 0.5 * h if k == 0 else h)
+        # The time-only signals of every stage of this step, sharing their trigonometry.
+        reference_eval_stages(ref_kind, rp, t, offsets, ref_trig, ws, W_TIME, TIME_BLOCK)
+        disturbance_eval_stages(drows, dtable, t, offsets, dist_trig, ws, W_TIME + 12, TIME_BLOCK)
+        closed_loop_rhs(t, x, model, ws, W_TIME, kst, 0, sig)
+        _sample(acc, k, t, x, sig, hp_alpha, n_rot, 0.5 * h if k == 0 else h)
         logged = False
         if log_every > 0:
             if until_log == 0 or k == n:
@@ -424,29 +386,7 @@ def run_one(
                     v += h * ta[s, q] * kst[q, i]
                 y[i] = v
             closed_loop_rhs(
-                t + tc[s] * h,
-                y,
-                plant_kind,
-                vp,
-                vm,
-                ctrl_kind,
-                cp,
-                arch,
-                ref_kind,
-                rp,
-                drows,
-                dtable,
-                rot,
-                rB,
-                rBp,
-                rfmax,
-                rpart,
-                rbinv,
-                rvoff,
-                ws,
-                kst,
-                s,
-                scratch,
+                t + offsets[s], y, model, ws, W_TIME + s * TIME_BLOCK, kst, s, stage_sig
             )
         for i in range(nx):
             v = 0.0
@@ -481,7 +421,7 @@ def run_one(
 
 
 @njit(cache=True)
-def _scratch(stages):
+def _scratch(stages, n_rows):
     return (
         np.zeros((stages, N_STATE)),
         np.zeros(N_STATE),
@@ -489,51 +429,23 @@ def _scratch(stages):
         np.zeros(N_SIGNALS),
         np.zeros(N_SIGNALS),
         np.zeros(N_WORK),
+        np.zeros(stages),
+        np.zeros((stages, 2)),
+        np.zeros((n_rows, stages, 2)),
     )
 
 
 @njit(cache=True)
-def run_single(
-    x0,
-    h,
-    n,
-    ta,
-    tb,
-    tc,
-    plant_kind,
-    vp,
-    vm,
-    ctrl_kind,
-    cp,
-    arch,
-    ref_kind,
-    rp,
-    drows,
-    dtable,
-    rot,
-    rB,
-    rBp,
-    rfmax,
-    rpart,
-    rbinv,
-    rvoff,
-    log_every,
-    hp_alpha,
-    log_t,
-    log_x,
-    log_sig,
-    acc,
-    out,
-):
+def run_single(x0, h, n, tableau, model, log_every, hp_alpha, logs, acc, out):
     """One run (serial entry point; the same :func:`run_one` as a batch)."""
-    kst, x, y, sig, scratch, ws = _scratch(tb.size)
-    run_one(
-        x0,
-        h,
-        n,
-        ta,
-        tb,
-        tc,
+    scratch = _scratch(tableau[1].size, model[8].shape[0])
+    run_one(x0, h, n, tableau, model, log_every, hp_alpha, logs, acc, out, scratch)
+
+
+@njit(cache=True, parallel=True)
+def run_batch(x0, h, n, tableau, models, log_every, hp_alpha, logs, acc, out):
+    """Many runs in parallel over the leading axis of every per-run array in ``models``."""
+    (
         plant_kind,
         vp,
         vm,
@@ -551,65 +463,10 @@ def run_single(
         rpart,
         rbinv,
         rvoff,
-        log_every,
-        hp_alpha,
-        log_t,
-        log_x,
-        log_sig,
-        acc,
-        out,
-        kst,
-        x,
-        y,
-        sig,
-        scratch,
-        ws,
-    )
-
-
-@njit(cache=True, parallel=True)
-def run_batch(
-    x0,
-    h,
-    n,
-    ta,
-    tb,
-    tc,
-    plant_kind,
-    vp,
-    vm,
-    ctrl_kind,
-    cp,
-    arch,
-    ref_kind,
-    rp,
-    drows,
-    dtable,
-    rot,
-    rB,
-    rBp,
-    rfmax,
-    rpart,
-    rbinv,
-    rvoff,
-    log_every,
-    hp_alpha,
-    log_t,
-    log_x,
-    log_sig,
-    acc,
-    out,
-):
-    """Many runs in parallel over the leading axis of every per-run array."""
+    ) = models
+    log_t, log_x, log_sig = logs
     for b in prange(x0.shape[0]):
-        kst, x, y, sig, scratch, ws = _scratch(tb.size)
-        run_one(
-            x0[b],
-            h,
-            n,
-            ta,
-            tb,
-            tc,
+        model = (
             plant_kind[b],
             vp[b],
             vm[b],
@@ -627,43 +484,25 @@ def run_batch(
             rpart[b],
             rbinv[b],
             rvoff[b],
+        )
+        scratch = _scratch(tableau[1].size, drows.shape[1])
+        run_one(
+            x0[b],
+            h,
+            n,
+            tableau,
+            model,
             log_every,
             hp_alpha,
-            log_t[b],
-            log_x[b],
-            log_sig[b],
+            (log_t[b], log_x[b], log_sig[b]),
             acc[b],
             out[b],
-            kst,
-            x,
-            y,
-            sig,
             scratch,
-            ws,
         )
 
 
 @njit(cache=True)
-def initialise(
-    x0,
-    plant_kind,
-    vp,
-    vm,
-    ctrl_kind,
-    cp,
-    arch,
-    ref_kind,
-    rp,
-    drows,
-    dtable,
-    rot,
-    rB,
-    rBp,
-    rfmax,
-    rpart,
-    rbinv,
-    rvoff,
-):
+def initialise(x0, model):
     """(x, ws): the initial closed-loop state with its filter states set, and the workspace
     holding the initial errors, exactly as :func:`run_one` prepares them."""
     x = x0.copy()
@@ -671,87 +510,20 @@ def initialise(
     sig = np.zeros(N_SIGNALS)
     ws = np.zeros(N_WORK)
     ws[W_INIT] = 1.0
-    closed_loop_rhs(
-        0.0,
-        x,
-        plant_kind,
-        vp,
-        vm,
-        ctrl_kind,
-        cp,
-        arch,
-        ref_kind,
-        rp,
-        drows,
-        dtable,
-        rot,
-        rB,
-        rBp,
-        rfmax,
-        rpart,
-        rbinv,
-        rvoff,
-        ws,
-        dx,
-        0,
-        sig,
-    )
+    _time_signals(0.0, model, ws)
+    closed_loop_rhs(0.0, x, model, ws, W_TIME, dx, 0, sig)
     ws[W_INIT] = 0.0
     return x, ws
 
 
 @njit(cache=True)
-def rhs_only(
-    t,
-    x,
-    plant_kind,
-    vp,
-    vm,
-    ctrl_kind,
-    cp,
-    arch,
-    ref_kind,
-    rp,
-    drows,
-    dtable,
-    rot,
-    rB,
-    rBp,
-    rfmax,
-    rpart,
-    rbinv,
-    rvoff,
-    ws,
-):
+def rhs_only(t, x, model, ws):
     """dx/dt as a new array (for scipy reference solutions and tests; not the hot path)."""
     dx = np.zeros((1, N_STATE))
     sig = np.zeros(N_SIGNALS)
     w = ws.copy()
-    closed_loop_rhs(
-        t,
-        x,
-        plant_kind,
-        vp,
-        vm,
-        ctrl_kind,
-        cp,
-        arch,
-        ref_kind,
-        rp,
-        drows,
-        dtable,
-        rot,
-        rB,
-        rBp,
-        rfmax,
-        rpart,
-        rbinv,
-        rvoff,
-        w,
-        dx,
-        0,
-        sig,
-    )
+    _time_signals(t, model, w)
+    closed_loop_rhs(t, x, model, w, W_TIME, dx, 0, sig)
     return dx[0]
 
 

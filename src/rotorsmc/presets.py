@@ -401,7 +401,7 @@ def initial_errors(scenario: Scenario) -> dict[str, tuple[float, float]]:
     from .simulation import compile_run
 
     run = compile_run(scenario.replace(controller=RobustController.paper()))
-    _, ws = kernel.initialise(run.x0, *run.args)
+    _, ws = kernel.initialise(run.x0, run.model)
     return {
         s: (float(ws[kernel.W_E0 + 2 * i]), float(ws[kernel.W_E0 + 2 * i + 1]))
         for i, s in enumerate(SUBSYSTEMS)

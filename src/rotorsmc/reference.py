@@ -219,7 +219,8 @@ def _table2_z(seg, t, b1, b2, c1, w):
 
 
 @njit(cache=True, _nrt=False)
-def _table2(p, t, out, o):
+def _table2(p, t, s, c, out, o):
+    """Table 2 at time t, given s = sin(t/ω) and c = cos(t/ω)."""
     b1, b2, c1, w, tz = p[0], p[1], p[2], p[3], p[4]
     edge = w * math.pi
     seg = int(t / edge)
@@ -227,7 +228,6 @@ def _table2(p, t, out, o):
         seg = 5
     if seg < 0:
         seg = 0
-    s, c = math.sin(t / w), math.cos(t / w)
     dc, ddc = -s / w, -c / (w * w)  # d/dt and d²/dt² of cos(t/w)
     if seg == 0 or seg == 1:
         x, vx, ax = b1 + b2, 0.0, 0.0
@@ -278,7 +278,7 @@ def reference_eval(kind, p, t, out, o):
     for i in range(N_REF_OUT):
         out[o + i] = 0.0
     if kind == TABLE2:
-        _table2(p, t, out, o)
+        _table2(p, t, math.sin(t / p[3]), math.cos(t / p[3]), out, o)
     elif kind == HOVER:
         out[o + R_X], out[o + R_Y], out[o + R_Z], out[o + R_PSI] = p[0], p[1], p[2], p[3]
     elif kind == STEP:
@@ -311,6 +311,31 @@ def reference_eval(kind, p, t, out, o):
         )
         out[o + R_Z] = p[2]
         out[o + R_PSI] = p[8]
+
+
+@njit(cache=True, _nrt=False)
+def stage_rotation(kind, p, offsets, trig):
+    """``trig[s] = (cos δ_s/ω, sin δ_s/ω)`` of Table 2 for each stage offset δ_s."""
+    if kind == TABLE2:
+        for s in range(offsets.size):
+            trig[s, 0] = math.cos(offsets[s] / p[3])
+            trig[s, 1] = math.sin(offsets[s] / p[3])
+
+
+@njit(cache=True, _nrt=False)
+def reference_eval_stages(kind, p, t, offsets, trig, out, o, stride):
+    """The reference at every stage time ``t + offsets[s]`` into ``out[o + s*stride:]``.
+
+    Table 2 costs one sin/cos pair per step (angle addition with :func:`stage_rotation`).
+    """
+    if kind == TABLE2:
+        s0, c0 = math.sin(t / p[3]), math.cos(t / p[3])
+        for s in range(offsets.size):
+            ct, st = trig[s, 0], trig[s, 1]
+            _table2(p, t + offsets[s], s0 * ct + c0 * st, c0 * ct - s0 * st, out, o + s * stride)
+    else:
+        for s in range(offsets.size):
+            reference_eval(kind, p, t + offsets[s], out, o + s * stride)
 
 
 @njit(cache=True)

@@ -55,8 +55,8 @@ class CompiledRun:
     rotors: RotorArrays
 
     @property
-    def args(self) -> tuple:
-        """Model arguments of the kernel, in order (after the integration arguments)."""
+    def model(self) -> tuple:
+        """The model tuple of the kernel (kernel.MODEL_FIELDS order)."""
         return (
             self.plant_kind,
             self.vp,
@@ -246,7 +246,16 @@ def simulate(
     acc = np.zeros(N_ACC)
     out = np.zeros(3, dtype=np.int64)
     kernel.run_single(
-        run.x0, h, n, ta, tb, tc, *run.args, le, high_pass_alpha(h), log_t, log_x, log_sig, acc, out
+        run.x0,
+        h,
+        n,
+        (ta, tb, tc),
+        run.model,
+        le,
+        high_pass_alpha(h),
+        (log_t, log_x, log_sig),
+        acc,
+        out,
     )
     status_code, k_end, j = int(out[0]), int(out[1]), int(out[2])
     t_end = k_end * h
@@ -271,11 +280,11 @@ def closed_loop_derivative(scenario: Scenario, seed: int | None = None):
     """``(f, x0)``: ``f(t, x) -> dx/dt`` of the closed loop and its initial state, prepared as
     the simulator prepares them (for scipy's solve_ivp in tests)."""
     run = compile_run(scenario, seed)
-    args = run.args
-    x0, ws = kernel.initialise(run.x0, *args)
+    model = run.model
+    x0, ws = kernel.initialise(run.x0, model)
 
     def f(t: float, x: np.ndarray) -> np.ndarray:
-        return kernel.rhs_only(float(t), np.ascontiguousarray(x, dtype=float), *args, ws)
+        return kernel.rhs_only(float(t), np.ascontiguousarray(x, dtype=float), model, ws)
 
     return f, x0
 
