@@ -109,7 +109,7 @@ SIG_SURF0 = int(Sig.SURF0)
 SIG_ADJ0 = int(Sig.ADJ0)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
 def _subsystem(kind, cp, i, e1, e2, x, ws, dx, row, sig):
     """Run controller ``i`` on error (e1, e2); store its state derivative and diagnostics."""
     if ws[W_INIT] != 0.0:
@@ -126,7 +126,7 @@ def _subsystem(kind, cp, i, e1, e2, x, ws, dx, row, sig):
     return u
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
 def closed_loop_rhs(t, x, model, ws, toff, dx, row, sig):
     """dx/dt of the closed loop at time t (s) into ``dx[row]``; also writes the signals ``sig``.
 
@@ -271,7 +271,12 @@ def closed_loop_rhs(t, x, model, ws, toff, dx, row, sig):
     sig[Sig.SAT] = sat
 
 
-@njit(cache=True, _nrt=False)
+# The same function, not inlined: for the one-off calls (initialisation, tests), so that the
+# stepper's single inlined copy is the only large one.
+closed_loop_rhs_call = njit(cache=True, error_model="numpy", _nrt=False)(closed_loop_rhs.py_func)
+
+
+@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
 def _diverged(x, nx, pos_bound):
     for i in range(nx):
         if not math.isfinite(x[i]):
@@ -283,7 +288,7 @@ def _diverged(x, nx, pos_bound):
     return STATUS_COMPLETED
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
 def _sample(acc, k, t, x, sig, hp_alpha, n_rot, weight):
     """Metrics of the sample at step k (``weight`` is its trapezoid weight, s)."""
     accumulate_sample(acc, k, sig, Sig.UZ, Sig.UZ_BAR, hp_alpha, Sig.F0, n_rot)
@@ -301,7 +306,7 @@ def _sample(acc, k, t, x, sig, hp_alpha, n_rot, weight):
     )
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _log(log_t, log_x, log_sig, j, t, x, sig):
     log_t[j] = t
     for i in range(x.size):
@@ -310,14 +315,14 @@ def _log(log_t, log_x, log_sig, j, t, x, sig):
         log_sig[j, i] = sig[i]
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _time_signals(t, model, ws):
     """The reference and disturbances at one time ``t`` into the first time block of ``ws``."""
     reference_eval(model[6], model[7], t, ws, W_TIME)
     disturbance_eval(model[8], model[9], t, ws, W_TIME + 12)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def run_one(x0, h, n, tableau, model, log_every, hp_alpha, logs, acc, out, scratch):
     """Integrate one closed loop for ``n`` fixed steps of ``h`` s with ``tableau = (a, b, c)``.
 
@@ -355,7 +360,7 @@ def run_one(x0, h, n, tableau, model, log_every, hp_alpha, logs, acc, out, scrat
         acc[i] = 0.0
     ws[W_INIT] = 1.0
     _time_signals(0.0, model, ws)
-    closed_loop_rhs(0.0, x, model, ws, W_TIME, kst, 0, sig)
+    closed_loop_rhs_call(0.0, x, model, ws, W_TIME, kst, 0, sig)
     ws[W_INIT] = 0.0
     status = STATUS_COMPLETED
     j = 0
@@ -366,28 +371,38 @@ def run_one(x0, h, n, tableau, model, log_every, hp_alpha, logs, acc, out, scrat
         # The time-only signals of every stage of this step, sharing their trigonometry.
         reference_eval_stages(ref_kind, rp, t, offsets, ref_trig, ws, W_TIME, TIME_BLOCK)
         disturbance_eval_stages(drows, dtable, t, offsets, dist_trig, ws, W_TIME + 12, TIME_BLOCK)
-        closed_loop_rhs(t, x, model, ws, W_TIME, kst, 0, sig)
-        _sample(acc, k, t, x, sig, hp_alpha, n_rot, 0.5 * h if k == 0 else h)
-        logged = False
-        if log_every > 0:
-            if until_log == 0 or k == n:
-                _log(log_t, log_x, log_sig, j, t, x, sig)
-                j += 1
-                logged = True
-            if until_log == 0:
-                until_log = log_every
-            until_log -= 1
-        if k == n:
-            break
-        for s in range(1, ns):
+        # One call site for the right-hand side (it is inlined): stage 0 is the sample at t_k.
+        for s in range(ns):
             for i in range(nx):
                 v = x[i]
                 for q in range(s):
                     v += h * ta[s, q] * kst[q, i]
                 y[i] = v
             closed_loop_rhs(
-                t + offsets[s], y, model, ws, W_TIME + s * TIME_BLOCK, kst, s, stage_sig
+                t + offsets[s],
+                y,
+                model,
+                ws,
+                W_TIME + s * TIME_BLOCK,
+                kst,
+                s,
+                sig if s == 0 else stage_sig,
             )
+            if s == 0:
+                _sample(acc, k, t, x, sig, hp_alpha, n_rot, 0.5 * h if k == 0 else h)
+                logged = False
+                if log_every > 0:
+                    if until_log == 0 or k == n:
+                        _log(log_t, log_x, log_sig, j, t, x, sig)
+                        j += 1
+                        logged = True
+                    if until_log == 0:
+                        until_log = log_every
+                    until_log -= 1
+                if k == n:
+                    break
+        if k == n:
+            break
         for i in range(nx):
             v = 0.0
             for s in range(ns):
@@ -511,7 +526,7 @@ def initialise(x0, model):
     ws = np.zeros(N_WORK)
     ws[W_INIT] = 1.0
     _time_signals(0.0, model, ws)
-    closed_loop_rhs(0.0, x, model, ws, W_TIME, dx, 0, sig)
+    closed_loop_rhs_call(0.0, x, model, ws, W_TIME, dx, 0, sig)
     ws[W_INIT] = 0.0
     return x, ws
 
@@ -523,7 +538,7 @@ def rhs_only(t, x, model, ws):
     sig = np.zeros(N_SIGNALS)
     w = ws.copy()
     _time_signals(t, model, w)
-    closed_loop_rhs(t, x, model, w, W_TIME, dx, 0, sig)
+    closed_loop_rhs_call(t, x, model, w, W_TIME, dx, 0, sig)
     return dx[0]
 
 

@@ -720,7 +720,7 @@ def simulate_linear(
 # ---------------------------------------------------------------------------- kernels
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def rc_law(
     T,
     R,
@@ -786,7 +786,7 @@ def rc_law(
         du[i] = -acc
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _disturbance(E, par, hold, hold_rate, t, w, xi):
     """``ξ(t) = E w(t)`` of :class:`LinearDisturbance` into ``xi`` (scratch ``w``)."""
     q = w.size
@@ -809,7 +809,7 @@ def _disturbance(E, par, hold, hold_rate, t, w, xi):
         xi[i] = acc
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _linear_rhs(
     t,
     s,

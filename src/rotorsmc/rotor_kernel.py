@@ -34,7 +34,7 @@ W_ROTOR_SCRATCH = 8 + 8 + 96  # command thrusts, actual thrusts, allocator work
 _ = N_ROTOR_PARAMS
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def rotor_stage(t, x, rot, rB, rBp, rfmax, rpart, rbinv, rvoff, ws, wr, wsr, dx, row, sig):
     """Replace the commanded wrench ``ws[wr:wr+4]`` by the rotors' wrench; returns saturation.
 
