@@ -123,18 +123,18 @@ class OuterLoop:
         return p
 
 
-@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
+@njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False, inline="always")
 def feedback_linearised_thrust(mass, g, uz_bar, cphi, cth):
     """Eq 41: u_z = m (g + ū_z) / (cos φ cos θ), N (takes cos φ and cos θ)."""
     return mass * (g + uz_bar) / (cphi * cth)
 
 
-@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
+@njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False, inline="always")
 def _clamp(v, lim):
     return lim if v > lim else (-lim if v < -lim else v)
 
 
-@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
+@njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False, inline="always")
 def virtual_attitude_references(
     arch, g, uz_bar, ex, evx, ax_ref, ey, evy, ay_ref, cphi, sphi, cth, sth, cpsi, spsi
 ):

@@ -344,7 +344,7 @@ def paper_controller(name: str) -> Controller:
     raise ConfigError("controller.kind", name, f"must be one of {sorted(CONTROLLER_KINDS)}")
 
 
-@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
+@njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False, inline="always")
 def switch(kind, s, eps):
     """Switching function: sign(s) (0), sat(s/ε) (1) or tanh(s/ε) (2)."""
     if kind == 0:
@@ -359,7 +359,7 @@ def switch(kind, s, eps):
     return math.tanh(s / eps)
 
 
-@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
+@njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False, inline="always")
 def controller_law(kind, cp, i, e1, e2, e0_1, e0_2, c1, c2):
     """Control of subsystem ``i`` and the derivative of its two controller states.
 

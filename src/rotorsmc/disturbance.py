@@ -380,7 +380,7 @@ def paper_disturbances(
     return Disturbances(tuple(terms), scale=scale, seed=seed, label=f"paper-{reading}")
 
 
-@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
+@njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False, inline="always")
 def _term_value(kind, rows, k, table, t):
     """Value of the non-cosine term ``k`` at time ``t`` (cosines are handled by the callers)."""
     a = rows[k, D_P0]
@@ -410,7 +410,7 @@ def _term_value(kind, rows, k, table, t):
     return 0.0
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False)
 def disturbance_eval(rows, table, t, out, o):
     """Sum of the compiled terms at time ``t`` (s) into ``out[o:o+N_CHANNELS]``, zeroed first."""
     for i in range(N_CHANNELS):
@@ -432,7 +432,7 @@ def disturbance_eval(rows, table, t, out, o):
             out[ch] += _term_value(kind, rows, k, table, t)
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False)
 def stage_rotations(rows, offsets, trig):
     """``trig[k, s] = (cos ω_k δ_s, sin ω_k δ_s)`` for each cosine row k and stage offset δ_s."""
     for k in range(rows.shape[0]):
@@ -443,7 +443,7 @@ def stage_rotations(rows, offsets, trig):
                 trig[k, s, 1] = math.sin(a)
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False)
 def disturbance_eval_stages(rows, table, t, offsets, trig, out, o, stride):
     """The terms at every stage time ``t + offsets[s]`` into ``out[o + s*stride + channel]``.
 

@@ -109,7 +109,7 @@ SIG_SURF0 = int(Sig.SURF0)
 SIG_ADJ0 = int(Sig.ADJ0)
 
 
-@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
+@njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False, inline="always")
 def _subsystem(kind, cp, i, e1, e2, x, ws, dx, row, sig):
     """Run controller ``i`` on error (e1, e2); store its state derivative and diagnostics."""
     if ws[W_INIT] != 0.0:
@@ -126,7 +126,7 @@ def _subsystem(kind, cp, i, e1, e2, x, ws, dx, row, sig):
     return u
 
 
-@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
+@njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False, inline="always")
 def closed_loop_rhs(t, x, model, ws, toff, dx, row, sig):
     """dx/dt of the closed loop at time t (s) into ``dx[row]``; also writes the signals ``sig``.
 
@@ -273,10 +273,10 @@ def closed_loop_rhs(t, x, model, ws, toff, dx, row, sig):
 
 # The same function, not inlined: for the one-off calls (initialisation, tests), so that the
 # stepper's single inlined copy is the only large one.
-closed_loop_rhs_call = njit(cache=True, error_model="numpy", _nrt=False)(closed_loop_rhs.py_func)
+closed_loop_rhs_call = njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False)(closed_loop_rhs.py_func)
 
 
-@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
+@njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False, inline="always")
 def _diverged(x, nx, pos_bound):
     for i in range(nx):
         if not math.isfinite(x[i]):
@@ -288,7 +288,7 @@ def _diverged(x, nx, pos_bound):
     return STATUS_COMPLETED
 
 
-@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
+@njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False, inline="always")
 def _sample(acc, k, t, x, sig, hp_alpha, n_rot, weight):
     """Metrics of the sample at step k (``weight`` is its trapezoid weight, s)."""
     accumulate_sample(acc, k, sig, Sig.UZ, Sig.UZ_BAR, hp_alpha, Sig.F0, n_rot)
@@ -306,7 +306,7 @@ def _sample(acc, k, t, x, sig, hp_alpha, n_rot, weight):
     )
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False)
 def _log(log_t, log_x, log_sig, j, t, x, sig):
     log_t[j] = t
     for i in range(x.size):
@@ -315,14 +315,14 @@ def _log(log_t, log_x, log_sig, j, t, x, sig):
         log_sig[j, i] = sig[i]
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False)
 def _time_signals(t, model, ws):
     """The reference and disturbances at one time ``t`` into the first time block of ``ws``."""
     reference_eval(model[6], model[7], t, ws, W_TIME)
     disturbance_eval(model[8], model[9], t, ws, W_TIME + 12)
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False)
 def run_one(x0, h, n, tableau, model, log_every, hp_alpha, logs, acc, out, scratch):
     """Integrate one closed loop for ``n`` fixed steps of ``h`` s with ``tableau = (a, b, c)``.
 

@@ -32,7 +32,7 @@ DEFAULT_HF_CUTOFF = 5.0
 """Cut-off (Hz) of the first-order high-pass filter behind the high-frequency power index."""
 
 
-@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
+@njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False, inline="always")
 def accumulate_weighted(acc, w, t, ex, ey, ez, u, o_in, o_act, sat):
     """Add ``w`` times the integrands of one sample (trapezoid weight ``w`` in s).
 
@@ -57,7 +57,7 @@ def accumulate_weighted(acc, w, t, ex, ey, ez, u, o_in, o_act, sat):
     acc[A_SAT] += w * sat
 
 
-@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
+@njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False, inline="always")
 def accumulate_sample(acc, k, u, o_in, o_act, hp_alpha, o_thrust, n_rot):
     """Unweighted per-sample updates: peaks, total variation, high-pass filter state.
 

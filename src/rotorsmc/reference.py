@@ -204,7 +204,7 @@ class PaperTrajectory(Reference):
         return p
 
 
-@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
+@njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False, inline="always")
 def _table2_z(seg, t, b1, b2, c1, w):
     """(z, ż, z̈) of Table 2 on segment ``seg`` (0..5) at time t."""
     if seg == 0:
@@ -218,7 +218,7 @@ def _table2_z(seg, t, b1, b2, c1, w):
     return b1 + 0.3, 0.0, 0.0
 
 
-@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
+@njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False, inline="always")
 def _table2(p, t, s, c, out, o):
     """Table 2 at time t, given s = sin(t/ω) and c = cos(t/ω)."""
     b1, b2, c1, w, tz = p[0], p[1], p[2], p[3], p[4]
@@ -268,7 +268,7 @@ def _table2(p, t, s, c, out, o):
     out[o + R_Z], out[o + R_VZ], out[o + R_AZ] = z0, z1, z2
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False)
 def reference_eval(kind, p, t, out, o):
     """Evaluate reference ``kind`` with parameters ``p`` at time ``t`` (s) into ``out[o:o+12]``.
 
@@ -313,7 +313,7 @@ def reference_eval(kind, p, t, out, o):
         out[o + R_PSI] = p[8]
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False)
 def stage_rotation(kind, p, offsets, trig):
     """``trig[s] = (cos δ_s/ω, sin δ_s/ω)`` of Table 2 for each stage offset δ_s."""
     if kind == TABLE2:
@@ -322,7 +322,7 @@ def stage_rotation(kind, p, offsets, trig):
             trig[s, 1] = math.sin(offsets[s] / p[3])
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False)
 def reference_eval_stages(kind, p, t, offsets, trig, out, o, stride):
     """The reference at every stage time ``t + offsets[s]`` into ``out[o + s*stride:]``.
 

@@ -171,7 +171,7 @@ class Vehicle:
         )
 
 
-@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
+@njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False, inline="always")
 def translational_accel(vp, cphi, sphi, cth, sth, cpsi, spsi, uz, out, o):
     """ẍ, ÿ, z̈ of eq 2 (without ξ) for thrust ``uz`` in N; writes out[o:o+3], m/s^2.
 
@@ -183,7 +183,7 @@ def translational_accel(vp, cphi, sphi, cth, sth, cpsi, spsi, uz, out, o):
     out[o + 2] = cphi * cth * a - vp[V_G]
 
 
-@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
+@njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False, inline="always")
 def paper_angular_accel(vp, dphi, dtheta, dpsi, tau_phi, tau_theta, tau_psi, out, o):
     """φ̈, θ̈, ψ̈ of eq 2-3 (without ξ); torques in N m, writes out[o:o+3] in rad/s^2."""
     ixx, iyy, izz, ixz, a1 = vp[V_IXX], vp[V_IYY], vp[V_IZZ], vp[V_IXZ], vp[V_A1]
@@ -195,7 +195,7 @@ def paper_angular_accel(vp, dphi, dtheta, dpsi, tau_phi, tau_theta, tau_psi, out
     out[o + 2] = (ixx * (a3 + tau_psi) - ixz * (a2 + tau_phi)) / a1
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False)
 def body_rates(phi, theta, dphi, dtheta, dpsi, out):
     """Body angular velocity ω = W(η) η̇ of Z-Y-X Euler angles, rad/s (writes out[0:3])."""
     cphi, sphi = math.cos(phi), math.sin(phi)
@@ -205,7 +205,7 @@ def body_rates(phi, theta, dphi, dtheta, dpsi, out):
     out[2] = -sphi * dtheta + cphi * cth * dpsi
 
 
-@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
+@njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False, inline="always")
 def rigid_body_angular_accel(
     vp, cphi, sphi, cth, sth, dphi, dtheta, dpsi, tau_phi, tau_theta, tau_psi, out, o
 ):
@@ -235,7 +235,7 @@ def rigid_body_angular_accel(
     out[o + 2] = (sphi * vy + cphi * vz) / cth
 
 
-@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
+@njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False, inline="always")
 def plant_accel(
     kind, vp, x, cphi, sphi, cth, sth, cpsi, spsi, uz, tau_phi, tau_theta, tau_psi, out, o
 ):
