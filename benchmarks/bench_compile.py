@@ -18,6 +18,13 @@ second one (the run alone), the first run of ISMC and of the RC (the same kernel
 to compile), and the first and second :func:`rotorsmc.batch.simulate_batch` (the parallel
 kernel is a separate compiled function). The process's whole wall time, interpreter start
 included, is measured from outside.
+
+Why kind codes: ``--composition`` (on by default) also runs a toy closed loop two ways, each
+in three fresh processes sharing one empty cache: with the control law selected by an integer
+kind code inside the kernel (rotorsmc's composition), and with the law passed to the kernel as
+a first-class function argument. It reports the first-call time of each process and how many
+cache entries each way left behind: a way that writes new entries in every process is
+recompiling in every process.
 """
 
 from __future__ import annotations
@@ -29,6 +36,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from pathlib import Path
 
 from _machine import common_arguments, start
 
@@ -56,6 +64,55 @@ short = [scs["pd"].replace(duration=1.0, log_every=0)] * 2
 out["first_batch"] = timed(lambda: simulate_batch(short, seed=0))
 out["second_batch"] = timed(lambda: simulate_batch(short, seed=0))
 print("RESULT " + json.dumps(out))
+"""
+
+TOY = r"""
+import math
+from numba import njit
+
+@njit(cache=True)
+def pd_law(e1, e2):
+    return -(2.0 * e1 + e2)
+
+@njit(cache=True)
+def smc_law(e1, e2):
+    s = 0.5 * e1 + e2
+    return -(2.0 * e1 + e2) - 0.1 * (1.0 if s > 0.0 else -1.0)
+
+@njit(cache=True)
+def law_by_kind(kind, e1, e2):
+    if kind == 0:
+        return pd_law(e1, e2)
+    return smc_law(e1, e2)
+
+@njit(cache=True)
+def run_kind(kind, n, h):
+    x, v = 1.0, 0.0
+    for k in range(n):
+        u = law_by_kind(kind, x, v)
+        x, v = x + h * v, v + h * (u + 0.01 * math.cos(k * h))
+    return x
+
+@njit(cache=True)
+def run_function_argument(law, n, h):
+    x, v = 1.0, 0.0
+    for k in range(n):
+        u = law(x, v)
+        x, v = x + h * v, v + h * (u + 0.01 * math.cos(k * h))
+    return x
+"""
+
+TOY_CHILD = r"""
+import sys, time
+import numba
+import toy_composition as toy
+t = time.perf_counter()
+if sys.argv[1] == "kind":
+    toy.run_kind(0, 10, 1e-3), toy.run_kind(1, 10, 1e-3)
+else:
+    toy.run_function_argument(toy.pd_law, 10, 1e-3)
+    toy.run_function_argument(toy.smc_law, 10, 1e-3)
+print("RESULT", time.perf_counter() - t)
 """
 
 LABELS = {
@@ -91,9 +148,49 @@ def child(cache_dir: str | None) -> dict:
     return out
 
 
+def composition(report, processes: int = 3) -> None:
+    """The toy loop with a kind code and with a function argument, in fresh processes."""
+    with tempfile.TemporaryDirectory(prefix="rotorsmc-composition-") as tmp:
+        src = Path(tmp) / "src"
+        src.mkdir()
+        (src / "toy_composition.py").write_text(TOY)
+        cache = Path(tmp) / "cache"
+        path = os.pathsep.join(p for p in (str(src), os.environ.get("PYTHONPATH")) if p)
+        env = dict(os.environ, NUMBA_CACHE_DIR=str(cache), PYTHONPATH=path)
+        for mode, entry in (("kind", "run_kind"), ("function", "run_function_argument")):
+            times = []
+            for _ in range(processes):
+                proc = subprocess.run(
+                    [sys.executable, "-c", TOY_CHILD, mode],
+                    env=env,
+                    capture_output=True,
+                    text=True,
+                    check=True,
+                )
+                line = next(ln for ln in proc.stdout.splitlines() if ln.startswith("RESULT "))
+                times.append(float(line.split()[1]))
+            entries = len(list(cache.rglob(f"toy_composition.{entry}-*.nbc")))
+            label = "kind code" if mode == "kind" else "first-class function argument"
+            report.add(
+                f"toy loop, {label}: first calls of process 1 .. {processes}",
+                times[0],
+                "s",
+                ", ".join(f"{t:.3f} s" for t in times),
+            )
+            report.add(
+                f"toy loop, {label}: cache entries after {processes} processes",
+                entries,
+                "",
+                f"for 2 laws; {'loaded' if entries <= 2 else 'recompiled'} in later processes",
+            )
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     common_arguments(parser, repeats=3)
+    parser.add_argument(
+        "--no-composition", action="store_true", help="skip the kind-code vs function-argument toy"
+    )
     args = parser.parse_args(argv)
     report = start("bench_compile", "first call in a fresh process, cold and warm numba cache")
     with tempfile.TemporaryDirectory(prefix="rotorsmc-numba-cache-") as cache:
@@ -128,6 +225,9 @@ def main(argv: list[str] | None = None) -> int:
         best["first_run"] - best["second_run"],
         "s",
     )
+    if not args.no_composition:
+        print("composition (toy loop, 3 fresh processes per way, one shared empty cache):")
+        composition(report)
     report.write(args.json)
     return 0
 

@@ -16,6 +16,11 @@ evaluations per step, ~30 metrics accumulated at every step) and building the re
 ~65 MB), ``log_every=10`` is the shipped scenario's 100 Hz log. The RC with the paper's gains
 diverges at ~8.2 s under the zoh disturbances, so it is also timed without disturbances,
 where it flies the full 100 s. ``steps/s`` counts the steps a run really took (t_end / h).
+
+Then, PD with metrics only, the parts a user can change that change the cost: the other
+readings of the random torques (``per_step``, ``band_limited``), the cosines of eq 49 alone,
+no disturbances, and the Euler and RK4 tableaux (1 and 4 right-hand-side evaluations per step
+against Bogacki-Shampine's 3: the difference gives the cost of one evaluation).
 """
 
 from __future__ import annotations
@@ -26,7 +31,7 @@ import importlib.util
 from _machine import best_of, common_arguments, start
 
 from rotorsmc import paper_scenario, simulate
-from rotorsmc.disturbance import Disturbances
+from rotorsmc.disturbance import Cosine, Disturbances, paper_disturbances
 from rotorsmc.simulation import compile_run
 
 
@@ -39,6 +44,23 @@ def cases() -> list[tuple[str, object]]:
     if importlib.util.find_spec("rotorsmc.presets") is not None:
         out.append(("rc-designed", paper_scenario("rc-designed")))
     return out
+
+
+def variants() -> list[tuple[str, object]]:
+    """(label, scenario): PD under other disturbance readings and integrators."""
+    pd = paper_scenario("pd")
+    cosines = tuple(t for t in pd.disturbances.terms if isinstance(t, Cosine))
+    return [
+        ("pd, random torques per_step", pd.replace(disturbances=paper_disturbances("per_step"))),
+        (
+            "pd, random torques band_limited",
+            pd.replace(disturbances=paper_disturbances("band_limited")),
+        ),
+        ("pd, the cosines of eq 49 only", pd.replace(disturbances=Disturbances(cosines))),
+        ("pd, no disturbances", pd.replace(disturbances=Disturbances())),
+        ("pd, Euler (1 evaluation per step)", pd.replace(integrator="euler")),
+        ("pd, RK4 (4 evaluations per step)", pd.replace(integrator="rk4")),
+    ]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -83,6 +105,17 @@ def main(argv: list[str] | None = None) -> int:
                 "steps/s",
                 "one core, from the best time",
             )
+    print("pd variants, metrics only:", flush=True)
+    for label, sc in variants():
+        timing, res = best_of(lambda sc=sc: simulate(sc, log_every=0), args.repeats)
+        steps = round(res.t_end / sc.step)
+        end = "" if res.status == "completed" else f", {res.status} at t = {res.t_end:g} s"
+        report.add(
+            f"{label}: wall time per run",
+            timing.best * 1e3,
+            "ms",
+            f"best of {len(timing)}, median {timing.median * 1e3:.1f} ms, {steps} steps{end}",
+        )
     report.write(args.json)
     return 0
 

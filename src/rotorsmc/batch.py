@@ -73,26 +73,15 @@ class BatchResult:
         ]
 
 
-_MODEL_KEYS = (
-    "plant_kind",
-    "vp",
-    "vm",
-    "ctrl_kind",
-    "cp",
-    "arch",
-    "ref_kind",
-    "rp",
-    "drows",
-    "dtable",
-    "rot",
-    "B",
-    "B_pinv",
-    "f_max",
-    "partitions",
-    "basis_inv",
-    "vertex_offsets",
-)
-"""Keys of the stacked arrays, in the kernel's model order (kernel.MODEL_FIELDS)."""
+_ROTOR_FIELDS = {
+    "rB": "B",
+    "rBp": "B_pinv",
+    "rfmax": "f_max",
+    "rpart": "partitions",
+    "rbinv": "basis_inv",
+    "rvoff": "vertex_offsets",
+}
+"""Kernel model field -> RotorArrays attribute."""
 
 
 def _n_rotors(run: CompiledRun) -> int:
@@ -108,7 +97,7 @@ def _stack(runs: list[CompiledRun]) -> dict[str, np.ndarray]:
     ra = RotorArrays.empty(2, n, nb, npat)
     stacked = {
         name: np.zeros((b,) + getattr(ra, name).shape, dtype=getattr(ra, name).dtype)
-        for name in ("B", "B_pinv", "f_max", "partitions", "basis_inv", "vertex_offsets")
+        for name in _ROTOR_FIELDS.values()
     }
     for i, r in enumerate(rots):
         rn = r.B.shape[2]
@@ -139,7 +128,7 @@ def _stack(runs: list[CompiledRun]) -> dict[str, np.ndarray]:
         "drows": drows,
         "dtable": dtable,
         "rot": np.stack([r.rot for r in rots]),
-        **stacked,
+        **{field: stacked[attr] for field, attr in _ROTOR_FIELDS.items()},
     }
 
 
@@ -212,7 +201,7 @@ def simulate_batch(
             h,
             n,
             (ta, tb, tc),
-            tuple(arr[f] for f in _MODEL_KEYS),
+            tuple(arr[f] for f in kernel.MODEL_FIELDS),
             log_every,
             high_pass_alpha(h),
             (log_t, log_x, log_sig),

@@ -22,6 +22,7 @@ from numba import njit
 
 from .conventions import SUBSYSTEMS
 from .errors import ConfigError
+from .validation import number as _num
 from .vehicle import Vehicle
 
 PD_KIND, ISMC_KIND, RC_KIND = 0, 1, 2
@@ -72,19 +73,6 @@ PAPER_RC_GAINS = {  # (K1, K2, K3) of eq 51
 PAPER_RC_R = {"z": -167.487, "phi": -1.674, "theta": -1.674, "psi": -1.674}  # eq 52
 PAPER_RC_RHO = {"z": 7.95455, "phi": 0.0795, "theta": 0.0795, "psi": 0.0795}
 PAPER_RC_T = {"z": (-1.0, 100.0), "phi": (-1.0, 1.0), "theta": (-1.0, 1.0), "psi": (-1.0, 1.0)}
-
-
-def _num(name: str, value: object, *, positive: bool = False, nonneg: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-        raise ConfigError(name, value, "must be a number")
-    v = float(value)
-    if not math.isfinite(v):
-        raise ConfigError(name, value, "must be finite")
-    if positive and v <= 0:
-        raise ConfigError(name, value, "must be > 0")
-    if nonneg and v < 0:
-        raise ConfigError(name, value, "must be >= 0")
-    return v
 
 
 def _per_subsystem(name: str, value: object, width: int) -> dict[str, tuple[float, ...]]:

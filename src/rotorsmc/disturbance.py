@@ -22,6 +22,7 @@ from numba import njit
 
 from .conventions import CHANNELS, N_CHANNELS
 from .errors import ConfigError
+from .validation import number as _num
 
 NONE, COSINE, SAWTOOTH, RANDOM_HOLD, CONSTANT, PULSE, BAND_LIMITED = range(7)
 # Row layout of a compiled term.
@@ -30,19 +31,6 @@ N_TERM_COLS = 8
 
 RANDOM_READINGS = ("zoh", "per_step", "band_limited")
 """Readings of the paper's "random function of amplitude 1.2 and frequency 2 Hz" (SPEC 7)."""
-
-
-def _num(name: str, value: object, *, positive: bool = False, nonneg: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-        raise ConfigError(name, value, "must be a number")
-    v = float(value)
-    if not math.isfinite(v):
-        raise ConfigError(name, value, "must be finite")
-    if positive and v <= 0:
-        raise ConfigError(name, value, "must be > 0")
-    if nonneg and v < 0:
-        raise ConfigError(name, value, "must be >= 0")
-    return v
 
 
 def _channel(value: object) -> str:

@@ -273,7 +273,9 @@ def closed_loop_rhs(t, x, model, ws, toff, dx, row, sig):
 
 # The same function, not inlined: for the one-off calls (initialisation, tests), so that the
 # stepper's single inlined copy is the only large one.
-closed_loop_rhs_call = njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False)(closed_loop_rhs.py_func)
+closed_loop_rhs_call = njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False)(
+    closed_loop_rhs.py_func
+)
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False, inline="always")

@@ -112,6 +112,7 @@ from .integrator import get_integrator
 from .linear import DOUBLE_INTEGRATOR, LinearRC
 from .reference import R_AZ, R_DDPSI, R_DPSI, R_PSI, R_VZ, R_Z
 from .scenario import Scenario, load_scenario, paper_scenario_path
+from .validation import number as _checked_number
 
 DEFAULT_POLE_BOUND = MappingProxyType({"z": 2.0, "phi": 3.0, "theta": 3.0, "psi": 2.0})
 """Bound on the z1 pole of each subsystem, rad/s (the LMI places it there)."""
@@ -150,16 +151,7 @@ _MATCHED = np.array([[0.0], [1.0]])
 
 
 def _number(name: str, value: object, *, positive: bool = True) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-        raise ConfigError(name, value, "must be a number")
-    v = float(value)
-    if not math.isfinite(v):
-        raise ConfigError(name, value, "must be finite")
-    if positive and v <= 0.0:
-        raise ConfigError(name, value, "must be > 0")
-    if not positive and v < 0.0:
-        raise ConfigError(name, value, "must be >= 0")
-    return v
+    return _checked_number(name, value, positive=positive, nonneg=not positive)
 
 
 def _per_subsystem(name: str, value: object, default) -> MappingProxyType:

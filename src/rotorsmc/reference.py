@@ -14,6 +14,7 @@ import numpy as np
 from numba import njit
 
 from .errors import ConfigError
+from .validation import number as _num
 
 HOVER, STEP, CIRCLE, HELIX, TABLE2, LISSAJOUS = range(6)
 N_REF_PARAMS = 12
@@ -21,15 +22,6 @@ N_REF_PARAMS = 12
 # Output layout of reference_eval.
 R_X, R_VX, R_AX, R_Y, R_VY, R_AY, R_Z, R_VZ, R_AZ, R_PSI, R_DPSI, R_DDPSI = range(12)
 N_REF_OUT = 12
-
-
-def _num(name: str, value: object) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-        raise ConfigError(name, value, "must be a number")
-    v = float(value)
-    if not math.isfinite(v):
-        raise ConfigError(name, value, "must be finite")
-    return v
 
 
 def _vec3(name: str, value: object) -> tuple[float, float, float]:

@@ -26,6 +26,7 @@ from .rotors import (
     hexa_plus,
     hexa_x,
 )
+from .validation import number as _num
 
 # Layout of the flat rotor parameter array (kernel side: rotor_kernel.py).
 (
@@ -174,12 +175,6 @@ class RotorArrays:
             self.basis_inv,
             self.vertex_offsets,
         )
-
-
-def _num(field: str, value: object) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ConfigError(field, value, "must be a finite number")
-    return float(value)
 
 
 _ROTOR_KEYS = (

@@ -22,6 +22,7 @@ from numba import njit
 
 from .conventions import GRAVITY, S
 from .errors import ConfigError
+from .validation import number
 
 PLANT_MODELS = ("paper", "rigid_body")
 PAPER, RIGID_BODY = 0, 1
@@ -30,15 +31,6 @@ PAPER, RIGID_BODY = 0, 1
 V_MASS, V_G, V_IXX, V_IYY, V_IZZ, V_IXY, V_IXZ, V_IYZ, V_A1 = range(9)
 V_INV0 = 9  # 9 entries of the inverse inertia tensor, row-major
 N_VEHICLE_PARAMS = V_INV0 + 9
-
-
-def _finite(name: str, value: object) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-        raise ConfigError(name, value, "must be a number")
-    v = float(value)
-    if not math.isfinite(v):
-        raise ConfigError(name, value, "must be finite")
-    return v
 
 
 @dataclass(frozen=True)
@@ -75,7 +67,7 @@ class Vehicle:
 
     def __post_init__(self) -> None:
         for name in ("mass", "Ixx", "Iyy", "Izz", "Ixz", "Ixy", "Iyz", "gravity"):
-            object.__setattr__(self, name, _finite(f"vehicle.{name}", getattr(self, name)))
+            object.__setattr__(self, name, number(f"vehicle.{name}", getattr(self, name)))
         if self.mass <= 0.0:
             raise ConfigError("vehicle.mass", self.mass, "must be > 0 kg")
         if self.gravity <= 0.0:
