@@ -25,6 +25,7 @@ from .conventions import (
     STATE_UNITS,
     SUBSYSTEMS,
 )
+from .errors import ConfigError
 
 if TYPE_CHECKING:  # pragma: no cover
     from .simulation import SimulationResult
@@ -62,6 +63,21 @@ def _jsonable(obj):
     if isinstance(obj, (np.integer,)):
         return int(obj)
     return obj
+
+
+def read_toml(path: str | Path, field: str) -> dict:
+    """Parse a TOML file; an unreadable or invalid file is a ConfigError on ``field``."""
+    import tomllib
+
+    p = Path(path)
+    try:
+        text = p.read_text()
+    except OSError as exc:
+        raise ConfigError(field, str(p), f"cannot be read ({exc.strerror})") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(field, str(p), f"is not valid TOML ({exc})") from None
 
 
 def write_json(path: Path, obj) -> Path:

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -349,16 +348,9 @@ def scenario_from_dict(data: dict, *, source: str = "<dict>") -> Scenario:
 
 def load_scenario(path: str | Path) -> Scenario:
     """Read and validate a scenario TOML file."""
-    p = Path(path)
-    try:
-        text = p.read_text()
-    except OSError as exc:
-        raise ConfigError("scenario", str(p), f"cannot be read ({exc.strerror})") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError("scenario", str(p), f"is not valid TOML ({exc})") from None
-    return scenario_from_dict(data, source=str(p))
+    from .io import read_toml
+
+    return scenario_from_dict(read_toml(path, "scenario"), source=str(path))
 
 
 def paper_scenario_path() -> Path:

@@ -467,16 +467,9 @@ def sweep_from_dict(data: dict, *, source: str | None = None) -> SweepSpec:
 
 def load_sweep(path: str | Path) -> SweepSpec:
     """Read and validate a sweep TOML file."""
-    p = Path(path)
-    try:
-        text = p.read_text()
-    except OSError as exc:
-        raise ConfigError("sweep", str(p), f"cannot be read ({exc.strerror})") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError("sweep", str(p), f"is not valid TOML ({exc})") from None
-    return sweep_from_dict(data, source=str(p))
+    from .io import read_toml
+
+    return sweep_from_dict(read_toml(path, "sweep"), source=str(path))
 
 
 # ----------------------------------------------------------------------------- expansion
