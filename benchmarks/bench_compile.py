@@ -128,6 +128,13 @@ LABELS = {
 }
 
 
+def sources_stamp() -> float:
+    """Latest modification time of rotorsmc's source files (numba's cache is keyed on them)."""
+    import rotorsmc
+
+    return max(f.stat().st_mtime for f in Path(rotorsmc.__file__).parent.glob("*.py"))
+
+
 def child(cache_dir: str | None) -> dict:
     """Run :data:`CHILD` in a fresh interpreter; its timings plus the process wall time."""
     env = dict(os.environ)
@@ -193,6 +200,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     args = parser.parse_args(argv)
     report = start("bench_compile", "first call in a fresh process, cold and warm numba cache")
+    stamp = sources_stamp()
     with tempfile.TemporaryDirectory(prefix="rotorsmc-numba-cache-") as cache:
         print("cold cache (everything compiles):", flush=True)
         cold = child(cache)
@@ -219,6 +227,11 @@ def main(argv: list[str] | None = None) -> int:
         cold["first_batch"] - cold["second_batch"],
         "s",
     )
+    if sources_stamp() != stamp:
+        report.note(
+            "rotorsmc's source files changed during the measurement, so numba "
+            "recompiled in some 'warm' processes: rerun for valid warm figures"
+        )
     best = min(warm_runs, key=lambda w: w["first_run"])
     report.add(
         "warm cache: load time of the single-run kernel",

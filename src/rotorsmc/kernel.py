@@ -253,6 +253,8 @@ def closed_loop_rhs(t, x, model, ws, toff, dx, row, sig):
     dx[row, S.PSI] = x[S.R]
     dx[row, S.R] = ws[a + 5] + ws[ds + 5]
 
+    if row != 0:
+        return  # only the first stage's signals are the step's sample
     sig[Sig.X_REF], sig[Sig.VX_REF] = ws[rf + R_X], ws[rf + R_VX]
     sig[Sig.Y_REF], sig[Sig.VY_REF] = ws[rf + R_Y], ws[rf + R_VY]
     sig[Sig.Z_REF], sig[Sig.VZ_REF] = ws[rf + R_Z], ws[rf + R_VZ]
@@ -280,9 +282,13 @@ closed_loop_rhs_call = njit(cache=True, error_model="numpy", fastmath={"contract
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False, inline="always")
 def _diverged(x, nx, pos_bound):
+    # One finiteness test of the sum (a NaN or inf anywhere makes it non-finite; the position
+    # bound below keeps finite states far from overflowing it).
+    total = 0.0
     for i in range(nx):
-        if not math.isfinite(x[i]):
-            return STATUS_NONFINITE
+        total += x[i]
+    if not math.isfinite(total):
+        return STATUS_NONFINITE
     if abs(x[S.PHI]) >= HALF_PI or abs(x[S.THETA]) >= HALF_PI:
         return STATUS_ATTITUDE
     if abs(x[S.X]) > pos_bound or abs(x[S.Y]) > pos_bound or abs(x[S.Z]) > pos_bound:
@@ -336,7 +342,7 @@ def run_one(x0, h, n, tableau, model, log_every, hp_alpha, logs, acc, out, scrat
     """
     ta, tb, tc = tableau
     log_t, log_x, log_sig = logs
-    kst, x, y, sig, stage_sig, ws, offsets, ref_trig, dist_trig = scratch
+    kst, x, y, sig, stage_sig, ws, offsets, ref_trig, dist_trig, hta = scratch
     ref_kind, rp, drows, dtable, rot, arch = (
         model[6],
         model[7],
@@ -352,6 +358,8 @@ def run_one(x0, h, n, tableau, model, log_every, hp_alpha, logs, acc, out, scrat
         ws[i] = 0.0
     for s in range(ns):
         offsets[s] = tc[s] * h
+        for q in range(ns):
+            hta[s, q] = h * ta[s, q]
     stage_rotation(ref_kind, rp, offsets, ref_trig)
     stage_rotations(drows, offsets, dist_trig)
     n_rot = int(rot[1]) if rot[0] != 0.0 else 0
@@ -378,7 +386,7 @@ def run_one(x0, h, n, tableau, model, log_every, hp_alpha, logs, acc, out, scrat
             for i in range(nx):
                 v = x[i]
                 for q in range(s):
-                    v += h * ta[s, q] * kst[q, i]
+                    v += hta[s, q] * kst[q, i]
                 y[i] = v
             closed_loop_rhs(
                 t + offsets[s],
@@ -449,6 +457,7 @@ def _scratch(stages, n_rows):
         np.zeros(stages),
         np.zeros((stages, 2)),
         np.zeros((n_rows, stages, 2)),
+        np.zeros((stages, stages)),
     )
 
 
