@@ -374,11 +374,11 @@ def _term_value(kind, rows, k, table, t):
     a = rows[k, D_P0]
     if kind == SAWTOOTH:
         ph = rows[k, D_P1] * t
-        frac = ph - math.floor(ph)
+        frac = ph - np.floor(ph)
         return a * (2.0 * frac - 1.0) if rows[k, D_P2] != 0.0 else a * frac
     if kind == RANDOM_HOLD:
         n = int(rows[k, D_TABLE_LEN])
-        j = int(math.floor(t * rows[k, D_P1] + 1e-9))
+        j = int(np.floor(t * rows[k, D_P1] + 1e-9))
         if j >= n:
             j = n - 1
         if j < 0:
@@ -421,23 +421,28 @@ def disturbance_eval(rows, table, t, out, o):
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False)
-def stage_rotations(rows, offsets, trig):
-    """``trig[k, s] = (cos ω_k δ_s, sin ω_k δ_s)`` for each cosine row k and stage offset δ_s."""
+def stage_rotations(rows, offsets, step, trig):
+    """``trig[k, s] = (cos ω_k δ_s, sin ω_k δ_s)`` for each cosine row k and stage offset δ_s,
+    and ``trig[k, len(offsets)]`` the same for one whole step ``step``."""
+    ns = offsets.size
     for k in range(rows.shape[0]):
-        for s in range(offsets.size):
-            if int(rows[k, D_KIND]) == COSINE:
-                a = rows[k, D_P1] * offsets[s]
+        if int(rows[k, D_KIND]) == COSINE:
+            for s in range(ns + 1):
+                a = rows[k, D_P1] * (offsets[s] if s < ns else step)
                 trig[k, s, 0] = math.cos(a)
                 trig[k, s, 1] = math.sin(a)
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False)
-def disturbance_eval_stages(rows, table, t, offsets, trig, out, o, stride):
+def disturbance_eval_stages(rows, table, t, offsets, trig, phase, anchor, out, o, stride):
     """The terms at every stage time ``t + offsets[s]`` into ``out[o + s*stride + channel]``.
 
-    Each distinct cosine costs one cos/sin pair per step: the stage values follow from
-    ``cos(a + ω δ) = cos a cos ωδ - sin a sin ωδ`` with the rotations of :func:`stage_rotations`
-    (exact to rounding, no recurrence across steps).
+    For the steps of one run, called at consecutive steps. A cosine's phase ``(cos a, sin a)``
+    at ``t`` is carried in ``phase[k]`` from the previous step by one rotation of ``ω h``
+    (:func:`stage_rotations`) and evaluated afresh whenever ``anchor`` is true (the stepper
+    anchors every :data:`ANCHOR_STEPS` steps, so the rounding a rotation adds cannot grow past
+    ~1e-13); the stage values follow from ``cos(a + ω δ) = cos a cos ωδ - sin a sin ωδ``. So a
+    cosine costs a few multiplications per step instead of a libm call per stage.
     """
     ns = offsets.size
     for s in range(ns):
@@ -452,14 +457,25 @@ def disturbance_eval_stages(rows, table, t, offsets, trig, out, o, stride):
         if kind == COSINE:
             w, ph = rows[k, D_P1], rows[k, D_P2]
             if w != last_w or ph != last_ph:
-                arg = w * t + ph
-                last_w, last_ph, c0, s0 = w, ph, math.cos(arg), math.sin(arg)
+                if anchor:
+                    arg = w * t + ph
+                    c0, s0 = math.cos(arg), math.sin(arg)
+                else:
+                    cp, sp = phase[k, 0], phase[k, 1]
+                    cr, sr = trig[k, ns, 0], trig[k, ns, 1]
+                    c0, s0 = cp * cr - sp * sr, sp * cr + cp * sr
+                last_w, last_ph = w, ph
+            phase[k, 0], phase[k, 1] = c0, s0
             a, off = rows[k, D_P0], rows[k, D_P3]
             for s in range(ns):
                 out[ch + s * stride] += a * (c0 * trig[k, s, 0] - s0 * trig[k, s, 1]) + off
         else:
             for s in range(ns):
                 out[ch + s * stride] += _term_value(kind, rows, k, table, t + offsets[s])
+
+
+ANCHOR_STEPS = 1000
+"""Steps between fresh evaluations of the carried cosine phases."""
 
 
 @njit(cache=True)

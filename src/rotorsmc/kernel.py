@@ -42,7 +42,12 @@ from .conventions import (
     S,
     Sig,
 )
-from .disturbance import disturbance_eval, disturbance_eval_stages, stage_rotations
+from .disturbance import (
+    ANCHOR_STEPS,
+    disturbance_eval,
+    disturbance_eval_stages,
+    stage_rotations,
+)
 from .integrator import MAX_STAGES
 from .metrics import N_ACC, accumulate_sample, accumulate_weighted
 from .reference import (
@@ -342,7 +347,7 @@ def run_one(x0, h, n, tableau, model, log_every, hp_alpha, logs, acc, out, scrat
     """
     ta, tb, tc = tableau
     log_t, log_x, log_sig = logs
-    kst, x, y, sig, stage_sig, ws, offsets, ref_trig, dist_trig, hta = scratch
+    kst, x, y, sig, stage_sig, ws, offsets, ref_trig, dist_trig, hta, phase = scratch
     ref_kind, rp, drows, dtable, rot, arch = (
         model[6],
         model[7],
@@ -360,8 +365,8 @@ def run_one(x0, h, n, tableau, model, log_every, hp_alpha, logs, acc, out, scrat
         offsets[s] = tc[s] * h
         for q in range(ns):
             hta[s, q] = h * ta[s, q]
-    stage_rotation(ref_kind, rp, offsets, ref_trig)
-    stage_rotations(drows, offsets, dist_trig)
+    stage_rotation(ref_kind, rp, offsets, h, ref_trig)
+    stage_rotations(drows, offsets, h, dist_trig)
     n_rot = int(rot[1]) if rot[0] != 0.0 else 0
     # Rotor states are integrated only when the rotor model is on.
     nx = N_STATE if n_rot > 0 else ROTOR_OFFSET
@@ -376,11 +381,18 @@ def run_one(x0, h, n, tableau, model, log_every, hp_alpha, logs, acc, out, scrat
     j = 0
     k = 0
     until_log = 0  # steps until the next logged sample (a counter, not k % log_every)
+    until_anchor = 0  # steps until the carried phases of the time signals are recomputed
     while True:
         t = k * h
         # The time-only signals of every stage of this step, sharing their trigonometry.
-        reference_eval_stages(ref_kind, rp, t, offsets, ref_trig, ws, W_TIME, TIME_BLOCK)
-        disturbance_eval_stages(drows, dtable, t, offsets, dist_trig, ws, W_TIME + 12, TIME_BLOCK)
+        anchor = until_anchor == 0
+        until_anchor = ANCHOR_STEPS - 1 if anchor else until_anchor - 1
+        reference_eval_stages(
+            ref_kind, rp, t, offsets, ref_trig, phase[-1], anchor, ws, W_TIME, TIME_BLOCK
+        )
+        disturbance_eval_stages(
+            drows, dtable, t, offsets, dist_trig, phase, anchor, ws, W_TIME + 12, TIME_BLOCK
+        )
         # One call site for the right-hand side (it is inlined): stage 0 is the sample at t_k.
         for s in range(ns):
             for i in range(nx):
@@ -455,9 +467,10 @@ def _scratch(stages, n_rows):
         np.zeros(N_SIGNALS),
         np.zeros(N_WORK),
         np.zeros(stages),
-        np.zeros((stages, 2)),
-        np.zeros((n_rows, stages, 2)),
+        np.zeros((stages + 1, 2)),
+        np.zeros((n_rows, stages + 1, 2)),
         np.zeros((stages, stages)),
+        np.zeros((n_rows + 1, 2)),
     )
 
 

@@ -306,23 +306,35 @@ def reference_eval(kind, p, t, out, o):
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False)
-def stage_rotation(kind, p, offsets, trig):
-    """``trig[s] = (cos δ_s/ω, sin δ_s/ω)`` of Table 2 for each stage offset δ_s."""
+def stage_rotation(kind, p, offsets, step, trig):
+    """``trig[s] = (cos δ_s/ω, sin δ_s/ω)`` of Table 2 for each stage offset δ_s, and
+    ``trig[len(offsets)]`` the same for one whole step."""
     if kind == TABLE2:
-        for s in range(offsets.size):
-            trig[s, 0] = math.cos(offsets[s] / p[3])
-            trig[s, 1] = math.sin(offsets[s] / p[3])
+        ns = offsets.size
+        for s in range(ns + 1):
+            d = offsets[s] if s < ns else step
+            trig[s, 0] = math.cos(d / p[3])
+            trig[s, 1] = math.sin(d / p[3])
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False)
-def reference_eval_stages(kind, p, t, offsets, trig, out, o, stride):
+def reference_eval_stages(kind, p, t, offsets, trig, phase, anchor, out, o, stride):
     """The reference at every stage time ``t + offsets[s]`` into ``out[o + s*stride:]``.
 
-    Table 2 costs one sin/cos pair per step (angle addition with :func:`stage_rotation`).
+    Called at consecutive steps of one run: Table 2's ``(sin, cos)(t/ω)`` is carried in
+    ``phase`` by one rotation per step and evaluated afresh when ``anchor`` is true (as
+    :func:`rotorsmc.disturbance.disturbance_eval_stages` does for the cosines).
     """
     if kind == TABLE2:
-        s0, c0 = math.sin(t / p[3]), math.cos(t / p[3])
-        for s in range(offsets.size):
+        ns = offsets.size
+        if anchor:
+            s0, c0 = math.sin(t / p[3]), math.cos(t / p[3])
+        else:
+            sp, cp = phase[0], phase[1]
+            cr, sr = trig[ns, 0], trig[ns, 1]
+            s0, c0 = sp * cr + cp * sr, cp * cr - sp * sr
+        phase[0], phase[1] = s0, c0
+        for s in range(ns):
             ct, st = trig[s, 0], trig[s, 1]
             _table2(p, t + offsets[s], s0 * ct + c0 * st, c0 * ct - s0 * st, out, o + s * stride)
     else:
