@@ -141,25 +141,15 @@ def closed_loop_rhs(t, x, model, ws, toff, dx, row, sig):
     stages of a step at once by :func:`run_one`, or by :func:`_time_signals`). Scratch values
     live at fixed offsets of ``ws``: array views would cost reference counting here.
     """
-    (
-        plant_kind,
-        vp,
-        vm,
-        ctrl_kind,
-        cp,
-        arch,
-        _,
-        _,
-        _,
-        _,
-        rot,
-        rB,
-        rBp,
-        rfmax,
-        rpart,
-        rbinv,
-        rvoff,
-    ) = model
+    plant_kind, vp, vm, ctrl_kind, cp, arch = (
+        model[0],
+        model[1],
+        model[2],
+        model[3],
+        model[4],
+        model[5],
+    )
+    rot, rB, rBp, rfmax, rpart, rbinv, rvoff = model[10:]
     g = vm[V_G]
     phi, theta, psi = x[S.PHI], x[S.THETA], x[S.PSI]
     cphi, sphi = math.cos(phi), math.sin(phi)
@@ -481,50 +471,21 @@ def run_single(x0, h, n, tableau, model, log_every, hp_alpha, logs, acc, out):
     run_one(x0, h, n, tableau, model, log_every, hp_alpha, logs, acc, out, scratch)
 
 
+@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
+def _model_at(models, b):
+    """Run ``b``'s model tuple from the stacked per-run arrays."""
+    return (models[0][b], models[1][b], models[2][b], models[3][b], models[4][b], models[5][b],
+            models[6][b], models[7][b], models[8][b], models[9][b], models[10][b], models[11][b],
+            models[12][b], models[13][b], models[14][b], models[15][b], models[16][b])  # fmt: skip
+
+
 @njit(cache=True, parallel=True)
 def run_batch(x0, h, n, tableau, models, log_every, hp_alpha, logs, acc, out):
     """Many runs in parallel over the leading axis of every per-run array in ``models``."""
-    (
-        plant_kind,
-        vp,
-        vm,
-        ctrl_kind,
-        cp,
-        arch,
-        ref_kind,
-        rp,
-        drows,
-        dtable,
-        rot,
-        rB,
-        rBp,
-        rfmax,
-        rpart,
-        rbinv,
-        rvoff,
-    ) = models
     log_t, log_x, log_sig = logs
     for b in prange(x0.shape[0]):
-        model = (
-            plant_kind[b],
-            vp[b],
-            vm[b],
-            ctrl_kind[b],
-            cp[b],
-            arch[b],
-            ref_kind[b],
-            rp[b],
-            drows[b],
-            dtable[b],
-            rot[b],
-            rB[b],
-            rBp[b],
-            rfmax[b],
-            rpart[b],
-            rbinv[b],
-            rvoff[b],
-        )
-        scratch = _scratch(tableau[1].size, drows.shape[1])
+        model = _model_at(models, b)
+        scratch = _scratch(tableau[1].size, models[8].shape[1])
         run_one(
             x0[b],
             h,

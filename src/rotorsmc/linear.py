@@ -695,13 +695,10 @@ def simulate_linear(
         s0,
         float(step),
         n_steps,
-        ta,
-        tb,
-        tc,
-        np.ascontiguousarray(rc.A),
-        np.ascontiguousarray(rc.B),
-        *rc._kernel_args(),
-        *disturbance._kernel_args(),
+        (ta, tb, tc),
+        (np.ascontiguousarray(rc.A), np.ascontiguousarray(rc.B)),
+        tuple(rc._kernel_args()),
+        tuple(disturbance._kernel_args()),
     )
     n, m = rc.n, rc.m
     x = log_s[:, :n]
@@ -810,70 +807,19 @@ def _disturbance(E, par, hold, hold_rate, t, w, xi):
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def _linear_rhs(
-    t,
-    s,
-    A,
-    B,
-    T,
-    R,
-    Q1,
-    Q2,
-    B2,
-    K1,
-    K2,
-    K3,
-    rho,
-    C1,
-    C2,
-    C3,
-    G,
-    sw_kind,
-    eps,
-    E,
-    par,
-    hold,
-    hold_rate,
-    n,
-    m,
-    ds,
-    k,
-    sc_z,
-    sc_work,
-    sc_w,
-    sc_xi,
-    du,
-    Phi,
-    phi,
-    rate,
-):
-    """Closed-loop derivative of ``s = [x, ∫φ, u]`` into ``ds[k]`` (plus Φ, φ, φ̇)."""
-    rc_law(
-        T,
-        R,
-        Q1,
-        Q2,
-        B2,
-        K1,
-        K2,
-        K3,
-        rho,
-        C1,
-        C2,
-        C3,
-        G,
-        sw_kind,
-        eps,
-        s[:n],
-        s[n : n + m],
-        s[n + m :],
-        sc_z,
-        sc_work,
-        du,
-        Phi,
-        phi,
-        rate,
-    )
+def _linear_rhs(t, s, plant, law, disturbance, ds, k, scratch):
+    """Closed-loop derivative of ``s = [x, ∫φ, u]`` into ``ds[k]`` (and Φ, φ, φ̇ in scratch).
+
+    ``plant = (A, B)``, ``law`` the :func:`rc_law` arguments, ``disturbance = (E, par, hold,
+    hold_rate)``, ``scratch = (z, work, w, xi, du, Phi, phi, rate)``.
+    """
+    A, B = plant
+    E, par, hold, hold_rate = disturbance
+    sc_z, sc_work, sc_w, sc_xi, du, Phi, phi, rate = scratch
+    n, m = B.shape[0], B.shape[1]
+    T, R, Q1, Q2, B2, K1, K2, K3, rho, C1, C2, C3, G, sw_kind, eps = law
+    rc_law(T, R, Q1, Q2, B2, K1, K2, K3, rho, C1, C2, C3, G, sw_kind, eps, s[:n], s[n : n + m],
+           s[n + m :], sc_z, sc_work, du, Phi, phi, rate)  # fmt: skip
     _disturbance(E, par, hold, hold_rate, t, sc_w, sc_xi)
     for i in range(n):
         acc = sc_xi[i]
@@ -888,142 +834,48 @@ def _linear_rhs(
 
 
 @njit(cache=True)
-def run_linear(
-    s0,
-    h,
-    n_steps,
-    ta,
-    tb,
-    tc,
-    A,
-    B,
-    T,
-    R,
-    Q1,
-    Q2,
-    B2,
-    K1,
-    K2,
-    K3,
-    rho,
-    C1,
-    C2,
-    C3,
-    G,
-    sw_kind,
-    eps,
-    E,
-    par,
-    hold,
-    hold_rate,
-):
+def run_linear(s0, h, n_steps, tableau, plant, law, disturbance):
     """Fixed-step explicit RK of the linear closed loop; logs ``s`` and ``(Φ, φ, φ̇)`` each step.
 
-    Integer step index ``t = j h``; returns ``(log_s (n_steps + 1, n + 2m),
-    log_law (n_steps + 1, 3m))``.
+    ``tableau = (a, b, c)``; the other tuples as in :func:`_linear_rhs`. Integer step index
+    ``t = j h``; returns ``(log_s (n_steps + 1, n + 2m), log_law (n_steps + 1, 3m))``.
     """
+    ta, tb, tc = tableau
+    B = plant[1]
     m = B.shape[1]
     n = B.shape[0]
     ns = tb.size
     N = n + 2 * m
-    q = E.shape[1]
+    q = disturbance[0].shape[1]
     log_s = np.zeros((n_steps + 1, N))
     log_law = np.zeros((n_steps + 1, 3 * m))
     kst = np.zeros((ns, N))
     s = s0.copy()
     y = np.zeros(N)
-    sc_z, sc_work, sc_w, sc_xi = np.zeros(n), np.zeros(m), np.zeros(q), np.zeros(n)
-    du, Phi, phi, rate = np.zeros(m), np.zeros(m), np.zeros(m), np.zeros(m)
+    scratch = (np.zeros(n), np.zeros(m), np.zeros(q), np.zeros(n), np.zeros(m), np.zeros(m),
+               np.zeros(m), np.zeros(m))  # fmt: skip
+    Phi, phi, rate = scratch[5], scratch[6], scratch[7]
     for j in range(n_steps + 1):
         t = j * h
-        _linear_rhs(
-            t,
-            s,
-            A,
-            B,
-            T,
-            R,
-            Q1,
-            Q2,
-            B2,
-            K1,
-            K2,
-            K3,
-            rho,
-            C1,
-            C2,
-            C3,
-            G,
-            sw_kind,
-            eps,
-            E,
-            par,
-            hold,
-            hold_rate,
-            n,
-            m,
-            kst,
-            0,
-            sc_z,
-            sc_work,
-            sc_w,
-            sc_xi,
-            du,
-            Phi,
-            phi,
-            rate,
-        )
-        for i in range(N):
-            log_s[j, i] = s[i]
-        for i in range(m):
-            log_law[j, i] = Phi[i]
-            log_law[j, m + i] = phi[i]
-            log_law[j, 2 * m + i] = rate[i]
-        if j == n_steps:
-            break
-        for st in range(1, ns):
+        # One call site: stage 0 is the logged sample at t_j.
+        for st in range(ns):
             for i in range(N):
                 v = s[i]
                 for qq in range(st):
                     v += h * ta[st, qq] * kst[qq, i]
                 y[i] = v
-            _linear_rhs(
-                t + tc[st] * h,
-                y,
-                A,
-                B,
-                T,
-                R,
-                Q1,
-                Q2,
-                B2,
-                K1,
-                K2,
-                K3,
-                rho,
-                C1,
-                C2,
-                C3,
-                G,
-                sw_kind,
-                eps,
-                E,
-                par,
-                hold,
-                hold_rate,
-                n,
-                m,
-                kst,
-                st,
-                sc_z,
-                sc_work,
-                sc_w,
-                sc_xi,
-                du,
-                Phi,
-                phi,
-                rate,
-            )
+            _linear_rhs(t + tc[st] * h, y, plant, law, disturbance, kst, st, scratch)
+            if st == 0:
+                for i in range(N):
+                    log_s[j, i] = s[i]
+                for i in range(m):
+                    log_law[j, i] = Phi[i]
+                    log_law[j, m + i] = phi[i]
+                    log_law[j, 2 * m + i] = rate[i]
+                if j == n_steps:
+                    break
+        if j == n_steps:
+            break
         for i in range(N):
             v = 0.0
             for st in range(ns):
