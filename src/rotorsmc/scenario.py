@@ -24,6 +24,7 @@ from .disturbance import TERM_TYPES, Disturbances, paper_disturbances
 from .errors import ConfigError
 from .integrator import get_integrator
 from .reference import REFERENCES, Reference
+from .validation import table_keys as _check_keys
 from .vehicle import Vehicle
 
 CONTROLLER_NAMES = ("pd", "ismc", "rc", "rc-paper", "rc-designed")
@@ -175,19 +176,6 @@ _SECTIONS = (
     "rotors",
     "design",
 )
-
-
-def _check_keys(section: str, table: object, valid: tuple[str, ...]) -> dict:
-    if not isinstance(table, dict):
-        raise ConfigError(section, table, "must be a table")
-    for k in table:
-        if k not in valid:
-            raise ConfigError(
-                f"{section}.{k}" if section else k,
-                table[k],
-                f"unknown key; valid keys: {', '.join(valid)}",
-            )
-    return table
 
 
 def _typed(field_name: str, value: object, kind: type | tuple[type, ...], what: str) -> object:

@@ -34,7 +34,7 @@ import time
 import tomllib
 import uuid
 import zlib
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -48,6 +48,7 @@ from .errors import ConfigError
 from .io import atomic_write_bytes, write_json
 from .metrics import N_ACC, summarize
 from .scenario import CONTROLLER_NAMES, Scenario, Uncertainty, load_scenario
+from .validation import table_keys as _check_keys
 
 SWEEP_KEYS = (
     "name",
@@ -204,19 +205,6 @@ def _is_number(v: object) -> bool:
 
 def _is_int(v: object) -> bool:
     return isinstance(v, int) and not isinstance(v, bool)
-
-
-def _check_keys(section: str, table: object, valid: Sequence[str]) -> dict:
-    if not isinstance(table, dict):
-        raise ConfigError(section, table, "must be a table")
-    for k in table:
-        if k not in valid:
-            raise ConfigError(
-                f"{section}.{k}" if section else k,
-                table[k],
-                f"unknown key; valid keys: {', '.join(valid)}",
-            )
-    return table
 
 
 def _axis_kind(name: str) -> str:

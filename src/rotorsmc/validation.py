@@ -24,3 +24,17 @@ def number(field: str, value: object, *, positive: bool = False, nonneg: bool = 
     if nonneg and v < 0.0:
         raise ConfigError(field, value, "must be >= 0")
     return v
+
+
+def table_keys(section: str, table: object, valid) -> dict:
+    """``table`` itself, after checking it is a TOML table with only ``valid`` keys."""
+    if not isinstance(table, dict):
+        raise ConfigError(section, table, "must be a table")
+    for k in table:
+        if k not in valid:
+            raise ConfigError(
+                f"{section}.{k}" if section else k,
+                table[k],
+                f"unknown key; valid keys: {', '.join(valid)}",
+            )
+    return table
