@@ -20,6 +20,7 @@ import numpy as np
 from numba import njit
 
 from .errors import ConfigError
+from .trig import atan
 
 ANGLE_RATE_REFERENCES = ("filtered", "zero")
 VIRTUAL_THRUSTS = ("filtered", "action")
@@ -142,9 +143,11 @@ def virtual_attitude_references(
     gu = g + uz_bar
     if gu < arch[A_MIN_THRUST]:
         gu = arch[A_MIN_THRUST]
-    a8 = (sphi / cphi) * spsi / cth
-    theta_ref = math.atan(((-arch[A_K1] * ex - arch[A_K2] * evx + ax_ref) / gu - a8) / cpsi)
-    a9 = (sth / cth) * spsi
-    phi_ref = math.atan(((arch[A_K3] * ey + arch[A_K4] * evy - ay_ref) / gu + a9) * cth / cpsi)
+    # Divisions are the slow arithmetic here: take each reciprocal once.
+    inv_gu, inv_cth, inv_cpsi = 1.0 / gu, 1.0 / cth, 1.0 / cpsi
+    a8 = sphi * spsi * inv_cth / cphi
+    theta_ref = atan(((-arch[A_K1] * ex - arch[A_K2] * evx + ax_ref) * inv_gu - a8) * inv_cpsi)
+    a9 = sth * inv_cth * spsi
+    phi_ref = atan(((arch[A_K3] * ey + arch[A_K4] * evy - ay_ref) * inv_gu + a9) * cth * inv_cpsi)
     lim = arch[A_MAX_TILT]
     return _clamp(phi_ref, lim), _clamp(theta_ref, lim)

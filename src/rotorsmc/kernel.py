@@ -68,6 +68,7 @@ from .reference import (
 )
 from .rotor_config import N_ROTOR_PARAMS
 from .rotor_kernel import W_ROTOR_SCRATCH, rotor_stage
+from .trig import sincos
 from .vehicle import V_G, V_MASS, plant_accel
 
 # Workspace layout.
@@ -152,9 +153,9 @@ def closed_loop_rhs(t, x, model, ws, toff, dx, row, sig):
     rot, rB, rBp, rfmax, rpart, rbinv, rvoff = model[10:]
     g = vm[V_G]
     phi, theta, psi = x[S.PHI], x[S.THETA], x[S.PSI]
-    cphi, sphi = math.cos(phi), math.sin(phi)
-    cth, sth = math.cos(theta), math.sin(theta)
-    cpsi, spsi = math.cos(psi), math.sin(psi)
+    sphi, cphi = sincos(phi)
+    sth, cth = sincos(theta)
+    spsi, cpsi = sincos(psi)
     rf = toff
     ds = toff + 12
 
@@ -168,7 +169,8 @@ def closed_loop_rhs(t, x, model, ws, toff, dx, row, sig):
     if ws[W_INIT] != 0.0:
         x[F_UZ_BAR] = uz_bar
     uz_virtual = x[F_UZ_BAR] if arch[A_THRUST_FILTERED] != 0.0 else uz_bar
-    dx[row, F_UZ_BAR] = (uz_bar - x[F_UZ_BAR]) / tau_f
+    inv_tau = 1.0 / tau_f
+    dx[row, F_UZ_BAR] = (uz_bar - x[F_UZ_BAR]) * inv_tau
     phi_ref, theta_ref = virtual_attitude_references(
         arch,
         g,
@@ -190,8 +192,8 @@ def closed_loop_rhs(t, x, model, ws, toff, dx, row, sig):
     if ws[W_INIT] != 0.0:
         x[F_PHI_REF] = phi_ref
         x[F_THETA_REF] = theta_ref
-    dphi_ref = (phi_ref - x[F_PHI_REF]) / tau_f
-    dtheta_ref = (theta_ref - x[F_THETA_REF]) / tau_f
+    dphi_ref = (phi_ref - x[F_PHI_REF]) * inv_tau
+    dtheta_ref = (theta_ref - x[F_THETA_REF]) * inv_tau
     dx[row, F_PHI_REF] = dphi_ref
     dx[row, F_THETA_REF] = dtheta_ref
     if arch[A_RATE_FILTERED] == 0.0:

@@ -182,9 +182,10 @@ def paper_angular_accel(vp, dphi, dtheta, dpsi, tau_phi, tau_theta, tau_psi, out
     a2 = dtheta * (dpsi * iyy - dphi * ixz - dpsi * izz)
     a3 = dtheta * (dpsi * ixz + dphi * ixx - dphi * iyy)
     a4 = dphi * (dphi * ixz + dpsi * izz - dpsi * ixx)
-    out[o] = (izz * (a2 + tau_phi) - ixz * (a3 + tau_psi)) / a1
+    inv_a1 = 1.0 / a1
+    out[o] = (izz * (a2 + tau_phi) - ixz * (a3 + tau_psi)) * inv_a1
     out[o + 1] = (a4 - dpsi * dpsi * ixz + tau_theta) / iyy
-    out[o + 2] = (ixx * (a3 + tau_psi) - ixz * (a2 + tau_phi)) / a1
+    out[o + 2] = (ixx * (a3 + tau_psi) - ixz * (a2 + tau_phi)) * inv_a1
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False)
