@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 # sin/cos kernels on [-π/4, π/4] (fdlibm __kernel_sin / __kernel_cos coefficients)
@@ -55,7 +56,7 @@ def sincos(x):
     """(sin x, cos x) for x in rad."""
     if not abs(x) < REDUCTION_LIMIT:  # also NaN and inf
         return math.sin(x), math.cos(x)
-    k = math.floor(x * _INV_PIO2 + 0.5)
+    k = np.floor(x * _INV_PIO2 + 0.5)
     r = (x - k * _PIO2_HI) - k * _PIO2_LO
     z = r * r
     s = r + r * z * (_S1 + z * (_S2 + z * (_S3 + z * (_S4 + z * (_S5 + z * _S6)))))
