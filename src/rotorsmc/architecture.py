@@ -24,7 +24,7 @@ from .trig import atan
 
 ANGLE_RATE_REFERENCES = ("filtered", "zero")
 VIRTUAL_THRUSTS = ("filtered", "action")
-N_ARCH_PARAMS = 10
+N_ARCH_PARAMS = 11
 (
     A_K1,
     A_K2,
@@ -36,7 +36,8 @@ N_ARCH_PARAMS = 10
     A_RATE_FILTERED,
     A_FILTER_TAU,
     A_THRUST_FILTERED,
-) = range(10)
+    A_INV_FILTER_TAU,
+) = range(11)
 
 
 @dataclass(frozen=True)
@@ -120,6 +121,7 @@ class OuterLoop:
         p[A_POS_BOUND] = self.position_bound
         p[A_RATE_FILTERED] = float(self.angle_rate_reference == "filtered")
         p[A_FILTER_TAU] = self.filter_time_constant
+        p[A_INV_FILTER_TAU] = 1.0 / self.filter_time_constant
         p[A_THRUST_FILTERED] = float(self.virtual_thrust == "filtered")
         return p
 

@@ -21,7 +21,7 @@ import numpy as np
 from numba import njit, prange
 
 from .architecture import (
-    A_FILTER_TAU,
+    A_INV_FILTER_TAU,
     A_POS_BOUND,
     A_RATE_FILTERED,
     A_THRUST_FILTERED,
@@ -165,11 +165,10 @@ def closed_loop_rhs(t, x, model, ws, toff, dx, row, sig):
     )
     ex, evx = x[S.X] - ws[rf + R_X], x[S.VX] - ws[rf + R_VX]
     ey, evy = x[S.Y] - ws[rf + R_Y], x[S.VY] - ws[rf + R_VY]
-    tau_f = arch[A_FILTER_TAU]
     if ws[W_INIT] != 0.0:
         x[F_UZ_BAR] = uz_bar
     uz_virtual = x[F_UZ_BAR] if arch[A_THRUST_FILTERED] != 0.0 else uz_bar
-    inv_tau = 1.0 / tau_f
+    inv_tau = arch[A_INV_FILTER_TAU]
     dx[row, F_UZ_BAR] = (uz_bar - x[F_UZ_BAR]) * inv_tau
     phi_ref, theta_ref = virtual_attitude_references(
         arch,

@@ -193,6 +193,7 @@ class PaperTrajectory(Reference):
     def to_array(self) -> np.ndarray:
         p = np.zeros(N_REF_PARAMS)
         p[0:5] = self.b1, self.b2, self.c1, self.omega, self.z_transition
+        p[5] = 1.0 / (self.omega * math.pi)
         return p
 
 
@@ -215,7 +216,7 @@ def _table2(p, t, s, c, out, o):
     """Table 2 at time t, given s = sin(t/ω) and c = cos(t/ω)."""
     b1, b2, c1, w, tz = p[0], p[1], p[2], p[3], p[4]
     edge = w * math.pi
-    seg = int(t / edge)
+    seg = int(t * p[5])  # p[5] = 1/(ω π), set by PaperTrajectory.to_array
     if seg > 5:
         seg = 5
     if seg < 0:

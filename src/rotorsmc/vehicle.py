@@ -30,7 +30,8 @@ PAPER, RIGID_BODY = 0, 1
 # Layout of the flat parameter array handed to the kernels.
 V_MASS, V_G, V_IXX, V_IYY, V_IZZ, V_IXY, V_IXZ, V_IYZ, V_A1 = range(9)
 V_INV0 = 9  # 9 entries of the inverse inertia tensor, row-major
-N_VEHICLE_PARAMS = V_INV0 + 9
+V_INV_MASS, V_INV_A1, V_INV_IYY = 18, 19, 20  # reciprocals (divisions are slow in the kernel)
+N_VEHICLE_PARAMS = 21
 
 
 @dataclass(frozen=True)
@@ -101,7 +102,8 @@ class Vehicle:
             self.Iyz,
             self.a1,
         )
-        arr[V_INV0:] = np.linalg.inv(self.inertia_matrix).ravel()
+        arr[V_INV0 : V_INV0 + 9] = np.linalg.inv(self.inertia_matrix).ravel()
+        arr[[V_INV_MASS, V_INV_A1, V_INV_IYY]] = 1.0 / self.mass, 1.0 / self.a1, 1.0 / self.Iyy
         arr.setflags(write=False)
         object.__setattr__(self, "_array", arr)
 
@@ -169,7 +171,7 @@ def translational_accel(vp, cphi, sphi, cth, sth, cpsi, spsi, uz, out, o):
 
     Takes the cosines and sines of φ, θ, ψ, which the closed loop computes once per stage.
     """
-    a = uz / vp[V_MASS]
+    a = uz * vp[V_INV_MASS]
     out[o] = (cphi * sth * cpsi + sphi * spsi) * a
     out[o + 1] = (cphi * sth * spsi - sphi * cpsi) * a
     out[o + 2] = cphi * cth * a - vp[V_G]
@@ -178,13 +180,13 @@ def translational_accel(vp, cphi, sphi, cth, sth, cpsi, spsi, uz, out, o):
 @njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False, inline="always")
 def paper_angular_accel(vp, dphi, dtheta, dpsi, tau_phi, tau_theta, tau_psi, out, o):
     """φ̈, θ̈, ψ̈ of eq 2-3 (without ξ); torques in N m, writes out[o:o+3] in rad/s^2."""
-    ixx, iyy, izz, ixz, a1 = vp[V_IXX], vp[V_IYY], vp[V_IZZ], vp[V_IXZ], vp[V_A1]
+    ixx, iyy, izz, ixz = vp[V_IXX], vp[V_IYY], vp[V_IZZ], vp[V_IXZ]
     a2 = dtheta * (dpsi * iyy - dphi * ixz - dpsi * izz)
     a3 = dtheta * (dpsi * ixz + dphi * ixx - dphi * iyy)
     a4 = dphi * (dphi * ixz + dpsi * izz - dpsi * ixx)
-    inv_a1 = 1.0 / a1
+    inv_a1 = vp[V_INV_A1]
     out[o] = (izz * (a2 + tau_phi) - ixz * (a3 + tau_psi)) * inv_a1
-    out[o + 1] = (a4 - dpsi * dpsi * ixz + tau_theta) / iyy
+    out[o + 1] = (a4 - dpsi * dpsi * ixz + tau_theta) * vp[V_INV_IYY]
     out[o + 2] = (ixx * (a3 + tau_psi) - ixz * (a2 + tau_phi)) * inv_a1
 
 
