@@ -212,7 +212,7 @@ def simulate_batch(
     k_end = out[:, 1]
     t_end = k_end * h
     metrics = tuple(summarize(acc[i], float(t_end[i]), _n_rotors(runs[i])) for i in range(b))
-    messages = tuple(status_message(int(codes[i]), int(k_end[i]), h, None) for i in range(b))
+    messages = tuple(status_message(int(codes[i]), int(k_end[i]), h) for i in range(b))
     status = tuple(kernel.STATUS_NAMES[int(c)] for c in codes)
     if log_every > 0:
         longest = int(np.argmax(out[:, 2]))

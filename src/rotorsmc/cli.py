@@ -10,7 +10,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from .errors import ConfigError, RotorsmcError
+from .errors import RotorsmcError
 
 EXIT_ERROR = 2
 EXIT_DIVERGED = 3
@@ -146,5 +146,3 @@ def main(argv: list[str] | None = None) -> int:
 
 if __name__ == "__main__":  # pragma: no cover
     sys.exit(main())
-
-_ = ConfigError

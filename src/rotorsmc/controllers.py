@@ -321,17 +321,6 @@ class RobustController(Controller):
         return out
 
 
-def paper_controller(name: str) -> Controller:
-    """The paper's preset of controller ``name`` (``pd``, ``ismc``, ``rc``)."""
-    if name == "pd":
-        return PD()
-    if name == "ismc":
-        return ISMC()
-    if name in ("rc", "rc-paper", "rc_paper"):
-        return RobustController.paper()
-    raise ConfigError("controller.kind", name, f"must be one of {sorted(CONTROLLER_KINDS)}")
-
-
 @njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False, inline="always")
 def switch(kind, s, eps):
     """Switching function: sign(s) (0), sat(s/ε) (1) or tanh(s/ε) (2)."""

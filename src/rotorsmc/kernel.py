@@ -35,7 +35,6 @@ from .conventions import (
     F_THETA_REF,
     F_UZ_BAR,
     N_CHANNELS,
-    N_PLANT,
     N_SIGNALS,
     N_STATE,
     ROTOR_OFFSET,
@@ -66,7 +65,6 @@ from .reference import (
     reference_eval_stages,
     stage_rotation,
 )
-from .rotor_config import N_ROTOR_PARAMS
 from .rotor_kernel import W_ROTOR_SCRATCH, rotor_stage
 from .trig import sincos
 from .vehicle import V_G, V_MASS, plant_accel
@@ -526,6 +524,3 @@ def rhs_only(t, x, model, ws):
     _time_signals(t, model, w)
     closed_loop_rhs_call(t, x, model, w, W_TIME, dx, 0, sig)
     return dx[0]
-
-
-_ = N_PLANT, N_ROTOR_PARAMS  # re-exported layout sizes

@@ -13,7 +13,6 @@ from numba import njit
 
 from .conventions import ROTOR_OFFSET, Sig
 from .rotor_config import (
-    N_ROTOR_PARAMS,
     R_ENABLED,
     R_F_MIN,
     R_FAIL_TIME,
@@ -31,7 +30,6 @@ from .rotor_config import (
 from .rotors import allocate, motor_derivative, rotor_health
 
 W_ROTOR_SCRATCH = 8 + 8 + 96  # command thrusts, actual thrusts, allocator work
-_ = N_ROTOR_PARAMS
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)

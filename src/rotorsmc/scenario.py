@@ -15,10 +15,8 @@ from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
-import numpy as np
-
 from .architecture import OuterLoop
-from .controllers import ISMC, PD, Controller, RCSubsystem, RobustController
+from .controllers import ISMC, PD, Controller, RobustController
 from .conventions import N_PLANT, STATE_NAMES
 from .disturbance import TERM_TYPES, Disturbances, paper_disturbances
 from .errors import ConfigError
@@ -349,6 +347,3 @@ def paper_scenario_path() -> Path:
 def paper_scenario(controller: str = "pd") -> Scenario:
     """The paper's Section V scenario flown by ``controller``."""
     return load_scenario(paper_scenario_path()).with_controller(controller)
-
-
-_ = np, RCSubsystem

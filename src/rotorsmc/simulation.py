@@ -6,8 +6,6 @@ many through the same kernel (:func:`rotorsmc.kernel.run_one`).
 
 from __future__ import annotations
 
-import json
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -15,10 +13,7 @@ import numpy as np
 
 from . import kernel
 from .conventions import (
-    CHANNELS,
-    CONTROL_NAMES,
     CONTROLLER_OFFSET,
-    INPUT_NAMES,
     N_CHANNELS,
     N_CONTROLLER,
     N_PLANT,
@@ -26,7 +21,6 @@ from .conventions import (
     ROTOR_OFFSET,
     SIGNAL_NAMES,
     STATE_NAMES,
-    STATE_UNITS,
     SUBSYSTEMS,
     Sig,
 )
@@ -104,7 +98,7 @@ def compile_run(
     )
 
 
-def status_message(status: int, k: int, step: float, state: np.ndarray) -> str:
+def status_message(status: int, k: int, step: float) -> str:
     """One line describing how a run ended."""
     if status == kernel.STATUS_COMPLETED:
         return f"completed at t = {k * step:.6g} s"
@@ -211,12 +205,6 @@ class SimulationResult:
         return write_timeseries(self, Path(path))
 
 
-def _units() -> dict[str, str]:
-    u = {"time": "s"}
-    u.update(dict(zip(STATE_NAMES, STATE_UNITS, strict=True)))
-    return u
-
-
 def simulate(
     scenario: Scenario,
     *,
@@ -271,7 +259,7 @@ def simulate(
         status=kernel.STATUS_NAMES[status_code],
         status_code=status_code,
         t_end=t_end,
-        message=status_message(status_code, k_end, h, log_x[max(j - 1, 0)]),
+        message=status_message(status_code, k_end, h),
         metrics=metrics,
     )
 
@@ -287,6 +275,3 @@ def closed_loop_derivative(scenario: Scenario, seed: int | None = None):
         return kernel.rhs_only(float(t), np.ascontiguousarray(x, dtype=float), model, ws)
 
     return f, x0
-
-
-_ = json, math, CONTROL_NAMES, INPUT_NAMES, CHANNELS, _units
