@@ -469,25 +469,6 @@ def disturbance_eval_stages(rows, table, t, offsets, trig, phase, anchor, out, o
             a, off = rows[k, D_P0], rows[k, D_P3]
             for s in range(ns):
                 out[ch + s * stride] += a * (c0 * trig[k, s, 0] - s0 * trig[k, s, 1]) + off
-        elif kind == SAWTOOTH:
-            a, f, bipolar = rows[k, D_P0], rows[k, D_P1], rows[k, D_P2] != 0.0
-            for s in range(ns):
-                ph = f * (t + offsets[s])
-                frac = ph - np.floor(ph)
-                out[ch + s * stride] += a * (2.0 * frac - 1.0) if bipolar else a * frac
-        elif kind == RANDOM_HOLD and rows[k, D_P1] * offsets[ns - 1] < 1.0:
-            # The stages lie within one hold interval or straddle one edge: the index is the
-            # first stage's or the next one, found without a floor per stage (same as floor).
-            a, rate = rows[k, D_P0], rows[k, D_P1]
-            base, last = int(rows[k, D_TABLE_START]), int(rows[k, D_TABLE_LEN]) - 1
-            j0 = np.floor(t * rate + 1e-9)
-            for s in range(ns):
-                j = int(j0 + 1.0) if (t + offsets[s]) * rate + 1e-9 >= j0 + 1.0 else int(j0)
-                j = last if j > last else (0 if j < 0 else j)
-                out[ch + s * stride] += a * table[base + j]
-        elif kind == CONSTANT:
-            for s in range(ns):
-                out[ch + s * stride] += rows[k, D_P0]
         else:
             for s in range(ns):
                 out[ch + s * stride] += _term_value(kind, rows, k, table, t + offsets[s])
