@@ -274,6 +274,50 @@ closed_loop_rhs_call = njit(cache=True, error_model="numpy", fastmath={"contract
 )
 
 
+# The Runge-Kutta combinations, one loop per stage count: a loop over the stages inside the
+# loop over the states (of run-time length) cost ~100 ns per step, a third of the whole step.
+# The sums are formed in the same order as the plain loops, so the results are unchanged.
+@njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False, inline="always")
+def _stage_state(s, x, hta, kst, y, nx):
+    """``y = x + Σ_q<s hta[s, q] kst[q]``: the state at which stage ``s`` is evaluated."""
+    if s == 0:
+        for i in range(nx):
+            y[i] = x[i]
+    elif s == 1:
+        a0 = hta[1, 0]
+        for i in range(nx):
+            y[i] = x[i] + a0 * kst[0, i]
+    elif s == 2:
+        a0, a1 = hta[2, 0], hta[2, 1]
+        for i in range(nx):
+            y[i] = x[i] + a0 * kst[0, i] + a1 * kst[1, i]
+    else:
+        a0, a1, a2 = hta[3, 0], hta[3, 1], hta[3, 2]
+        for i in range(nx):
+            y[i] = x[i] + a0 * kst[0, i] + a1 * kst[1, i] + a2 * kst[2, i]
+
+
+@njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False, inline="always")
+def _step_state(ns, x, h, tb, kst, y, nx):
+    """``y = x + h Σ_s tb[s] kst[s]``: the state after one step of ``ns`` stages."""
+    b0 = tb[0]
+    if ns == 1:
+        for i in range(nx):
+            y[i] = x[i] + h * (b0 * kst[0, i])
+    elif ns == 2:
+        b1 = tb[1]
+        for i in range(nx):
+            y[i] = x[i] + h * (b0 * kst[0, i] + b1 * kst[1, i])
+    elif ns == 3:
+        b1, b2 = tb[1], tb[2]
+        for i in range(nx):
+            y[i] = x[i] + h * (b0 * kst[0, i] + b1 * kst[1, i] + b2 * kst[2, i])
+    else:
+        b1, b2, b3 = tb[1], tb[2], tb[3]
+        for i in range(nx):
+            y[i] = x[i] + h * (b0 * kst[0, i] + b1 * kst[1, i] + b2 * kst[2, i] + b3 * kst[3, i])
+
+
 @njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False, inline="always")
 def _diverged(x, nx, pos_bound):
     # One finiteness test of the sum (a NaN or inf anywhere makes it non-finite; the position
@@ -384,11 +428,7 @@ def run_one(x0, h, n, tableau, model, log_every, hp_alpha, logs, acc, out, scrat
         )
         # One call site for the right-hand side (it is inlined): stage 0 is the sample at t_k.
         for s in range(ns):
-            for i in range(nx):
-                v = x[i]
-                for q in range(s):
-                    v += hta[s, q] * kst[q, i]
-                y[i] = v
+            _stage_state(s, x, hta, kst, y, nx)
             closed_loop_rhs(
                 t + offsets[s],
                 y,
@@ -414,11 +454,7 @@ def run_one(x0, h, n, tableau, model, log_every, hp_alpha, logs, acc, out, scrat
                     break
         if k == n:
             break
-        for i in range(nx):
-            v = 0.0
-            for s in range(ns):
-                v += tb[s] * kst[s, i]
-            y[i] = x[i] + h * v
+        _step_state(ns, x, h, tb, kst, y, nx)
         status = _diverged(y, nx, pos_bound)
         if status != STATUS_COMPLETED:
             if log_every > 0 and not logged:
