@@ -492,7 +492,7 @@ def _scratch(stages, n_rows):
         np.zeros(N_SIGNALS),
         np.zeros(N_WORK),
         np.zeros(stages),
-        np.zeros((stages + 1, 2)),
+        np.zeros((stages + 1, 3)),
         np.zeros((n_rows, stages + 1, 2)),
         np.zeros((stages, stages)),
         np.zeros((n_rows + 1, 2)),

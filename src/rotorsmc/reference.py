@@ -198,22 +198,28 @@ class PaperTrajectory(Reference):
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False, inline="always")
-def _table2_z(seg, t, b1, b2, c1, w):
-    """(z, ż, z̈) of Table 2 on segment ``seg`` (0..5) at time t."""
+def _table2_z(seg, b1, b2, c1, w, s, c, e):
+    """(z, ż, z̈) of Table 2 on segment ``seg`` (0..5), given s = sin(t/ω), c = cos(t/ω) and
+    e = exp(-0.9 (t - 5)) at the time t (the logistic of segment 0)."""
     if seg == 0:
-        e = math.exp(-0.9 * (t - 5.0))
         d = 1.0 + e
         amp = b1 + b2
         return amp / d, amp * 0.9 * e / (d * d), amp * 0.81 * e * (e - 1.0) / (d * d * d)
     if seg == 5:
-        s, c = math.sin(t / w), math.cos(t / w)
         return c1 - c1 * c, c1 * s / w, c1 * c / (w * w)
     return b1 + 0.3, 0.0, 0.0
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False, inline="always")
-def _table2(p, t, s, c, out, o):
-    """Table 2 at time t, given s = sin(t/ω) and c = cos(t/ω)."""
+def _table2_logistic(p, t):
+    """exp(-0.9 (t - 5)) of segment 0's z where segments 0 and 1 read it, else 0."""
+    return math.exp(-0.9 * (t - 5.0)) if t * p[5] < 2.0 else 0.0
+
+
+@njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False, inline="always")
+def _table2(p, t, s, c, e, out, o):
+    """Table 2 at time t, given s = sin(t/ω), c = cos(t/ω) and e = exp(-0.9 (t - 5)) (only
+    read on the first two segments; see :func:`_table2_logistic`)."""
     b1, b2, c1, w, tz = p[0], p[1], p[2], p[3], p[4]
     edge = w * math.pi
     seg = int(t * p[5])  # p[5] = 1/(ω π), set by PaperTrajectory.to_array
@@ -242,13 +248,13 @@ def _table2(p, t, s, c, out, o):
         y, vy, ay = c1 * c, c1 * dc, c1 * ddc
     else:
         y, vy, ay = b2 * 2.0 - 2.0 * b2 * c, -2.0 * b2 * dc, -2.0 * b2 * ddc
-    z0, z1, z2 = _table2_z(seg, t, b1, b2, c1, w)
+    z0, z1, z2 = _table2_z(seg, b1, b2, c1, w, s, c, e)
     # Smoothed variant: blend from the left segment's z to the right one after edges 1 and 5.
     if tz > 0.0 and (seg == 1 or seg == 5):
         t_edge = seg * edge
         u = (t - t_edge) / tz
         if u < 1.0:
-            l0, l1, l2 = _table2_z(seg - 1, t, b1, b2, c1, w)
+            l0, l1, l2 = _table2_z(seg - 1, b1, b2, c1, w, s, c, e)
             sb = u * u * u * (10.0 - 15.0 * u + 6.0 * u * u)
             dsb = 30.0 * u * u * (1.0 - u) * (1.0 - u) / tz
             ddsb = 60.0 * u * (1.0 - 3.0 * u + 2.0 * u * u) / (tz * tz)
@@ -271,7 +277,7 @@ def reference_eval(kind, p, t, out, o):
     for i in range(N_REF_OUT):
         out[o + i] = 0.0
     if kind == TABLE2:
-        _table2(p, t, math.sin(t / p[3]), math.cos(t / p[3]), out, o)
+        _table2(p, t, math.sin(t / p[3]), math.cos(t / p[3]), _table2_logistic(p, t), out, o)
     elif kind == HOVER:
         out[o + R_X], out[o + R_Y], out[o + R_Z], out[o + R_PSI] = p[0], p[1], p[2], p[3]
     elif kind == STEP:
@@ -308,14 +314,15 @@ def reference_eval(kind, p, t, out, o):
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False)
 def stage_rotation(kind, p, offsets, step, trig):
-    """``trig[s] = (cos δ_s/ω, sin δ_s/ω)`` of Table 2 for each stage offset δ_s, and
-    ``trig[len(offsets)]`` the same for one whole step."""
+    """``trig[s] = (cos δ_s/ω, sin δ_s/ω, exp(-0.9 δ_s))`` of Table 2 for each stage offset
+    δ_s, and ``trig[len(offsets)]`` the same for one whole step."""
     if kind == TABLE2:
         ns = offsets.size
         for s in range(ns + 1):
             d = offsets[s] if s < ns else step
             trig[s, 0] = math.cos(d / p[3])
             trig[s, 1] = math.sin(d / p[3])
+            trig[s, 2] = math.exp(-0.9 * d)
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False)
@@ -335,9 +342,12 @@ def reference_eval_stages(kind, p, t, offsets, trig, phase, anchor, out, o, stri
             cr, sr = trig[ns, 0], trig[ns, 1]
             s0, c0 = sp * cr + cp * sr, cp * cr - sp * sr
         phase[0], phase[1] = s0, c0
+        # One exponential per step (on the first two segments only), scaled to each stage.
+        e0 = _table2_logistic(p, t)
         for s in range(ns):
             ct, st = trig[s, 0], trig[s, 1]
-            _table2(p, t + offsets[s], s0 * ct + c0 * st, c0 * ct - s0 * st, out, o + s * stride)
+            e = e0 * trig[s, 2]
+            _table2(p, t + offsets[s], s0 * ct + c0 * st, c0 * ct - s0 * st, e, out, o + s * stride)
     else:
         for s in range(offsets.size):
             reference_eval(kind, p, t + offsets[s], out, o + s * stride)
