@@ -5,10 +5,16 @@ control of a hexarotor, with attractive-ellipsoid design, a compiled fixed-step 
 metrics, the paper's study, batches and sweeps.
 """
 
-from .errors import ConfigError, DesignError, RotorsmcError, SimulationError
-from .scenario import Scenario, load_scenario, paper_scenario
-from .simulation import SimulationResult, simulate
-from .vehicle import Vehicle
+from . import _numba_cache
+
+# Before any compiled function is defined: an edit anywhere in the package invalidates the
+# cached kernels (they inline code from other modules; see _numba_cache).
+_numba_cache.install()
+
+from .errors import ConfigError, DesignError, RotorsmcError, SimulationError  # noqa: E402
+from .scenario import Scenario, load_scenario, paper_scenario  # noqa: E402
+from .simulation import SimulationResult, simulate  # noqa: E402
+from .vehicle import Vehicle  # noqa: E402
 
 __version__ = "0.1.0"
 

@@ -1,0 +1,77 @@
+"""The disk cache follows edits anywhere in the package, not only in the caller's file."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import rotorsmc
+from rotorsmc import _numba_cache, kernel
+
+SCRIPT = """
+import sys
+sys.path.insert(0, {root!r})
+from rotorsmc import _numba_cache
+_numba_cache.install({pkg!r})
+from pkg.caller import outer
+print(outer(), sum(outer._cache_hits.values()))
+"""
+
+
+def _write_callee(pkg: Path, value: int) -> None:
+    (pkg / "callee.py").write_text(
+        textwrap.dedent(
+            f"""
+            from numba import njit
+
+            @njit(cache=True, inline="always")
+            def inner():
+                return {value}
+            """
+        )
+    )
+
+
+def _run(root: Path) -> tuple[int, int]:
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
+    script = SCRIPT.format(root=str(root), pkg=str(root / "pkg"))
+    out = subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, env=env, check=True
+    )
+    value, hits = out.stdout.split()
+    return int(value), int(hits)
+
+
+def test_edit_in_another_module_recompiles_the_caller(tmp_path: Path) -> None:
+    pkg = tmp_path / "pkg"
+    pkg.mkdir()
+    (pkg / "__init__.py").write_text("")
+    (pkg / "caller.py").write_text(
+        textwrap.dedent(
+            """
+            from numba import njit
+            from .callee import inner
+
+            @njit(cache=True)
+            def outer():
+                return inner() + 0
+            """
+        )
+    )
+    _write_callee(pkg, 1)
+    assert _run(tmp_path) == (1, 0)  # compiled and cached
+    assert _run(tmp_path) == (1, 1)  # loaded from the cache
+    _write_callee(pkg, 2)  # caller.py untouched
+    assert _run(tmp_path) == (2, 0)  # numba alone would load the stale 1 here
+    assert _run(tmp_path) == (2, 1)
+
+
+def test_package_functions_are_stamped_with_the_package_hash() -> None:
+    locator = kernel.run_one._cache._impl.locator
+    stamp = _numba_cache.source_stamp(str(_numba_cache.PACKAGE_ROOT))
+    assert locator.get_source_stamp() == ("rotorsmc-package", stamp)
+    assert Path(rotorsmc.__file__).resolve().parent == _numba_cache.PACKAGE_ROOT
+    assert len(stamp) == 64
