@@ -398,6 +398,13 @@ def _term_value(kind, rows, k, table, t):
     return 0.0
 
 
+@njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False, inline="always")
+def _held_over(rate, t_first, t_last):
+    """True if a hold of ``rate`` Hz shows one value from t_first to t_last (s): the same
+    index expression as :func:`_term_value`, so the values are those it would give."""
+    return np.floor(t_first * rate + 1e-9) == np.floor(t_last * rate + 1e-9)
+
+
 @njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False)
 def disturbance_eval(rows, table, t, out, o):
     """Sum of the compiled terms at time ``t`` (s) into ``out[o:o+N_CHANNELS]``, zeroed first."""
@@ -449,6 +456,7 @@ def disturbance_eval_stages(rows, table, t, offsets, trig, phase, anchor, out, o
         for i in range(N_CHANNELS):
             out[o + s * stride + i] = 0.0
     last_w, last_ph, c0, s0 = math.nan, math.nan, 0.0, 0.0
+    t_last = t + offsets[ns - 1]
     for k in range(rows.shape[0]):
         kind = int(rows[k, D_KIND])
         if kind == NONE:
@@ -469,6 +477,11 @@ def disturbance_eval_stages(rows, table, t, offsets, trig, phase, anchor, out, o
             a, off = rows[k, D_P0], rows[k, D_P3]
             for s in range(ns):
                 out[ch + s * stride] += a * (c0 * trig[k, s, 0] - s0 * trig[k, s, 1]) + off
+        elif kind == RANDOM_HOLD and _held_over(rows[k, D_P1], t, t_last):
+            # One value for every stage (the usual case: a hold outlasts a step).
+            v = _term_value(kind, rows, k, table, t)
+            for s in range(ns):
+                out[ch + s * stride] += v
         else:
             for s in range(ns):
                 out[ch + s * stride] += _term_value(kind, rows, k, table, t + offsets[s])
