@@ -104,3 +104,20 @@ def test_same_seed_same_numbers_other_seed_other_numbers(paper):
     assert a.metrics == b.metrics
     assert not np.array_equal(a.states, c.states)
     assert a.metrics["iae"] != c.metrics["iae"]
+
+
+def test_term_i_draws_from_child_i_of_the_seed_and_a_seed_can_be_reused():
+    d = paper_disturbances("zoh")
+    parent = np.random.SeedSequence(2024)
+    rows1, table1 = d.compile(10.0, 1e-3, parent)
+    rows2, table2 = d.compile(10.0, 1e-3, parent)  # the same object again
+    np.testing.assert_array_equal(table1, table2)
+    np.testing.assert_array_equal(rows1, rows2)
+    # Term i's table is what numpy's i-th spawned child draws (RandomHold.compile's draw).
+    children = np.random.SeedSequence(2024).spawn(len(d.terms))
+    expected = []
+    for i, term in enumerate(d.terms):
+        if term.stochastic:
+            n = int(np.ceil(10.0 * term.frequency)) + 2
+            expected.append(np.random.default_rng(children[i]).uniform(-1.0, 1.0, n))
+    np.testing.assert_array_equal(table1, np.concatenate(expected))

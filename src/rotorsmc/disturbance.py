@@ -263,11 +263,24 @@ TERM_TYPES = {
 }
 
 
+def _child_seed(parent: np.random.SeedSequence, i: int) -> np.random.SeedSequence:
+    """Child ``i`` of ``parent``, as the first ``parent.spawn`` would make it.
+
+    Built directly: it does not advance the parent's spawn counter (compiling the same seed
+    twice gives the same tables) and skips the children of deterministic terms (``spawn``
+    of ten children was a third of laying out a paper run).
+    """
+    return np.random.SeedSequence(
+        parent.entropy, spawn_key=(*parent.spawn_key, i), pool_size=parent.pool_size
+    )
+
+
 @dataclass(frozen=True)
 class Disturbances:
     """A sum of terms, scaled by ``scale`` (1 = as specified).
 
-    ``seed`` seeds every stochastic term (one child of ``SeedSequence(seed)`` per term).
+    ``seed`` seeds every stochastic term: term ``i`` draws from child ``i`` of
+    ``SeedSequence(seed)`` (the i-th child ``spawn`` would give).
     """
 
     terms: tuple[Term, ...] = ()
@@ -298,12 +311,11 @@ class Disturbances:
             if isinstance(seed, np.random.SeedSequence)
             else np.random.SeedSequence(self.seed if seed is None else int(seed))
         )
-        children = ss.spawn(len(self.terms)) if self.terms else []
         rows = np.zeros((max(len(self.terms), 1), N_TERM_COLS))
         tables = []
         start = 0
         for i, term in enumerate(self.terms):
-            rng = np.random.default_rng(children[i]) if term.stochastic else None
+            rng = np.random.default_rng(_child_seed(ss, i)) if term.stochastic else None
             row, table = term.compile(self.scale, duration, step, rng)
             row[D_TABLE_START] = start
             row[D_TABLE_LEN] = table.size
