@@ -113,3 +113,20 @@ def test_timeseries_file_is_self_describing(paper, tmp_path):
 def test_every_signal_has_a_unit():
     units = signal_units()
     assert all(units[n] for n in SIGNAL_NAMES)
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_divergence_check_sees_a_non_finite_value_in_any_state(bad):
+    from rotorsmc.conventions import N_STATE, ROTOR_OFFSET
+    from rotorsmc.kernel import STATUS_COMPLETED, STATUS_NONFINITE, _diverged
+
+    for nx in (ROTOR_OFFSET, N_STATE):
+        x = np.full(N_STATE, 0.1)
+        assert _diverged(x, nx, 1000.0) == STATUS_COMPLETED
+        for i in range(nx):
+            y = x.copy()
+            y[i] = bad
+            assert _diverged(y, nx, 1000.0) == STATUS_NONFINITE, (nx, i)
+        y = x.copy()
+        y[nx:] = bad  # beyond the integrated states: not looked at
+        assert _diverged(y, nx, 1000.0) == STATUS_COMPLETED

@@ -321,11 +321,17 @@ def _step_state(ns, x, h, tb, kst, y, nx):
 @njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False, inline="always")
 def _diverged(x, nx, pos_bound):
     # One finiteness test of the sum (a NaN or inf anywhere makes it non-finite; the position
-    # bound below keeps finite states far from overflowing it).
-    total = 0.0
-    for i in range(nx):
-        total += x[i]
-    if not math.isfinite(total):
+    # bound below keeps finite states far from overflowing it). Four partial sums: one chain
+    # of nx dependent additions was ~20 ns of a step.
+    s0 = s1 = s2 = s3 = 0.0
+    for i in range(0, nx - 3, 4):
+        s0 += x[i]
+        s1 += x[i + 1]
+        s2 += x[i + 2]
+        s3 += x[i + 3]
+    for i in range(nx - nx % 4, nx):
+        s0 += x[i]
+    if not math.isfinite((s0 + s1) + (s2 + s3)):
         return STATUS_NONFINITE
     if abs(x[S.PHI]) >= HALF_PI or abs(x[S.THETA]) >= HALF_PI:
         return STATUS_ATTITUDE
