@@ -440,28 +440,68 @@ def disturbance_eval(rows, table, t, out, o):
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False)
-def stage_rotations(rows, offsets, step, trig):
-    """``trig[k, s] = (cos ω_k δ_s, sin ω_k δ_s)`` for each cosine row k and stage offset δ_s,
-    and ``trig[k, len(offsets)]`` the same for one whole step ``step``."""
-    ns = offsets.size
+def carried_slots(rows):
+    """Rows of the carried-phase arrays a run needs: one per term row, then one per
+    band-limited component (see :func:`stage_rotations`)."""
+    m = rows.shape[0]
     for k in range(rows.shape[0]):
-        if int(rows[k, D_KIND]) == COSINE:
-            for s in range(ns + 1):
-                a = rows[k, D_P1] * (offsets[s] if s < ns else step)
-                trig[k, s, 0] = math.cos(a)
-                trig[k, s, 1] = math.sin(a)
+        if int(rows[k, D_KIND]) == BAND_LIMITED:
+            m += int(rows[k, D_TABLE_LEN]) // 2
+    return m
+
+
+@njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False)
+def stage_rotations(rows, table, offsets, step, trig):
+    """``trig[k, s] = (cos ω δ_s, sin ω δ_s)`` for each stage offset δ_s, and
+    ``trig[k, len(offsets)]`` the same for one whole step ``step``: slot ``k`` < len(rows)
+    is cosine row k's ω, the slots after the rows are the band-limited components' ω in row
+    order (``trig`` has :func:`carried_slots` rows)."""
+    comp = rows.shape[0]
+    for k in range(rows.shape[0]):
+        kind = int(rows[k, D_KIND])
+        if kind == COSINE:
+            _rotations(rows[k, D_P1], offsets, step, trig, k)
+        elif kind == BAND_LIMITED:
+            start = int(rows[k, D_TABLE_START])
+            for j in range(int(rows[k, D_TABLE_LEN]) // 2):
+                _rotations(table[start + 2 * j], offsets, step, trig, comp)
+                comp += 1
+
+
+@njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False, inline="always")
+def _rotations(w, offsets, step, trig, k):
+    ns = offsets.size
+    for s in range(ns + 1):
+        a = w * (offsets[s] if s < ns else step)
+        trig[k, s, 0] = math.cos(a)
+        trig[k, s, 1] = math.sin(a)
+
+
+@njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False, inline="always")
+def _carry(w, ph, t, trig, phase, k, ns, anchor):
+    """(cos, sin)(w t + ph) from slot k's phase one step earlier (or afresh), stored back."""
+    if anchor:
+        arg = w * t + ph
+        c0, s0 = math.cos(arg), math.sin(arg)
+    else:
+        cp, sp = phase[k, 0], phase[k, 1]
+        cr, sr = trig[k, ns, 0], trig[k, ns, 1]
+        c0, s0 = cp * cr - sp * sr, sp * cr + cp * sr
+    phase[k, 0], phase[k, 1] = c0, s0
+    return c0, s0
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False)
 def disturbance_eval_stages(rows, table, t, offsets, trig, phase, anchor, out, o, stride):
     """The terms at every stage time ``t + offsets[s]`` into ``out[o + s*stride + channel]``.
 
-    For the steps of one run, called at consecutive steps. A cosine's phase ``(cos a, sin a)``
-    at ``t`` is carried in ``phase[k]`` from the previous step by one rotation of ``ω h``
-    (:func:`stage_rotations`) and evaluated afresh whenever ``anchor`` is true (the stepper
-    anchors every :data:`ANCHOR_STEPS` steps, so the rounding a rotation adds cannot grow past
-    ~1e-13); the stage values follow from ``cos(a + ω δ) = cos a cos ωδ - sin a sin ωδ``. So a
-    cosine costs a few multiplications per step instead of a libm call per stage.
+    For the steps of one run, called at consecutive steps. The phase ``(cos a, sin a)`` of a
+    cosine, and of each component of band-limited noise, at ``t`` is carried in ``phase``
+    (slots as in :func:`stage_rotations`) from the previous step by one rotation of ``ω h``
+    and evaluated afresh whenever ``anchor`` is true (the stepper anchors every
+    :data:`ANCHOR_STEPS` steps, so the rounding a rotation adds cannot grow past ~1e-13);
+    the stage values follow from ``cos(a + ω δ) = cos a cos ωδ - sin a sin ωδ``. So a cosine
+    costs a few multiplications per step instead of a libm call per stage.
     """
     ns = offsets.size
     for s in range(ns):
@@ -469,6 +509,7 @@ def disturbance_eval_stages(rows, table, t, offsets, trig, phase, anchor, out, o
             out[o + s * stride + i] = 0.0
     last_w, last_ph, c0, s0 = math.nan, math.nan, 0.0, 0.0
     t_last = t + offsets[ns - 1]
+    comp = rows.shape[0]
     for k in range(rows.shape[0]):
         kind = int(rows[k, D_KIND])
         if kind == NONE:
@@ -477,18 +518,36 @@ def disturbance_eval_stages(rows, table, t, offsets, trig, phase, anchor, out, o
         if kind == COSINE:
             w, ph = rows[k, D_P1], rows[k, D_P2]
             if w != last_w or ph != last_ph:
-                if anchor:
-                    arg = w * t + ph
-                    c0, s0 = math.cos(arg), math.sin(arg)
-                else:
-                    cp, sp = phase[k, 0], phase[k, 1]
-                    cr, sr = trig[k, ns, 0], trig[k, ns, 1]
-                    c0, s0 = cp * cr - sp * sr, sp * cr + cp * sr
+                c0, s0 = _carry(w, ph, t, trig, phase, k, ns, anchor)
                 last_w, last_ph = w, ph
-            phase[k, 0], phase[k, 1] = c0, s0
+            else:
+                phase[k, 0], phase[k, 1] = c0, s0
             a, off = rows[k, D_P0], rows[k, D_P3]
             for s in range(ns):
                 out[ch + s * stride] += a * (c0 * trig[k, s, 0] - s0 * trig[k, s, 1]) + off
+        elif kind == BAND_LIMITED:
+            # Per-stage sums in registers (at most MAX_STAGES = 4 stages).
+            start = int(rows[k, D_TABLE_START])
+            acc0 = acc1 = acc2 = acc3 = 0.0
+            for j in range(int(rows[k, D_TABLE_LEN]) // 2):
+                c, sn = _carry(table[start + 2 * j], table[start + 2 * j + 1], t, trig, phase,
+                               comp, ns, anchor)  # fmt: skip
+                acc0 += c * trig[comp, 0, 0] - sn * trig[comp, 0, 1]
+                if ns > 1:
+                    acc1 += c * trig[comp, 1, 0] - sn * trig[comp, 1, 1]
+                if ns > 2:
+                    acc2 += c * trig[comp, 2, 0] - sn * trig[comp, 2, 1]
+                if ns > 3:
+                    acc3 += c * trig[comp, 3, 0] - sn * trig[comp, 3, 1]
+                comp += 1
+            a = rows[k, D_P0]
+            out[ch] += a * acc0
+            if ns > 1:
+                out[ch + stride] += a * acc1
+            if ns > 2:
+                out[ch + 2 * stride] += a * acc2
+            if ns > 3:
+                out[ch + 3 * stride] += a * acc3
         elif kind == RANDOM_HOLD and _held_over(rows[k, D_P1], t, t_last):
             # One value for every stage (the usual case: a hold outlasts a step).
             v = _term_value(kind, rows, k, table, t)
@@ -500,7 +559,7 @@ def disturbance_eval_stages(rows, table, t, offsets, trig, phase, anchor, out, o
 
 
 ANCHOR_STEPS = 1000
-"""Steps between fresh evaluations of the carried cosine phases."""
+"""Steps between fresh evaluations of the carried phases."""
 
 
 @njit(cache=True)

@@ -43,6 +43,7 @@ from .conventions import (
 )
 from .disturbance import (
     ANCHOR_STEPS,
+    carried_slots,
     disturbance_eval,
     disturbance_eval_stages,
     stage_rotations,
@@ -405,7 +406,7 @@ def run_one(x0, h, n, tableau, model, log_every, hp_alpha, logs, acc, out, scrat
         for q in range(ns):
             hta[s, q] = h * ta[s, q]
     stage_rotation(ref_kind, rp, offsets, h, ref_trig)
-    stage_rotations(drows, offsets, h, dist_trig)
+    stage_rotations(drows, dtable, offsets, h, dist_trig)
     n_rot = int(rot[1]) if rot[0] != 0.0 else 0
     # Rotor states are integrated only when the rotor model is on.
     nx = N_STATE if n_rot > 0 else ROTOR_OFFSET
@@ -489,7 +490,9 @@ def run_one(x0, h, n, tableau, model, log_every, hp_alpha, logs, acc, out, scrat
 
 
 @njit(cache=True)
-def _scratch(stages, n_rows):
+def _scratch(stages, rows):
+    # Carried phases: the disturbances' slots (disturbance.carried_slots), then the reference's.
+    slots = carried_slots(rows)
     return (
         np.zeros((stages, N_STATE)),
         np.zeros(N_STATE),
@@ -499,16 +502,16 @@ def _scratch(stages, n_rows):
         np.zeros(N_WORK),
         np.zeros(stages),
         np.zeros((stages + 1, 3)),
-        np.zeros((n_rows, stages + 1, 2)),
+        np.zeros((slots, stages + 1, 2)),
         np.zeros((stages, stages)),
-        np.zeros((n_rows + 1, 2)),
+        np.zeros((slots + 1, 2)),
     )
 
 
 @njit(cache=True)
 def run_single(x0, h, n, tableau, model, log_every, hp_alpha, logs, acc, out):
     """One run (serial entry point; the same :func:`run_one` as a batch)."""
-    scratch = _scratch(tableau[1].size, model[8].shape[0])
+    scratch = _scratch(tableau[1].size, model[8])
     run_one(x0, h, n, tableau, model, log_every, hp_alpha, logs, acc, out, scratch)
 
 
@@ -526,7 +529,7 @@ def run_batch(x0, h, n, tableau, models, log_every, hp_alpha, logs, acc, out):
     log_t, log_x, log_sig = logs
     for b in prange(x0.shape[0]):
         model = _model_at(models, b)
-        scratch = _scratch(tableau[1].size, models[8].shape[1])
+        scratch = _scratch(tableau[1].size, models[8][b])
         run_one(
             x0[b],
             h,
