@@ -352,3 +352,17 @@ def test_envelope_decimation_keeps_the_extremes_in_time_order(n, max_points, see
     idx = np.rint(td / 1e-2).astype(int)
     assert np.array_equal(y[idx], yd)
     assert not math.isnan(float(yd.sum()))
+
+
+def test_a_rerun_with_fewer_controllers_leaves_no_stale_run_data(tmp_path):
+    out = tmp_path / "out"
+    (out / "runs").mkdir(parents=True)
+    (out / "runs" / "rc-paper.parquet").write_bytes(b"from an earlier study")
+    (out / "runs" / "mine.parquet").write_bytes(b"the user's own file")
+    with contextlib.redirect_stdout(io.StringIO()):
+        code = main(
+            ["study", "paper", "--out", str(out), "--duration", "1", "--controllers", "pd",
+             "--no-progress"]
+        )  # fmt: skip
+    assert code == 0
+    assert sorted(p.name for p in (out / "runs").iterdir()) == ["mine.parquet", "pd.parquet"]

@@ -13,7 +13,9 @@ Files written under ``DIR``::
     figures/fig2.png..fig6.png   the paper's figures 2-6
     runs/<controller>.parquet    the logged run of each controller (rotorsmc.io.write_timeseries:
                            one column per signal with its unit; status, message, metrics and
-                           the study settings in the file metadata under the key "rotorsmc")
+                           the study settings in the file metadata under the key "rotorsmc");
+                           a rerun into the same DIR removes the runs of controllers it did
+                           not fly
     design.json            the design report of rotorsmc.presets.design_report
     study.json             settings, scenario, per-run summaries, claims, sensitivity rows,
                            interpretations and the RC parameters flown, machine-readable
@@ -1183,6 +1185,12 @@ def run_study(
             files[f"run_{label}"] = write_timeseries(
                 r, out / "runs" / f"{label}.parquet", extra={**settings, "controller": label}
             )
+        # A rerun with fewer controllers into the same DIR must not leave an earlier run's
+        # data beside the new report (only the study's own file names are touched).
+        for label in DEFAULT_CONTROLLERS:
+            stale = out / "runs" / f"{label}.parquet"
+            if label not in results and stale.exists():
+                stale.unlink()
         files["metrics_csv"] = atomic_write_bytes(
             out / "metrics.csv", metrics_csv_text(results).encode()
         )
