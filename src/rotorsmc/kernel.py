@@ -345,6 +345,12 @@ def _diverged(x, nx, pos_bound):
 def _sample(acc, k, t, x, sig, hp_alpha, n_rot, weight):
     """Metrics of the sample at step k (``weight`` is its trapezoid weight, s)."""
     accumulate_sample(acc, k, sig, Sig.UZ, Sig.UZ_BAR, hp_alpha, Sig.F0, n_rot)
+    _integrands(acc, weight, t, x, sig)
+
+
+@njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False, inline="always")
+def _integrands(acc, weight, t, x, sig):
+    """``weight`` (s) times the sample's integrands (errors, energies, saturation) into acc."""
     accumulate_weighted(
         acc,
         weight,
@@ -472,18 +478,7 @@ def run_one(x0, h, n, tableau, model, log_every, hp_alpha, logs, acc, out, scrat
             x[i] = y[i]
         k += 1
     # Trapezoid: the last sample carries half a step.
-    accumulate_weighted(
-        acc,
-        -0.5 * h,
-        k * h,
-        x[S.X] - sig[Sig.X_REF],
-        x[S.Y] - sig[Sig.Y_REF],
-        x[S.Z] - sig[Sig.Z_REF],
-        sig,
-        Sig.UZ,
-        Sig.UZ_BAR,
-        sig[Sig.SAT],
-    )
+    _integrands(acc, -0.5 * h, k * h, x, sig)
     out[0] = status
     out[1] = k
     out[2] = j
