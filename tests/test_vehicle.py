@@ -76,8 +76,12 @@ def test_paper_and_rigid_body_agree_at_small_angles(direction, torque):
         a_r = accelerations(rigid, x, rigid.hover_thrust, torque)
         np.testing.assert_array_equal(a_p[:3], a_r[:3])  # same translational dynamics
         diffs.append(np.max(np.abs(a_p[3:] - a_r[3:])))
-    # first order in ε: the difference at ε/10 is at most about a tenth
-    assert diffs[1] <= 0.13 * diffs[0] + 1e-13
+    # First order in ε: with d(ε) = a ε + r(ε), |r(ε)| <= B ε², the difference at ε1 = ε0/10
+    # is at most a tenth of the one at ε0 plus B (ε1² + ε0²/10) (triangle inequality; a bare
+    # ratio bound fails where a ε0 and r(ε0) nearly cancel). B = 5: the second-order
+    # coefficient over |direction|, |torque| <= 1 peaks at 3.4 (the box's corners, Table 1).
+    second_order = 5.0 * (1e-3**2 + 1e-2**2 / 10)
+    assert diffs[1] <= 0.1 * diffs[0] + second_order + 1e-13
     assert diffs[0] <= 0.05 * (1.0 + np.max(np.abs(torque))) + 1e-12
 
 
