@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import HealthCheck, assume, example, given, settings
 from hypothesis import strategies as st
 from scipy.optimize import linprog
 
@@ -253,6 +253,7 @@ wrench_strategy = st.tuples(
 
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.integers(0, len(ALLOCATORS) - 1), wrench_strategy)
+@example(0, (0.0, 0.0, 0.0, -1.1359647557788195e-11))  # on the boundary to the LP's tolerance
 def test_any_wrench_stays_within_limits_and_flags_saturation(idx, wrench):
     alloc = ALLOCATORS[idx]
     w = np.array(wrench)
@@ -264,10 +265,13 @@ def test_any_wrench_stays_within_limits_and_flags_saturation(idx, wrench):
         assert residual > 1e-12
     else:
         assert residual <= 1e-9
-    # and it agrees with an independent LP of reachability (away from the boundary)
+    # and it agrees with an independent LP of reachability (away from the boundary: the LP
+    # meets B f = w only to its feasibility tolerance, 1e-10, so a wrench within ~1e-10 of
+    # the boundary, e.g. a 1e-11 N m yaw torque at zero thrust, is reachable to the LP and
+    # exactly saturated to the allocator)
     distance = _lp_distance(alloc, w)
     if distance < 1e-12:
-        assert not saturated
+        assert not saturated or residual <= 1e-9
     elif distance > 1e-7:
         assert saturated
 

@@ -275,9 +275,10 @@ closed_loop_rhs_call = njit(cache=True, error_model="numpy", fastmath={"contract
 )
 
 
-# The Runge-Kutta combinations, one loop per stage count: a loop over the stages inside the
-# loop over the states (of run-time length) cost ~100 ns per step, a third of the whole step.
-# The sums are formed in the same order as the plain loops, so the results are unchanged.
+# The Runge-Kutta combinations, one loop per stage count (at most MAX_STAGES = 4): a loop
+# over the stages inside the loop over the states, both of run-time length, cost ~60-100 ns
+# of a ~390 ns step. The sums keep the plain loops' order; FMA contraction may round their
+# last bit differently (the paper run's IAE moved by 2e-14).
 @njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False, inline="always")
 def _stage_state(s, x, hta, kst, y, nx):
     """``y = x + Σ_q<s hta[s, q] kst[q]``: the state at which stage ``s`` is evaluated."""
