@@ -75,3 +75,14 @@ def test_package_functions_are_stamped_with_the_package_hash() -> None:
     assert locator.get_source_stamp() == ("rotorsmc-package", stamp)
     assert Path(rotorsmc.__file__).resolve().parent == _numba_cache.PACKAGE_ROOT
     assert len(stamp) == 64
+
+
+def test_install_leaves_numba_alone_if_its_caching_internals_differ(monkeypatch, tmp_path):
+    from numba.core import caching
+
+    classes = list(caching.CacheImpl._locator_classes)
+    for name in ("InTreeCacheLocator", "_InTreeCacheLocator"):
+        monkeypatch.delattr(caching, name, raising=False)
+    assert _numba_cache.install(tmp_path) is False
+    assert caching.CacheImpl._locator_classes == classes
+    assert str(tmp_path.resolve()) not in _numba_cache._roots
