@@ -31,7 +31,12 @@ from .simulation import CompiledRun, compile_run, status_message
 
 
 def spawn_seeds(seed: int | np.random.SeedSequence, n: int) -> list[np.random.SeedSequence]:
-    """``n`` independent child seeds of one root (Gymnasium/numpy practice)."""
+    """``n`` independent child seeds of one root (Gymnasium/numpy practice).
+
+    An int root gives the same children on every call. A ``SeedSequence`` root is numpy's
+    stateful object: each call spawns its next ``n`` children, so reuse an int (or the
+    returned children) to repeat a batch bit for bit.
+    """
     root = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(int(seed))
     return root.spawn(n)
 
