@@ -404,3 +404,14 @@ def test_paper_scenario_status_is_honest(paper_20s, name, capsys):
         assert 7.0 < r.t_end < 10.0
         calm = rotorsmc.simulate(scenario.replace(disturbances=Disturbances()))
         assert calm.status == "completed"
+
+
+@pytest.mark.parametrize(
+    ("s", "expected"),
+    [(2.5, 1.0), (1e-300, 1.0), (-1e-300, -1.0), (-7.0, -1.0), (0.0, 0.0), (-0.0, 0.0)],
+)
+def test_sign_switch_is_sign_with_zero_on_the_surface(s, expected):
+    from rotorsmc.controllers import switch
+
+    assert switch(0, s, 0.1) == expected
+    assert switch(0, math.nan, 0.1) == 0.0  # no push from an undefined surface

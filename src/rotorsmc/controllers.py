@@ -325,11 +325,9 @@ class RobustController(Controller):
 def switch(kind, s, eps):
     """Switching function: sign(s) (0), sat(s/ε) (1) or tanh(s/ε) (2)."""
     if kind == 0:
-        if s > 0.0:
-            return 1.0
-        if s < 0.0:
-            return -1.0
-        return 0.0
+        # Branch-free: on the sliding surface the sign flips at random from stage to stage,
+        # and a branch on it is mispredicted about half the time.
+        return (1.0 if s > 0.0 else 0.0) - (1.0 if s < 0.0 else 0.0)
     if kind == 1:
         v = s / eps
         return 1.0 if v > 1.0 else (-1.0 if v < -1.0 else v)
