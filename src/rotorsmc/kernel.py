@@ -268,8 +268,8 @@ def closed_loop_rhs(t, x, model, ws, toff, dx, row, sig):
     sig[Sig.SAT] = sat
 
 
-# The same function, not inlined: for the one-off calls (initialisation, tests), so that the
-# stepper's single inlined copy is the only large one.
+# The same function, not inlined, for :func:`rhs_only` (scipy reference solutions, tests): it
+# compiles only when they use it; runs go through the stepper's single inlined copy.
 closed_loop_rhs_call = njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False)(
     closed_loop_rhs.py_func
 )
@@ -420,10 +420,7 @@ def run_one(x0, h, n, tableau, model, log_every, hp_alpha, logs, acc, out, scrat
     pos_bound = arch[A_POS_BOUND]
     for i in range(N_ACC):
         acc[i] = 0.0
-    ws[W_INIT] = 1.0
-    _time_signals(0.0, model, ws)
-    closed_loop_rhs_call(0.0, x, model, ws, W_TIME, kst, 0, sig)
-    ws[W_INIT] = 0.0
+    ws[W_INIT] = 1.0  # the start-up pass at k = 0 (below) clears it
     status = STATUS_COMPLETED
     j = 0
     k = 0
@@ -441,19 +438,28 @@ def run_one(x0, h, n, tableau, model, log_every, hp_alpha, logs, acc, out, scrat
             drows, dtable, t, offsets, dist_trig, phase, anchor, ws, W_TIME + 12, TIME_BLOCK
         )
         # One call site for the right-hand side (it is inlined): stage 0 is the sample at t_k.
-        for s in range(ns):
-            _stage_state(s, x, hta, kst, y, nx)
+        # At k = 0 a start-up pass (s = -1) comes first: with ws[W_INIT] set, the right-hand
+        # side records the initial errors and sets the filter states (in y, then in x). Going
+        # through this call site rather than a second compiled copy saves ~8 s of compile.
+        for s in range(-1 if k == 0 else 0, ns):
+            st = s if s > 0 else 0
+            _stage_state(st, x, hta, kst, y, nx)
             closed_loop_rhs(
-                t + offsets[s],
+                t + offsets[st],
                 y,
                 model,
                 ws,
-                W_TIME + s * TIME_BLOCK,
+                W_TIME + st * TIME_BLOCK,
                 kst,
-                s,
-                sig if s == 0 else stage_sig,
+                st,
+                sig if st == 0 else stage_sig,
             )
-            if s == 0:
+            if s < 0:
+                x[F_UZ_BAR] = y[F_UZ_BAR]
+                x[F_PHI_REF] = y[F_PHI_REF]
+                x[F_THETA_REF] = y[F_THETA_REF]
+                ws[W_INIT] = 0.0
+            elif s == 0:
                 _sample(acc, k, t, x, sig, hp_alpha, n_rot, 0.5 * h if k == 0 else h)
                 logged = False
                 if log_every > 0:
@@ -544,16 +550,16 @@ def run_batch(x0, h, n, tableau, models, log_every, hp_alpha, logs, acc, out):
 @njit(cache=True)
 def initialise(x0, model):
     """(x, ws): the initial closed-loop state with its filter states set, and the workspace
-    holding the initial errors, exactly as :func:`run_one` prepares them."""
-    x = x0.copy()
-    dx = np.zeros((1, N_STATE))
-    sig = np.zeros(N_SIGNALS)
-    ws = np.zeros(N_WORK)
-    ws[W_INIT] = 1.0
-    _time_signals(0.0, model, ws)
-    closed_loop_rhs_call(0.0, x, model, ws, W_TIME, dx, 0, sig)
-    ws[W_INIT] = 0.0
-    return x, ws
+    holding the initial errors: :func:`run_one`'s own start-up, a run of zero steps."""
+    tableau = (np.zeros((1, 1)), np.ones(1), np.zeros(1))  # one stage at t = 0
+    scratch = _scratch(1, model[8])
+    logs = (np.zeros(1), np.zeros((1, N_STATE)), np.zeros((1, N_SIGNALS)))
+    acc, out = np.zeros(N_ACC), np.zeros(3, dtype=np.int64)
+    # Zero steps and no logging as int64 variables: integer literals would make numba compile
+    # a second specialisation of run_one (~17 s) instead of reusing the one of the runs.
+    zero = out[0]
+    run_one(x0, 1.0, zero, tableau, model, zero, 0.0, logs, acc, out, scratch)
+    return scratch[1].copy(), scratch[5].copy()
 
 
 @njit(cache=True)
