@@ -1,12 +1,21 @@
-"""Shared fixtures: small scenarios that compile once per session."""
+"""Shared fixtures: small scenarios that compile once per session; hypothesis profiles."""
 
 from __future__ import annotations
 
+import os
+
 import pytest
+from hypothesis import settings
 
 import rotorsmc
 from rotorsmc.disturbance import Disturbances
 from rotorsmc.reference import Hover
+
+# Property tests draw new examples on every run here; CI (`.ci/run` sets
+# HYPOTHESIS_PROFILE=ci) draws the same ones every time, so that a landing does not hinge on
+# a rare draw and a CI failure reproduces.
+settings.register_profile("ci", derandomize=True)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "default"))
 
 
 @pytest.fixture(scope="session")
