@@ -50,6 +50,8 @@ def _package_locator(base: type) -> type:
     """``base`` restricted to files under a registered root, stamped with the root's hash."""
 
     class PackageLocator(base):  # type: ignore[misc, valid-type]
+        _rotorsmc_package = True
+
         def get_source_stamp(self):
             return ("rotorsmc-package", source_stamp(self._package_root))
 
@@ -94,8 +96,5 @@ def install(root: Path | str = PACKAGE_ROOT) -> bool:
     if real not in _roots:
         _roots.append(real)
     if not any(getattr(c, "_rotorsmc_package", False) for c in classes):
-        ours = [_package_locator(b) for b in bases]
-        for c in ours:
-            c._rotorsmc_package = True
-        classes[:0] = ours
+        classes[:0] = [_package_locator(b) for b in bases]
     return True

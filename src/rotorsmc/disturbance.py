@@ -381,6 +381,18 @@ def paper_disturbances(
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False, inline="always")
+def _hold_index(rate, t):
+    """Index (as a float) of the value a hold of ``rate`` Hz shows at time ``t`` (s)."""
+    return np.floor(t * rate + 1e-9)
+
+
+@njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False, inline="always")
+def _held_over(rate, t_first, t_last):
+    """True if a hold of ``rate`` Hz shows one value from t_first to t_last (s)."""
+    return _hold_index(rate, t_first) == _hold_index(rate, t_last)
+
+
+@njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False, inline="always")
 def _term_value(kind, rows, k, table, t):
     """Value of the non-cosine term ``k`` at time ``t`` (cosines are handled by the callers)."""
     a = rows[k, D_P0]
@@ -390,7 +402,7 @@ def _term_value(kind, rows, k, table, t):
         return a * (2.0 * frac - 1.0) if rows[k, D_P2] != 0.0 else a * frac
     if kind == RANDOM_HOLD:
         n = int(rows[k, D_TABLE_LEN])
-        j = int(np.floor(t * rows[k, D_P1] + 1e-9))
+        j = int(_hold_index(rows[k, D_P1], t))
         if j >= n:
             j = n - 1
         if j < 0:
@@ -408,13 +420,6 @@ def _term_value(kind, rows, k, table, t):
             acc += math.cos(table[s0 + 2 * j] * t + table[s0 + 2 * j + 1])
         return a * acc
     return 0.0
-
-
-@njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False, inline="always")
-def _held_over(rate, t_first, t_last):
-    """True if a hold of ``rate`` Hz shows one value from t_first to t_last (s): the same
-    index expression as :func:`_term_value`, so the values are those it would give."""
-    return np.floor(t_first * rate + 1e-9) == np.floor(t_last * rate + 1e-9)
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False)
@@ -517,11 +522,9 @@ def disturbance_eval_stages(rows, table, t, offsets, trig, phase, anchor, out, o
         ch = o + int(rows[k, D_CHANNEL])
         if kind == COSINE:
             w, ph = rows[k, D_P1], rows[k, D_P2]
-            if w != last_w or ph != last_ph:
+            if w != last_w or ph != last_ph:  # the first row of a group carries its phase
                 c0, s0 = _carry(w, ph, t, trig, phase, k, ns, anchor)
                 last_w, last_ph = w, ph
-            else:
-                phase[k, 0], phase[k, 1] = c0, s0
             a, off = rows[k, D_P0], rows[k, D_P3]
             for s in range(ns):
                 out[ch + s * stride] += a * (c0 * trig[k, s, 0] - s0 * trig[k, s, 1]) + off

@@ -455,9 +455,8 @@ def run_one(x0, h, n, tableau, model, log_every, hp_alpha, logs, acc, out, scrat
                 sig if st == 0 else stage_sig,
             )
             if s < 0:
-                x[F_UZ_BAR] = y[F_UZ_BAR]
-                x[F_PHI_REF] = y[F_PHI_REF]
-                x[F_THETA_REF] = y[F_THETA_REF]
+                for i in range(nx):
+                    x[i] = y[i]  # x with what the start-up wrote (the filter states)
                 ws[W_INIT] = 0.0
             elif s == 0:
                 _sample(acc, k, t, x, sig, hp_alpha, n_rot, 0.5 * h if k == 0 else h)
