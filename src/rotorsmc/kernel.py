@@ -66,6 +66,14 @@ from .reference import (
     reference_eval_stages,
     stage_rotation,
 )
+from .results import (
+    STATUS_ATTITUDE,
+    STATUS_COMPLETED,
+    STATUS_NAMES,
+    STATUS_NONFINITE,
+    STATUS_POSITION,
+    STATUS_REASONS,
+)
 from .rotor_kernel import W_ROTOR_SCRATCH, rotor_stage
 from .trig import sincos
 from .vehicle import V_G, V_MASS, plant_accel
@@ -82,14 +90,6 @@ W_WRENCH = W_DIAG + 2  # applied (u_z, τφ, τθ, τψ) after the rotors
 W_ROTOR = W_WRENCH + 4
 N_WORK = W_ROTOR + W_ROTOR_SCRATCH
 
-STATUS_COMPLETED, STATUS_NONFINITE, STATUS_ATTITUDE, STATUS_POSITION = 0, 1, 2, 3
-STATUS_NAMES = ("completed", "diverged", "diverged", "diverged")
-STATUS_REASONS = (
-    "",
-    "non-finite state",
-    "|phi| or |theta| reached pi/2 (outside the model's validity)",
-    "position beyond the divergence bound",
-)
 HALF_PI = 0.5 * math.pi
 MODEL_FIELDS = (
     "plant_kind",

@@ -1,34 +1,36 @@
-"""The runner: compile a scenario to arrays, advance time in the compiled kernel, return a result.
+"""The runner: lay a scenario out as arrays, advance time in the compiled kernel, return a result.
 
-Only this module advances time. :func:`simulate` runs one scenario; :mod:`rotorsmc.batch` runs
-many through the same kernel (:func:`rotorsmc.kernel.run_one`).
+:func:`simulate` runs one scenario on a backend: ``"compiled"`` (default, the numba kernel
+:func:`rotorsmc.kernel.run_one`) or ``"reference"`` (the readable model of
+:mod:`rotorsmc.reference_model`, the source of truth the kernel is tested against).
+:mod:`rotorsmc.batch` runs many scenarios through the same kernel.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from pathlib import Path
+from dataclasses import dataclass
 
 import numpy as np
 
 from . import kernel
 from .conventions import (
     CONTROLLER_OFFSET,
-    N_CHANNELS,
     N_CONTROLLER,
     N_PLANT,
     N_STATE,
     ROTOR_OFFSET,
-    SIGNAL_NAMES,
-    STATE_NAMES,
-    SUBSYSTEMS,
     Sig,
 )
 from .errors import ConfigError
 from .integrator import get_integrator
 from .metrics import N_ACC, high_pass_alpha, summarize
+from .reference_model.runner import simulate_reference
+from .results import STATUS_NAMES, SimulationResult, status_message
 from .rotor_config import RotorArrays
 from .scenario import Scenario
+
+BACKENDS = ("compiled", "reference")
+"""Where a run is computed: the compiled kernel or the readable reference model."""
 
 
 @dataclass(frozen=True)
@@ -98,127 +100,28 @@ def compile_run(
     )
 
 
-def status_message(status: int, k: int, step: float) -> str:
-    """One line describing how a run ended."""
-    if status == kernel.STATUS_COMPLETED:
-        return f"completed at t = {k * step:.6g} s"
-    return (
-        f"diverged at t = {(k + 1) * step:.6g} s: {kernel.STATUS_REASONS[status]} "
-        f"(last finite state kept at t = {k * step:.6g} s)"
-    )
-
-
-@dataclass(frozen=True)
-class SimulationResult:
-    """Outcome of one run. Arrays are sampled at ``time`` (every ``log_every`` steps).
-
-    Attributes
-    ----------
-    time
-        (n,) s.
-    states
-        (n, 12) plant state in the paper order (conventions.STATE_NAMES, SI units).
-    controller_states
-        (n, 8): two per subsystem (ISMC: G∫(Ae + Bu0); RC: ∫φ and u).
-    rotor_states
-        (n, 8) rotor thrusts, N (zeros when rotors are off).
-    signals
-        (n, Sig.N) every output signal (conventions.SIGNAL_NAMES).
-    status
-        ``"completed"`` or ``"diverged"``; ``t_end`` the last valid time, s; ``message``.
-    metrics
-        Metrics over [0, t_end] computed at every step (not from the decimated log).
-    """
-
-    scenario: Scenario
-    time: np.ndarray
-    states: np.ndarray
-    controller_states: np.ndarray
-    rotor_states: np.ndarray
-    signals: np.ndarray
-    status: str
-    status_code: int
-    t_end: float
-    message: str
-    metrics: dict = field(default_factory=dict)
-
-    @property
-    def reference(self) -> np.ndarray:
-        """(n, 12) reference state (virtual attitude references for φ and θ)."""
-        return self.signals[:, Sig.X_REF : Sig.X_REF + 12]
-
-    @property
-    def actions(self) -> np.ndarray:
-        """(n, 4) control actions (ū_z m/s², τφ, τθ, τψ N m) before disturbances."""
-        return self.signals[:, Sig.UZ_BAR : Sig.UZ_BAR + 4]
-
-    @property
-    def inputs(self) -> np.ndarray:
-        """(n, 4) applied inputs (u_z N, τφ, τθ, τψ N m)."""
-        return self.signals[:, Sig.UZ : Sig.UZ + 4]
-
-    @property
-    def disturbances(self) -> np.ndarray:
-        """(n, 10) disturbance values per channel (conventions.CHANNELS)."""
-        return self.signals[:, Sig.DIST0 : Sig.DIST0 + N_CHANNELS]
-
-    @property
-    def diagnostics(self) -> dict[str, np.ndarray]:
-        """Sliding variables (σ or Φ) and RC adjoint variables per subsystem."""
-        d = {}
-        for i, s in enumerate(SUBSYSTEMS):
-            d[f"surface_{s}"] = self.signals[:, Sig.SURF0 + i]
-            d[f"adjoint_{s}"] = self.signals[:, Sig.ADJ0 + i]
-        return d
-
-    @property
-    def position_error(self) -> np.ndarray:
-        """(n, 3) translational error (x, y, z) - reference, m."""
-        return self.states[:, [0, 2, 4]] - self.signals[:, [Sig.X_REF, Sig.Y_REF, Sig.Z_REF]]
-
-    def columns(self) -> dict[str, np.ndarray]:
-        """Every logged signal by name (time, states, controller states, signals)."""
-        cols = {"time": self.time}
-        for i, n in enumerate(STATE_NAMES):
-            cols[n] = self.states[:, i]
-        for i in range(N_CONTROLLER):
-            cols[f"controller_state_{SUBSYSTEMS[i // 2]}_{i % 2}"] = self.controller_states[:, i]
-        for i, n in enumerate(SIGNAL_NAMES):
-            cols[n] = self.signals[:, i]
-        return cols
-
-    def summary(self) -> dict:
-        """Status, t_end, message and metrics (what ``metrics.json`` holds)."""
-        return {
-            "scenario": self.scenario.name,
-            "controller": getattr(self.scenario.controller, "label", self.scenario.controller.name),
-            "status": self.status,
-            "t_end": self.t_end,
-            "message": self.message,
-            "metrics": self.metrics,
-        }
-
-    def save(self, path: str | Path) -> Path:
-        """Write the time series as a self-describing Parquet file (units in the metadata)."""
-        from .io import write_timeseries
-
-        return write_timeseries(self, Path(path))
-
-
 def simulate(
     scenario: Scenario,
     *,
     seed: int | np.random.SeedSequence | None = None,
     log_every: int | None = None,
+    backend: str = "compiled",
 ) -> SimulationResult:
     """Run one closed loop and return its :class:`SimulationResult`.
 
-    ``seed`` overrides the scenario's disturbance seed; ``log_every`` its logging decimation.
-    A run that diverges is not an error: its status says when and why, and the data up to
-    that point is kept.
+    ``seed`` overrides the scenario's disturbance seed; ``log_every`` its logging decimation;
+    ``backend`` is ``"compiled"`` (fast) or ``"reference"`` (the readable model, same
+    numbers to rounding, ~100 x slower). A run that diverges is not an error: its status
+    says when and why, and the data up to that point is kept.
     """
     if not isinstance(scenario, Scenario):
         raise ConfigError("scenario", type(scenario).__name__, "must be a rotorsmc Scenario")
+    if backend not in BACKENDS:
+        raise ConfigError("backend", backend, f"must be one of {list(BACKENDS)}")
+    if log_every is not None and int(log_every) < 0:
+        raise ConfigError("log_every", log_every, "must be >= 0")
+    if backend == "reference":
+        return simulate_reference(scenario, seed=seed, log_every=log_every)
     tab = get_integrator(scenario.integrator)
     ta, tb, tc = tab.arrays()
     le = scenario.log_every if log_every is None else int(log_every)
@@ -256,7 +159,7 @@ def simulate(
         controller_states=log_x[:j, CONTROLLER_OFFSET : CONTROLLER_OFFSET + N_CONTROLLER],
         rotor_states=log_x[:j, ROTOR_OFFSET:],
         signals=log_sig[:j],
-        status=kernel.STATUS_NAMES[status_code],
+        status=STATUS_NAMES[status_code],
         status_code=status_code,
         t_end=t_end,
         message=status_message(status_code, k_end, h),

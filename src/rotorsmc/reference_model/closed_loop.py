@@ -1,0 +1,248 @@
+"""The whole closed loop of Section V, one readable right-hand side.
+
+At time t and closed-loop state x (layout of docs/conventions.md: plant, two states per
+subsystem controller, the outer-loop filters, rotor thrusts):
+
+1. the reference and the disturbances at t (:mod:`.signals`);
+2. altitude first: ū_z from the z law on ``e_z`` (ū_z feeds eq 47-48);
+3. the virtual attitude references θ_ref (eq 47) and φ_ref (eq 48), their rates from a dirty
+   derivative (docs/paper-notes.md, eq 47-48), and the angle laws on ``e_φ``, ``e_θ``, ``e_ψ``;
+4. the control-signal disturbances, then eq 41's thrust on the nominal vehicle;
+5. the rotor stage when rotors are on (:mod:`.rotors`);
+6. the plant (eq 2-3 or eq 1, :mod:`.plant`) plus the acceleration disturbances ξ (eq 49).
+
+:meth:`ClosedLoop.start_up` is what happens once at t = 0: each law's initial error is
+recorded (ISMC's ``e(0)`` of eq 55) and the filter states start at the values they filter.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from ..conventions import (
+    CHANNELS,
+    CONTROLLER_OFFSET,
+    F_PHI_REF,
+    F_THETA_REF,
+    F_UZ_BAR,
+    N_PLANT,
+    N_STATE,
+    ROTOR_OFFSET,
+    SUBSYSTEMS,
+    S,
+)
+from ..errors import ConfigError
+from ..scenario import Scenario
+from ..vehicle import PLANT_MODELS
+from . import outer_loop as eq
+from .laws import LawOutput, subsystem_laws
+from .plant import Attitude, Wrench, accelerations
+from .signals import ReferenceSample, disturbance_terms, disturbance_values, reference_function
+
+
+class Sample(NamedTuple):
+    """Everything the closed loop computes at one instant besides dx/dt (SI units)."""
+
+    reference: ReferenceSample
+    phi_ref: float  # rad (eq 48)
+    theta_ref: float  # rad (eq 47)
+    phi_ref_rate: float  # rad/s, as the angle error uses it
+    theta_ref_rate: float
+    actions: tuple[float, float, float, float]  # ū_z m/s², τφ, τθ, τψ N m from the laws
+    applied: Wrench  # what the plant receives (after disturbances, eq 41 and the rotors)
+    disturbances: dict  # channel -> value
+    laws: dict  # subsystem -> LawOutput
+    saturated: bool
+    rotor_thrusts: tuple[float, ...]  # N (empty when rotors are off)
+
+
+def controller_states(x: list, index: int) -> tuple[float, float]:
+    """The two states of subsystem ``index``'s law."""
+    return x[CONTROLLER_OFFSET + 2 * index], x[CONTROLLER_OFFSET + 2 * index + 1]
+
+
+@dataclass
+class ClosedLoop:
+    """The closed loop of one scenario (one disturbance draw)."""
+
+    scenario: Scenario
+    seed: int | np.random.SeedSequence | None = None
+
+    def __post_init__(self) -> None:
+        sc = self.scenario
+        if sc.vehicle.model not in PLANT_MODELS:
+            raise ConfigError("vehicle.model", sc.vehicle.model, "is not a known plant model")
+        self.plant = sc.plant_vehicle
+        self.nominal = sc.vehicle
+        self.loop = sc.architecture
+        self.laws = subsystem_laws(sc.controller, sc.vehicle)
+        self.reference = reference_function(sc.reference)
+        self.terms = disturbance_terms(sc.disturbances, sc.duration, sc.step, self.seed)
+        self.rotors = sc.rotors
+        self.n_rotors = 0 if sc.rotors is None else sc.rotors.geometry.n_rotors
+        self.initial_errors: dict[str, tuple[float, float]] | None = None
+
+    # ------------------------------------------------------------------ the pieces in order
+
+    def altitude_error(self, x, ref: ReferenceSample) -> tuple[float, float]:
+        return x[S.Z] - ref.position[2], x[S.VZ] - ref.velocity[2]
+
+    def virtual_references(self, x, ref: ReferenceSample, uz_virtual: float):
+        """(φ_ref, θ_ref) of eq 48 and 47 from the x/y errors and the ū_z they divide by."""
+        gu = eq.thrust_acceleration(self.loop, self.nominal.gravity, uz_virtual)
+        phi, theta, psi = x[S.PHI], x[S.THETA], x[S.PSI]
+        theta_ref = eq.virtual_pitch_reference(
+            self.loop,
+            gu,
+            x[S.X] - ref.position[0],
+            x[S.VX] - ref.velocity[0],
+            ref.acceleration[0],
+            phi,
+            theta,
+            psi,
+        )
+        phi_ref = eq.virtual_roll_reference(
+            self.loop,
+            gu,
+            x[S.Y] - ref.position[1],
+            x[S.VY] - ref.velocity[1],
+            ref.acceleration[1],
+            theta,
+            psi,
+        )
+        return phi_ref, theta_ref
+
+    def angle_errors(self, x, ref: ReferenceSample, phi_ref, theta_ref, phi_rate, theta_rate):
+        """(e_φ, e_θ, e_ψ): angle minus reference, rate minus reference rate."""
+        return (
+            (x[S.PHI] - phi_ref, x[S.P] - phi_rate),
+            (x[S.THETA] - theta_ref, x[S.Q] - theta_rate),
+            (x[S.PSI] - ref.yaw, x[S.R] - ref.yaw_rate),
+        )
+
+    def applied_wrench(self, x, actions, dist: dict) -> Wrench:
+        """Control-signal disturbances, then eq 41 on the nominal vehicle."""
+        uz_bar = actions[0] + dist["control_uz_bar"]
+        thrust = eq.feedback_linearised_thrust(
+            self.nominal.mass, self.nominal.gravity, uz_bar, x[S.PHI], x[S.THETA]
+        )
+        return Wrench(
+            thrust,
+            actions[1] + dist["control_tau_phi"],
+            actions[2] + dist["control_tau_theta"],
+            actions[3] + dist["control_tau_psi"],
+        )
+
+    # ------------------------------------------------------------------------ start-up, rhs
+
+    def start_up(self, x0: np.ndarray) -> np.ndarray:
+        """The initial closed-loop state with the filters at the values they filter, and
+        every law's initial error recorded (eq 55's e(0))."""
+        x = [float(v) for v in x0]
+        ref = self.reference(0.0)
+        errors = {"z": self.altitude_error(x, ref)}
+        uz_bar = self.laws["z"](errors["z"], errors["z"], controller_states(x, 0)).control
+        x[F_UZ_BAR] = uz_bar
+        phi_ref, theta_ref = self.virtual_references(x, ref, uz_bar)
+        x[F_PHI_REF], x[F_THETA_REF] = phi_ref, theta_ref
+        e_phi, e_theta, e_psi = self.angle_errors(x, ref, phi_ref, theta_ref, 0.0, 0.0)
+        errors.update(phi=e_phi, theta=e_theta, psi=e_psi)
+        self.initial_errors = errors
+        return np.array(x)
+
+    def law(self, index: int, error, x) -> LawOutput:
+        name = SUBSYSTEMS[index]
+        return self.laws[name](error, self.initial_errors[name], controller_states(x, index))
+
+    def derivative(self, t: float, state: np.ndarray) -> tuple[np.ndarray, Sample]:
+        """(dx/dt, the sample) at time t (s). :meth:`start_up` must have run."""
+        x = state.tolist()
+        loop = self.loop
+        ref = self.reference(t)
+        dist = disturbance_values(self.terms, t)
+        dx = [0.0] * N_STATE
+
+        z_law = self.law(0, self.altitude_error(x, ref), x)
+        uz_bar = z_law.control
+        uz_virtual = x[F_UZ_BAR] if loop.virtual_thrust == "filtered" else uz_bar
+        tau = loop.filter_time_constant
+        dx[F_UZ_BAR] = eq.first_order_rate(uz_bar, x[F_UZ_BAR], tau)
+
+        phi_ref, theta_ref = self.virtual_references(x, ref, uz_virtual)
+        dx[F_PHI_REF] = eq.first_order_rate(phi_ref, x[F_PHI_REF], tau)
+        dx[F_THETA_REF] = eq.first_order_rate(theta_ref, x[F_THETA_REF], tau)
+        filtered = loop.angle_rate_reference == "filtered"
+        phi_rate = dx[F_PHI_REF] if filtered else 0.0
+        theta_rate = dx[F_THETA_REF] if filtered else 0.0
+        e_phi, e_theta, e_psi = self.angle_errors(x, ref, phi_ref, theta_ref, phi_rate, theta_rate)
+        outputs = {
+            "z": z_law,
+            "phi": self.law(1, e_phi, x),
+            "theta": self.law(2, e_theta, x),
+            "psi": self.law(3, e_psi, x),
+        }
+        for i, name in enumerate(SUBSYSTEMS):
+            rates = outputs[name].state_rates
+            dx[CONTROLLER_OFFSET + 2 * i] = rates[0]
+            dx[CONTROLLER_OFFSET + 2 * i + 1] = rates[1]
+        actions = tuple(outputs[name].control for name in SUBSYSTEMS)
+        wrench = self.applied_wrench(x, actions, dist)
+
+        saturated, thrusts = False, ()
+        if self.rotors is not None:
+            from .rotors import rotor_stage
+
+            n = self.n_rotors
+            stage = rotor_stage(
+                self.rotors, self.nominal, t, tuple(wrench), state[ROTOR_OFFSET : ROTOR_OFFSET + n]
+            )
+            wrench = Wrench(*stage.applied)
+            saturated = bool(stage.saturated)
+            thrusts = tuple(float(f) for f in stage.thrusts)
+            for i in range(n):
+                dx[ROTOR_OFFSET + i] = float(stage.thrust_rates[i])
+
+        attitude = Attitude(x[S.PHI], x[S.THETA], x[S.PSI], x[S.P], x[S.Q], x[S.R])
+        acc = accelerations(self.plant, attitude, wrench)
+        for axis, (position, rate) in enumerate(
+            ((S.X, S.VX), (S.Y, S.VY), (S.Z, S.VZ), (S.PHI, S.P), (S.THETA, S.Q), (S.PSI, S.R))
+        ):
+            dx[position] = x[rate]
+            dx[rate] = acc[axis] + dist[CHANNELS[axis]]
+
+        sample = Sample(
+            ref,
+            phi_ref,
+            theta_ref,
+            phi_rate,
+            theta_rate,
+            actions,
+            wrench,
+            dist,
+            outputs,
+            saturated,
+            thrusts,
+        )
+        return np.array(dx), sample
+
+    def integrated_states(self) -> int:
+        """How many leading states the integrator advances (rotor thrusts only with rotors)."""
+        return N_STATE if self.n_rotors > 0 else ROTOR_OFFSET
+
+    def diverged(self, x: np.ndarray) -> str:
+        """Why the state ``x`` ends the run ('' if it does not): the divergence test."""
+        if not all(math.isfinite(v) for v in x[: self.integrated_states()]):
+            return "nonfinite"
+        if abs(x[S.PHI]) >= math.pi / 2 or abs(x[S.THETA]) >= math.pi / 2:
+            return "attitude"
+        bound = self.loop.position_bound
+        if max(abs(x[S.X]), abs(x[S.Y]), abs(x[S.Z])) > bound:
+            return "position"
+        return ""
+
+
+__all__ = ["ClosedLoop", "Sample", "N_PLANT"]

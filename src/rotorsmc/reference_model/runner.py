@@ -1,0 +1,146 @@
+"""The reference backend's fixed-step driver: the closed loop through a Butcher tableau.
+
+``t_k = k h`` (integer step index); each step evaluates the stages
+``k_s = f(t_k + c_s h, x_k + h Σ_q a_sq k_q)`` and advances ``x_{k+1} = x_k + h Σ_s b_s k_s``.
+The sample of step k is the first stage (t_k, x_k). After each step the divergence test runs
+on the new state; a run that diverges keeps x_k as its last valid state. Metrics integrate the
+samples 0..k (:mod:`.metrics`); every ``log_every``-th sample and the last one are logged.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..conventions import (
+    CHANNELS,
+    CONTROLLER_OFFSET,
+    N_CONTROLLER,
+    N_PLANT,
+    N_STATE,
+    ROTOR_OFFSET,
+    SUBSYSTEMS,
+    Sig,
+)
+from ..integrator import get_integrator
+from ..results import STATUS_CODES, SimulationResult, status_message
+from ..scenario import Scenario
+from .closed_loop import ClosedLoop, Sample
+from .metrics import run_metrics
+
+
+def signal_vector(sample: Sample) -> np.ndarray:
+    """The sample in the layout of :class:`rotorsmc.conventions.Sig` (the logged signals)."""
+    sig = np.zeros(Sig.N)
+    ref = sample.reference
+    sig[Sig.X_REF], sig[Sig.VX_REF] = ref.position[0], ref.velocity[0]
+    sig[Sig.Y_REF], sig[Sig.VY_REF] = ref.position[1], ref.velocity[1]
+    sig[Sig.Z_REF], sig[Sig.VZ_REF] = ref.position[2], ref.velocity[2]
+    sig[Sig.PHI_REF], sig[Sig.P_REF] = sample.phi_ref, sample.phi_ref_rate
+    sig[Sig.THETA_REF], sig[Sig.Q_REF] = sample.theta_ref, sample.theta_ref_rate
+    sig[Sig.PSI_REF], sig[Sig.R_REF] = ref.yaw, ref.yaw_rate
+    sig[Sig.AX_REF : Sig.AZ_REF + 1] = ref.acceleration
+    sig[Sig.UZ_BAR : Sig.UZ_BAR + 4] = sample.actions
+    sig[Sig.UZ : Sig.UZ + 4] = sample.applied
+    for c, channel in enumerate(CHANNELS):
+        sig[Sig.DIST0 + c] = sample.disturbances[channel]
+    for i, name in enumerate(SUBSYSTEMS):
+        sig[Sig.SURF0 + i] = sample.laws[name].surface
+        sig[Sig.ADJ0 + i] = sample.laws[name].adjoint
+    sig[Sig.SAT] = float(sample.saturated)
+    sig[Sig.F0 : Sig.F0 + len(sample.rotor_thrusts)] = sample.rotor_thrusts
+    return sig
+
+
+def initial_state(scenario: Scenario) -> np.ndarray:
+    """Plant x̄0, zero controller and filter states, rotor thrusts at their initial values."""
+    x0 = np.zeros(N_STATE)
+    x0[:N_PLANT] = scenario.initial_state
+    if scenario.rotors is not None:
+        n = scenario.rotors.geometry.n_rotors
+        x0[ROTOR_OFFSET : ROTOR_OFFSET + n] = scenario.rotors.initial_thrusts(
+            scenario.vehicle, scenario.initial_state
+        )
+    return x0
+
+
+def simulate_reference(
+    scenario: Scenario,
+    *,
+    seed: int | np.random.SeedSequence | None = None,
+    log_every: int | None = None,
+) -> SimulationResult:
+    """Run ``scenario`` on the reference model; the same result as the compiled backend."""
+    tableau = get_integrator(scenario.integrator)
+    a, b, c = (np.asarray(v, dtype=float) for v in tableau.arrays())
+    stages = tableau.stages
+    le = scenario.log_every if log_every is None else int(log_every)
+    h, n = scenario.step, scenario.n_steps
+    loop = ClosedLoop(scenario, seed)
+    x = loop.start_up(initial_state(scenario))
+    nx = loop.integrated_states()
+
+    times, errors, inputs, actions, saturated, thrusts = [], [], [], [], [], []
+    log_t, log_x, log_sig = [], [], []
+    status = "completed"
+    k = 0
+    slopes = np.zeros((stages, N_STATE))
+    while True:
+        t = k * h
+        for s in range(stages):
+            y = x.copy()
+            y[:nx] += h * (a[s, :s] @ slopes[:s, :nx])
+            slopes[s], sample_s = loop.derivative(t + c[s] * h, y)
+            if s == 0:
+                sample = sample_s
+        times.append(t)
+        ref = sample.reference.position
+        errors.append((x[0] - ref[0], x[2] - ref[1], x[4] - ref[2]))
+        inputs.append(tuple(sample.applied))
+        actions.append(sample.actions)
+        saturated.append(float(sample.saturated))
+        thrusts.append(sample.rotor_thrusts)
+        logged = le > 0 and (k % le == 0 or k == n)
+        if logged:
+            log_t.append(t)
+            log_x.append(x.copy())
+            log_sig.append(signal_vector(sample))
+        if k == n:
+            break
+        x_next = x.copy()
+        x_next[:nx] += h * (b @ slopes[:, :nx])
+        reason = loop.diverged(x_next)
+        if reason:
+            status = reason
+            if le > 0 and not logged:
+                log_t.append(t)
+                log_x.append(x.copy())
+                log_sig.append(signal_vector(sample))
+            break
+        x = x_next
+        k += 1
+
+    code = STATUS_CODES[status]
+    t_end = k * h
+    metrics = run_metrics(
+        np.array(times),
+        np.array(errors),
+        np.array(inputs),
+        np.array(actions),
+        np.array(saturated),
+        np.array(thrusts).reshape(len(times), loop.n_rotors),
+        h,
+    )
+    states = np.array(log_x).reshape(len(log_t), N_STATE)
+    return SimulationResult(
+        scenario=scenario,
+        time=np.array(log_t),
+        states=states[:, :N_PLANT],
+        controller_states=states[:, CONTROLLER_OFFSET : CONTROLLER_OFFSET + N_CONTROLLER],
+        rotor_states=states[:, ROTOR_OFFSET:],
+        signals=np.array(log_sig).reshape(len(log_t), Sig.N),
+        status="completed" if code == 0 else "diverged",
+        status_code=code,
+        t_end=t_end,
+        message=status_message(code, k, h),
+        metrics=metrics,
+    )

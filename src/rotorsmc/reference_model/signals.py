@@ -1,0 +1,286 @@
+"""Time signals: the references (Table 2 and the test references) and the disturbance terms.
+
+A reference gives position, velocity and acceleration analytically (eq 47-48 need ẍ_ref and
+ÿ_ref) and the yaw reference with its rates. A disturbance term gives its value on one channel
+of :data:`rotorsmc.conventions.CHANNELS` (an acceleration row of eq 2 in m/s² or rad/s², or a
+control signal: ū_z in m/s², a torque in N m). Random terms use the values the run drew from
+its seed (:meth:`rotorsmc.disturbance.Disturbances.term_rng`), so both backends see the same
+draws.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from ..conventions import CHANNELS
+from ..disturbance import (
+    BandLimitedNoise,
+    Constant,
+    Cosine,
+    Disturbances,
+    Pulse,
+    RandomHold,
+    Sawtooth,
+)
+from ..errors import ConfigError
+from ..reference import Circle, Hover, Lissajous, PaperTrajectory, Reference, Step
+
+
+class ReferenceSample(NamedTuple):
+    """The reference at one time: position (m), velocity (m/s), acceleration (m/s²) per axis,
+    yaw (rad) and its rate (rad/s) and acceleration (rad/s²)."""
+
+    position: tuple[float, float, float]
+    velocity: tuple[float, float, float]
+    acceleration: tuple[float, float, float]
+    yaw: float
+    yaw_rate: float
+    yaw_acceleration: float
+
+
+_ZERO3 = (0.0, 0.0, 0.0)
+
+
+def hover_reference(ref: Hover, t: float) -> ReferenceSample:
+    """Hold ``position`` and ``yaw``."""
+    return ReferenceSample(tuple(ref.position), _ZERO3, _ZERO3, ref.yaw, 0.0, 0.0)
+
+
+def step_reference(ref: Step, t: float) -> ReferenceSample:
+    """``start`` before ``time``, ``end`` from it on; zero rates."""
+    position = ref.start if t < ref.time else ref.end
+    return ReferenceSample(tuple(position), _ZERO3, _ZERO3, ref.yaw, 0.0, 0.0)
+
+
+def circle_reference(ref: Circle, t: float) -> ReferenceSample:
+    """``x = cx + r cos(Ωt + phase)``, ``y = cy + r sin(Ωt + phase)``, ``z = cz + climb t``."""
+    r, w = ref.radius, ref.angular_rate
+    a = w * t + ref.phase
+    cx, cy, cz = ref.center
+    return ReferenceSample(
+        (cx + r * math.cos(a), cy + r * math.sin(a), cz + ref.climb_rate * t),
+        (-r * w * math.sin(a), r * w * math.cos(a), ref.climb_rate),
+        (-r * w * w * math.cos(a), -r * w * w * math.sin(a), 0.0),
+        ref.yaw,
+        0.0,
+        0.0,
+    )
+
+
+def lissajous_reference(ref: Lissajous, t: float) -> ReferenceSample:
+    """``x = cx + ax sin(Ωx t)``, ``y = cy + ay sin(Ωy t + phase)``, constant height."""
+    ax, ay, wx, wy = ref.amplitude_x, ref.amplitude_y, ref.rate_x, ref.rate_y
+    bx, by = wx * t, wy * t + ref.phase
+    cx, cy, cz = ref.center
+    return ReferenceSample(
+        (cx + ax * math.sin(bx), cy + ay * math.sin(by), cz),
+        (ax * wx * math.cos(bx), ay * wy * math.cos(by), 0.0),
+        (-ax * wx * wx * math.sin(bx), -ay * wy * wy * math.sin(by), 0.0),
+        ref.yaw,
+        0.0,
+        0.0,
+    )
+
+
+def _cosine_of_t_over_omega(amplitude: float, offset: float, omega: float, t: float):
+    """(value, rate, acceleration) of ``offset + amplitude cos(t/ω)``."""
+    return (
+        offset + amplitude * math.cos(t / omega),
+        -amplitude * math.sin(t / omega) / omega,
+        -amplitude * math.cos(t / omega) / (omega * omega),
+    )
+
+
+def _still(value: float):
+    return value, 0.0, 0.0
+
+
+def table2_segment(ref: PaperTrajectory, t: float) -> int:
+    """Segment 0..5 of Table 2 at time t: edges at k ω π s (k = 1..5), the last one open."""
+    return min(max(int(t / (ref.omega * math.pi)), 0), 5)
+
+
+def table2_height(ref: PaperTrajectory, segment: int, t: float):
+    """(z, ż, z̈) of Table 2 as printed on ``segment``: the logistic c3 first, ``b1 + 0.3`` on
+    segments 1-4 and c4 = c1 - c1 cos(t/ω) on the last."""
+    if segment == 0:
+        amplitude = ref.b1 + ref.b2
+        e = math.exp(-0.9 * (t - 5.0))
+        d = 1.0 + e
+        return amplitude / d, amplitude * 0.9 * e / d**2, amplitude * 0.81 * e * (e - 1.0) / d**3
+    if segment == 5:
+        return _cosine_of_t_over_omega(-ref.c1, ref.c1, ref.omega, t)
+    return _still(ref.b1 + 0.3)
+
+
+def quintic_blend(u: float, duration: float):
+    """(s, ṡ, s̈) of the smoothstep ``s = 10u³ - 15u⁴ + 6u⁵``, u = (t - t_edge)/duration."""
+    s = u**3 * (10.0 - 15.0 * u + 6.0 * u * u)
+    ds = 30.0 * u * u * (1.0 - u) ** 2 / duration
+    dds = 60.0 * u * (1.0 - 3.0 * u + 2.0 * u * u) / duration**2
+    return s, ds, dds
+
+
+def table2_reference(ref: PaperTrajectory, t: float) -> ReferenceSample:
+    """The paper's Table 2 (row 3's ``-a1`` read ``-c1``; docs/paper-notes.md, Table 2)."""
+    b1, b2, c1, w = ref.b1, ref.b2, ref.c1, ref.omega
+    seg = table2_segment(ref, t)
+    if seg in (0, 1):
+        x = _still(b1 + b2)
+    elif seg == 2:
+        x = _cosine_of_t_over_omega(b1, b2, w, t)
+    elif seg == 3:
+        x = _still(-b1 + b2)
+    elif seg == 4:
+        x = _cosine_of_t_over_omega(-b1, b2, w, t)
+    else:
+        x = _cosine_of_t_over_omega(-c1, c1, w, t)
+    if seg in (0, 4):
+        y = _still(c1)
+    elif seg == 1:
+        y = _cosine_of_t_over_omega(-c1, 0.0, w, t)
+    elif seg == 2:
+        y = _still(-c1)
+    elif seg == 3:
+        y = _cosine_of_t_over_omega(c1, 0.0, w, t)
+    else:
+        y = _cosine_of_t_over_omega(-2.0 * b2, 2.0 * b2, w, t)
+    z = table2_height(ref, seg, t)
+    # Smoothed variant: after edges 1 and 5, blend from the left segment's z to this one's.
+    if ref.z_transition > 0.0 and seg in (1, 5):
+        u = (t - seg * w * math.pi) / ref.z_transition
+        if u < 1.0:
+            left = table2_height(ref, seg - 1, t)
+            s, ds, dds = quintic_blend(u, ref.z_transition)
+            d0, d1, d2 = (z[i] - left[i] for i in range(3))
+            z = (
+                left[0] + s * d0,
+                left[1] + s * d1 + ds * d0,
+                left[2] + s * d2 + 2.0 * ds * d1 + dds * d0,
+            )
+    return ReferenceSample(
+        (x[0], y[0], z[0]), (x[1], y[1], z[1]), (x[2], y[2], z[2]), 0.0, 0.0, 0.0
+    )
+
+
+REFERENCE_FUNCTIONS: dict[type, Callable[[Reference, float], ReferenceSample]] = {
+    Hover: hover_reference,
+    Step: step_reference,
+    Circle: circle_reference,
+    Lissajous: lissajous_reference,
+    PaperTrajectory: table2_reference,
+}
+"""The reference classes the reference model knows (a Helix is a Circle)."""
+
+
+def reference_function(reference: Reference) -> Callable[[float], ReferenceSample]:
+    """``t -> ReferenceSample`` of ``reference``; refuses a reference it does not know."""
+    for cls in type(reference).__mro__:
+        if cls in REFERENCE_FUNCTIONS:
+            fn = REFERENCE_FUNCTIONS[cls]
+            return lambda t: fn(reference, t)
+    raise ConfigError(
+        "reference",
+        type(reference).__name__,
+        f"is not a reference rotorsmc can fly; known: {[c.__name__ for c in REFERENCE_FUNCTIONS]}",
+    )
+
+
+# ---------------------------------------------------------------------------- disturbances
+
+
+def cosine_value(term: Cosine, scale: float, t: float) -> float:
+    """``scale (amplitude cos(ω t + phase) + offset)``."""
+    return scale * (term.amplitude * math.cos(term.angular_frequency * t + term.phase) + term.offset)
+
+
+def sawtooth_value(term: Sawtooth, scale: float, t: float) -> float:
+    """Ramps of one period ``1/frequency``: -A..A when bipolar, else 0..A."""
+    fraction = term.frequency * t - math.floor(term.frequency * t)
+    ramp = 2.0 * fraction - 1.0 if term.bipolar else fraction
+    return scale * term.amplitude * ramp
+
+
+def hold_index(rate: float, t: float) -> int:
+    """Which held value shows at t: ``floor(t rate)``, with 1e-9 of slack so that a time
+    written as ``k / rate`` in floating point starts the new hold."""
+    return math.floor(t * rate + 1e-9)
+
+
+def random_hold_value(term: RandomHold, scale: float, t: float, values, step: float) -> float:
+    """``amplitude`` times the drawn value of the hold interval containing t."""
+    j = min(max(hold_index(term.hold_rate(step), t), 0), len(values) - 1)
+    return scale * term.amplitude * values[j]
+
+
+def band_limited_value(term: BandLimitedNoise, scale: float, t: float, draws) -> float:
+    """``amplitude / components Σ cos(ω_j t + φ_j)`` over the drawn components."""
+    angular_frequencies, phases = draws
+    total = sum(math.cos(w * t + p) for w, p in zip(angular_frequencies, phases, strict=True))
+    return scale * term.amplitude / term.components * total
+
+
+def constant_value(term: Constant, scale: float, t: float) -> float:
+    return scale * term.value
+
+
+def pulse_value(term: Pulse, scale: float, t: float) -> float:
+    """``value`` on [start, stop), else 0."""
+    return scale * term.value if term.start <= t < term.stop else 0.0
+
+
+@dataclass(frozen=True)
+class DisturbanceTerm:
+    """One term of a run: its channel and ``t -> value``."""
+
+    channel: str
+    value: Callable[[float], float]
+
+
+def disturbance_terms(
+    disturbances: Disturbances,
+    duration: float,
+    step: float,
+    seed: int | np.random.SeedSequence | None = None,
+) -> list[DisturbanceTerm]:
+    """The terms of one run, random values drawn as the compiled layout draws them."""
+    ss = disturbances.seed_sequence(seed)
+    k = disturbances.scale
+    out = []
+    for i, term in enumerate(disturbances.terms):
+        rng = disturbances.term_rng(ss, i)
+        if isinstance(term, Cosine):
+            fn = lambda t, term=term: cosine_value(term, k, t)  # noqa: E731
+        elif isinstance(term, Sawtooth):
+            fn = lambda t, term=term: sawtooth_value(term, k, t)  # noqa: E731
+        elif isinstance(term, RandomHold):
+            values = term.draw(rng, duration, step).tolist()
+            fn = lambda t, term=term, v=values: random_hold_value(term, k, t, v, step)  # noqa: E731
+        elif isinstance(term, BandLimitedNoise):
+            draws = tuple(a.tolist() for a in term.draw(rng, duration, step))
+            fn = lambda t, term=term, d=draws: band_limited_value(term, k, t, d)  # noqa: E731
+        elif isinstance(term, Constant):
+            fn = lambda t, term=term: constant_value(term, k, t)  # noqa: E731
+        elif isinstance(term, Pulse):
+            fn = lambda t, term=term: pulse_value(term, k, t)  # noqa: E731
+        else:
+            raise ConfigError(
+                f"disturbances.terms[{i}]",
+                type(term).__name__,
+                "is not a disturbance term rotorsmc can fly",
+            )
+        out.append(DisturbanceTerm(term.channel, fn))
+    return out
+
+
+def disturbance_values(terms: list[DisturbanceTerm], t: float) -> dict[str, float]:
+    """Sum of the terms per channel at time t (every channel of CHANNELS, 0 when none)."""
+    values = dict.fromkeys(CHANNELS, 0.0)
+    for term in terms:
+        values[term.channel] += term.value(t)
+    return values
