@@ -30,7 +30,9 @@ D_KIND, D_CHANNEL, D_P0, D_P1, D_P2, D_P3, D_TABLE_START, D_TABLE_LEN = range(8)
 N_TERM_COLS = 8
 
 RANDOM_READINGS = ("zoh", "per_step", "band_limited")
-"""Readings of the paper's "random function of amplitude 1.2 and frequency 2 Hz" (SPEC 7)."""
+"""Readings of the paper's "random function of amplitude 1.2 and frequency 2 Hz".
+
+See docs/paper-notes.md, R6."""
 
 
 def _channel(value: object) -> str:
@@ -163,11 +165,20 @@ class RandomHold(Term):
     def rate_bound(self) -> float:
         return math.inf
 
+    def hold_rate(self, step: float) -> float:
+        """New values per second, Hz (one per integration step ``step`` s when ``frequency``
+        is None)."""
+        return 1.0 / step if self.frequency is None else self.frequency
+
+    def draw(self, rng: np.random.Generator, duration: float, step: float) -> np.ndarray:
+        """The held values in [-1, 1] (scaled by the amplitude when used), one per hold
+        interval of a run of ``duration`` s, and two spare."""
+        n = int(math.ceil(duration * self.hold_rate(step))) + 2
+        return rng.uniform(-1.0, 1.0, n)
+
     def compile(self, scale, duration, step, rng):
-        rate = 1.0 / step if self.frequency is None else self.frequency
-        n = int(math.ceil(duration * rate)) + 2
-        table = rng.uniform(-1.0, 1.0, n)
-        return self._row(RANDOM_HOLD, scale * self.amplitude, rate), table
+        table = self.draw(rng, duration, step)
+        return self._row(RANDOM_HOLD, scale * self.amplitude, self.hold_rate(step)), table
 
 
 @dataclass(frozen=True)
@@ -199,10 +210,17 @@ class BandLimitedNoise(Term):
     def rate_bound(self) -> float:
         return abs(self.amplitude) * 2.0 * math.pi * self.cutoff
 
-    def compile(self, scale, duration, step, rng):
+    def draw(
+        self, rng: np.random.Generator, duration: float, step: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(angular frequencies in rad/s, phases in rad) of the components."""
         freqs = rng.uniform(0.0, self.cutoff, self.components)
         phases = rng.uniform(0.0, 2.0 * math.pi, self.components)
-        table = np.column_stack([2.0 * math.pi * freqs, phases]).ravel()
+        return 2.0 * math.pi * freqs, phases
+
+    def compile(self, scale, duration, step, rng):
+        angular_frequencies, phases = self.draw(rng, duration, step)
+        table = np.column_stack([angular_frequencies, phases]).ravel()
         return self._row(BAND_LIMITED, scale * self.amplitude / self.components), table
 
 
@@ -306,17 +324,12 @@ class Disturbances:
 
         ``seed`` overrides ``self.seed`` (a batch passes a spawned SeedSequence).
         """
-        ss = (
-            seed
-            if isinstance(seed, np.random.SeedSequence)
-            else np.random.SeedSequence(self.seed if seed is None else int(seed))
-        )
+        ss = self.seed_sequence(seed)
         rows = np.zeros((max(len(self.terms), 1), N_TERM_COLS))
         tables = []
         start = 0
         for i, term in enumerate(self.terms):
-            rng = np.random.default_rng(_child_seed(ss, i)) if term.stochastic else None
-            row, table = term.compile(self.scale, duration, step, rng)
+            row, table = term.compile(self.scale, duration, step, self.term_rng(ss, i))
             row[D_TABLE_START] = start
             row[D_TABLE_LEN] = table.size
             start += table.size
@@ -327,6 +340,19 @@ class Disturbances:
         # and so the floating-point sum, is a function of the terms alone).
         order = np.lexsort((rows[:, D_P2], rows[:, D_P1], rows[:, D_KIND]))
         return np.ascontiguousarray(rows[order]), (table if table.size else np.zeros(1))
+
+    def seed_sequence(self, seed: int | np.random.SeedSequence | None = None):
+        """The run's SeedSequence: ``seed`` if it is one, else ``SeedSequence(seed)`` with
+        ``self.seed`` for None."""
+        if isinstance(seed, np.random.SeedSequence):
+            return seed
+        return np.random.SeedSequence(self.seed if seed is None else int(seed))
+
+    def term_rng(self, seed: np.random.SeedSequence, i: int) -> np.random.Generator | None:
+        """The generator term ``i`` draws from (None for a deterministic term)."""
+        if not self.terms[i].stochastic:
+            return None
+        return np.random.default_rng(_child_seed(seed, i))
 
     def channel_bounds(self) -> dict[str, tuple[float, float]]:
         """(bound, rate bound) of the summed disturbance per channel, scaled."""
@@ -348,7 +374,7 @@ class Disturbances:
 def paper_disturbances(
     reading: str = "zoh", *, bipolar_sawtooth: bool = True, scale: float = 1.0, seed: int = 0
 ) -> Disturbances:
-    """The paper's disturbances (eq 49 and the text after it, SPEC section 7).
+    """The paper's disturbances (eq 49 and the text after it; docs/paper-notes.md, R4-R6).
 
     Eq 49 on the accelerations: ξx = ξy = 0.1 cos(0.1 t), ξz = 0.1 cos(3.3 t),
     ξφ = ξθ = 0.05 cos(12.54 t), ξψ = 0.1 cos(0.1 t). On the controls: a sawtooth of
