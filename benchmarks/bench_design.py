@@ -1,4 +1,6 @@
-"""Time the attractive-ellipsoid design of each paper subsystem (SPEC 11: < 100 ms each).
+"""Time the attractive-ellipsoid design of each paper subsystem (target: < 100 ms each).
+
+The target and the latest figures are in docs/performance.md.
 
 Usage::
 
@@ -36,7 +38,7 @@ DOUBLE_INTEGRATOR = np.array([[0.0, 1.0], [0.0, 0.0]])
 
 
 def input_gain(subsystem: str) -> float:
-    """``b`` of ``B = [0, b]^T`` (eq 2; SPEC 4), 1/kg m^2 for the angles, 1 for z."""
+    """``b`` of ``B = [0, b]^T``, 1/kg m^2 for the angles, 1 for z (docs/paper-notes.md, M3)."""
     a1 = INERTIA["Ixx"] * INERTIA["Izz"] - INERTIA["Ixz"] ** 2
     return {
         "z": 1.0,

@@ -114,7 +114,7 @@ def test_metrics_csv_has_the_contract_columns_and_one_row_per_controller(csv_row
         assert r["status"] in ("completed", "diverged")
         if r["status"] == "completed":
             assert float(r["t_end"]) == DURATION
-        # The totals are the sum over the axes (metrics module, SPEC 9).
+        # The totals are the sum over the axes (metrics module; docs/paper-notes.md, E1).
         for m in TABLE3_METRICS:
             parts = sum(float(r[f"{m}_{ax}"]) for ax in "xyz")
             assert float(r[m]) == pytest.approx(parts, rel=1e-12)

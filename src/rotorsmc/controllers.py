@@ -1,11 +1,11 @@
 """Subsystem controllers: PD (eq 54), ISMC (eq 55-57) and the robust controller RC (eq 6-14, 51-53).
 
-Each subsystem (z, φ, θ, ψ; SPEC section 4) is a double integrator ``ẋ = A x + B u + ξ`` with
-``A = [[0, 1], [0, 0]]`` and ``B = [0, b]^T``, regulated on the tracking error
-``e = [e1, e2] = [x - x_ref, ẋ - ẋ_ref]``. A controller is a frozen dataclass with a ``kind``
-code; :meth:`Controller.to_array` lays its parameters out as one row per subsystem for the
-compiled law :func:`controller_law`. Controller states (two per subsystem) live in the closed-loop
-state and are integrated with the plant.
+Each subsystem (z, φ, θ, ψ) is a double integrator ``ẋ = A x + B u + ξ`` with
+``A = [[0, 1], [0, 0]]`` and ``B = [0, b]^T`` (docs/paper-notes.md, M3, eq 39), regulated on
+the tracking error ``e = [e1, e2] = [x - x_ref, ẋ - ẋ_ref]``. A controller is a frozen
+dataclass with a ``kind`` code; :meth:`Controller.to_array` lays its parameters out as one row
+per subsystem for the compiled law :func:`controller_law`. Controller states (two per
+subsystem) live in the closed-loop state and are integrated with the plant.
 
 Sign convention: every law opposes the error, e.g. PD is ``u = -(k_p e1 + k_d e2)``. The paper
 prints eq 54 as ``u = k_p x̄ + k_d ẋ̄``, which with ``e = x - x_ref`` and positive gains is
@@ -145,7 +145,7 @@ class PD(Controller):
 
 @dataclass(frozen=True)
 class ISMC(Controller):
-    """Integral sliding mode control, eq 55-57, on the error coordinates (SPEC section 4).
+    """Integral sliding mode control, eq 55-57, on the error coordinates (docs/paper-notes.md, C2).
 
     ``σ = G (e - e(0)) - G ∫ (A e + B u0) dτ``, ``u = u0 + u1``, ``u0`` the PD law,
     ``u1 = -(G B)^T ρ sw(σ)``. ``G[s] = (G1, G2)``, ``rho[s]`` (same unit as the input per unit
@@ -210,8 +210,8 @@ class ISMC(Controller):
 class RCSubsystem:
     """Robust-controller parameters of one subsystem (eq 8, 14, 50-52).
 
-    ``T`` is the diagonal (T11, T22) of the transformation z = T e (eq 50; SPEC: only diagonal
-    T are used for the hexarotor's 2-state subsystems), ``R`` the adjoint gain (φ = z2 + R z1),
+    ``T`` is the diagonal (T11, T22) of the transformation z = T e (eq 50, whose T are
+    diagonal; docs/paper-notes.md, C3), ``R`` the adjoint gain (φ = z2 + R z1),
     ``K1, K2, K3`` the PID-surface gains, ``rho`` the switching gain (units of u̇ per unit of
     ℬ2 K3).
     """

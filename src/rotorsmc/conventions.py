@@ -8,7 +8,7 @@ along the total rotor thrust. Euler angles are Z-Y-X (yaw ψ, then pitch θ, the
 body-to-inertial rotation is ``R = Rz(ψ) Ry(θ) Rx(φ)`` and ``R e3 = (cφ sθ cψ + sφ sψ,
 cφ sθ sψ - sφ cψ, cφ cθ)``, which is the thrust direction of eq 2.
 
-Plant state order (the paper's eq 40-46, SPEC section 2)::
+Plant state order (the paper's eq 40-46; docs/paper-notes.md, M1)::
 
     x̄ = [x, ẋ, y, ẏ, z, ż, φ, φ̇, θ, θ̇, ψ, ψ̇]
 

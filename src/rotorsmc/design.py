@@ -11,7 +11,7 @@ This module owns Section IV of the paper (eq 6-38) and the numbers of Section V.
   eq 17-20 and the disturbance bounds of eq 18;
 * the sliding-surface filter of eq 36-37 (gains from a natural frequency and damping, roots).
 
-Readings of the paper used here (SPEC sections 4 and 5; see the docstrings for the detail):
+Readings of the paper used here (docs/paper-notes.md, D1, D2, D5, C3; the docstrings give detail):
 
 1. Eq 30 is bilinear in ``P`` and ``R``. Under the congruence ``diag(X, I)`` with ``X = P^-1``
    and ``Y = R X`` it becomes the LMI ``[[He(A11 X - A12 Y) + α2 X, I], [I, -ε I]] ⪯ 0``,
@@ -580,7 +580,7 @@ def check_bilinear(
 
 
 def ultimate_bound(X: object, epsilon: float, alpha2: float, zeta_bar: float) -> float:
-    """Ultimate bound on ``||z1||`` of Proposition 3, corrected (eq 31-34, SPEC 5).
+    """Ultimate bound on ``||z1||`` of Proposition 3, corrected (eq 31-34; docs/paper-notes.md, D5).
 
     From eq 33 with ``W ⪯ 0``: ``V̇2 <= -α2 V2 + ε ||ζ||²``, so ``β = ε ζ̄²`` and
     ``limsup z1^T P z1 <= ε ζ̄² / α2``; the ellipsoid lies in the ball of radius
@@ -679,7 +679,7 @@ def reaching_rho(
     delta3: float,
     delta4: float,
 ) -> np.ndarray:
-    """Reaching gain ``ρ_i >= α1 + ||M4|| δ3 + ||M5|| δ4`` of eq 17-20 (corrected, SPEC 4).
+    """Reaching gain ``ρ_i >= α1 + ||M4|| δ3 + ||M5|| δ4`` of eq 17-20 (docs/paper-notes.md, C8).
 
     Eq 17 gives ``V̇1 = -Φ^T ρ sign(Φ) + Φ^T χ`` with ``χ = M4 ξ̄ + M5 ξ̄̇``,
     ``M4 = K3 [Q1, Q2] + K1 [R, I_m]`` and ``M5 = K3 [R, I_m]``. Since

@@ -6,7 +6,7 @@ The plant is ``ẋ = A x + B u + ξ(t)`` with ``n`` states and ``m < n`` inputs 
 
 * adjoint variable ``φ = z2 + R z1`` (m), ``R`` of size ``m x (n - m)``;
 * its rate from the nominal model, ``φ̇ = Q1 z1 + Q2 z2 + ℬ2 u`` with ``Q1 = 𝒜21 + R 𝒜11`` and
-  ``Q2 = 𝒜22 + R 𝒜12`` (φ̇ is not measured; SPEC section 4);
+  ``Q2 = 𝒜22 + R 𝒜12`` (φ̇ is not measured; docs/paper-notes.md, C5, eq 16);
 * PID surface ``Φ = K1 φ + K2 ∫φ + K3 φ̇`` (eq 8), ``K1, K2, K3`` diagonal;
 * dynamic control, ``u(0) = 0`` and (eq 14, with the ``+ K2 R`` erratum fixed)
   ``u̇ = -(K3 ℬ2)⁻¹ [C1 z1 + C2 z2 + C3 u + ρ sw(Φ)]``,
@@ -57,7 +57,7 @@ from .integrator import BOGACKI_SHAMPINE, ButcherTableau
 from .vehicle import Vehicle
 
 DOUBLE_INTEGRATOR = np.array([[0.0, 1.0], [0.0, 0.0]])
-"""``A`` of every hexarotor subsystem (SPEC section 4)."""
+"""``A`` of every hexarotor subsystem (the ``A_i`` after eq 46; docs/paper-notes.md, M3)."""
 
 
 def _frozen(arr: np.ndarray) -> np.ndarray:

@@ -1,4 +1,6 @@
-"""Performance metrics (SPEC section 9): error integrals, control energy (eq 58), chattering.
+"""Performance metrics: error integrals, control energy (eq 58), chattering.
+
+Readings of the paper: docs/paper-notes.md, E1-E2.
 
 The error is the translational tracking error ``e = (x, y, z) - ref`` in m. Integrals use the
 trapezoidal rule on the fixed step. Two totals are reported, both labelled: ``iae`` etc. are

@@ -160,7 +160,7 @@ class Lissajous(Reference):
 
 @dataclass(frozen=True)
 class PaperTrajectory(Reference):
-    """The paper's Table 2 trajectory (SPEC section 6).
+    """The paper's Table 2 trajectory (docs/paper-notes.md, R1-R3).
 
     ``b1 = 3.5, b2 = 0.5, c1 = 2`` m, ``omega = 5`` (the table's ``w``, used as ``t/ω``, s);
     segment edges at ``k ω π`` s. Row 3's ``-a1`` is read ``-c1`` (it makes y continuous).

@@ -1,7 +1,8 @@
 """Scenario-level rotor configuration: geometry, allocator priority, failure, and kernel arrays.
 
-``[rotors]`` in a scenario file switches rotor-level realism on (SPEC section 3, issue 7).
-It is off by default, so the paper's study applies the wrench directly (ideal actuators).
+``[rotors]`` in a scenario file switches rotor-level realism on (beyond the paper; see
+docs/paper-notes.md, "Beyond the paper"). It is off by default, so the paper's study applies
+the wrench directly (ideal actuators).
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Compiled rotor stage of the closed loop: allocation, motor lag and failure (issue 7).
+"""Compiled rotor stage of the closed loop: allocation, motor lag and failure.
 
 Called by :func:`rotorsmc.kernel.closed_loop_rhs` at every stage when ``rot[R_ENABLED] != 0``:
 the commanded wrench (u_z, τφ, τθ, τψ) in ``ws[wr:wr+4]`` is allocated to rotor thrusts

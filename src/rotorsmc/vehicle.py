@@ -130,7 +130,7 @@ class Vehicle:
 
     @property
     def input_gains(self) -> dict[str, float]:
-        """Input gain b of each subsystem's double integrator (SPEC section 4, from eq 2).
+        """Input gain b of each subsystem's double integrator (from eq 2; docs/paper-notes.md, M3).
 
         ``b_z = 1`` (ū_z is an acceleration), ``b_φ = Izz/a1``, ``b_θ = 1/Iyy``,
         ``b_ψ = Ixx/a1`` in 1/(kg m^2). Eq 39 prints Izz/a1 for θ and ψ: an erratum.
