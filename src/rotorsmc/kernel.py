@@ -66,7 +66,7 @@ from .reference import (
     reference_eval_stages,
     stage_rotation,
 )
-from .results import (
+from .results import (  # noqa: F401 - STATUS_NAMES and STATUS_REASONS: the kernel's codes
     STATUS_ATTITUDE,
     STATUS_COMPLETED,
     STATUS_NAMES,
@@ -562,11 +562,19 @@ def initialise(x0, model):
 
 
 @njit(cache=True)
-def rhs_only(t, x, model, ws):
-    """dx/dt as a new array (for scipy reference solutions and tests; not the hot path)."""
+def rhs_and_signals(t, x, model, ws):
+    """(dx/dt, signals) as new arrays at time t (tests and scipy references; not the hot path).
+
+    The reference and disturbances are evaluated directly at t (no carried phases)."""
     dx = np.zeros((1, N_STATE))
     sig = np.zeros(N_SIGNALS)
     w = ws.copy()
     _time_signals(t, model, w)
     closed_loop_rhs_call(t, x, model, w, W_TIME, dx, 0, sig)
-    return dx[0]
+    return dx[0], sig
+
+
+@njit(cache=True)
+def rhs_only(t, x, model, ws):
+    """dx/dt as a new array (for scipy reference solutions and tests; not the hot path)."""
+    return rhs_and_signals(t, x, model, ws)[0]

@@ -1,0 +1,350 @@
+"""The compiled kernel against the reference model (the source of truth).
+
+GIVEN a configuration (plant kind x controller x law x switching function x reference x every
+disturbance term x outer-loop readings x rotors off/on with failure) and a random state and
+time, WHEN both backends evaluate the closed loop's right-hand side, THEN the state derivative,
+the control actions and the applied inputs agree to 1e-12 relative (the two differ only in
+rounding: reciprocals, FMA contraction, fdlibm-style trigonometry). Closed loops of a few
+seconds agree to 1e-9 in state, and the paper's 100 s runs give the same metrics to 1e-9.
+
+A change of sign or coefficient in any term of either implementation moves some output by far
+more than these tolerances, so it fails here.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import rotorsmc
+from rotorsmc import kernel
+from rotorsmc.architecture import OuterLoop
+from rotorsmc.controllers import ISMC, PD, RCSubsystem, RobustController
+from rotorsmc.conventions import CONTROLLER_OFFSET, N_PLANT, N_STATE, ROTOR_OFFSET, S, Sig
+from rotorsmc.disturbance import (
+    BandLimitedNoise,
+    Constant,
+    Cosine,
+    Disturbances,
+    Pulse,
+    RandomHold,
+    Sawtooth,
+    paper_disturbances,
+)
+from rotorsmc.reference import Circle, Helix, Hover, Lissajous, PaperTrajectory, Step
+from rotorsmc.reference_model import ClosedLoop
+from rotorsmc.reference_model.runner import initial_state, signal_vector
+from rotorsmc.rotor_config import RotorConfig
+from rotorsmc.rotors import RotorFailure, hexa_plus, hexa_x
+from rotorsmc.scenario import Scenario
+from rotorsmc.simulation import compile_run
+from rotorsmc.vehicle import Vehicle
+
+RHS_TOL = 1e-12
+"""Relative agreement of one right-hand side (a few ulp of each term's largest operand)."""
+ROTOR_RHS_TOL = 1e-9
+"""With rotors, the allocator's iterative solve differs by its own tolerances (N)."""
+RUN_TOL = 1e-9
+"""State agreement of closed loops of a few seconds (rounding grows through the integrator)."""
+
+CHECKED_SIGNALS = np.r_[Sig.UZ_BAR : Sig.TAU_PSI + 1, Sig.X_REF : Sig.AZ_REF + 1]
+"""Control actions, applied inputs and references: compared beside dx/dt."""
+
+# ----------------------------------------------------------------------------- strategies
+
+finite = st.floats(-2.0, 2.0, allow_nan=False)
+positive = st.floats(0.2, 5.0)
+
+
+@st.composite
+def vehicles(draw):
+    model = draw(st.sampled_from(["paper", "rigid_body"]))
+    cross = draw(st.floats(-0.12, 0.12))
+    extra = {}
+    if model == "rigid_body":
+        extra = {"Ixy": draw(st.floats(-0.05, 0.05)), "Iyz": draw(st.floats(-0.05, 0.05))}
+    return Vehicle(
+        mass=draw(st.floats(1.0, 5.0)),
+        Ixx=draw(st.floats(0.3, 0.8)),
+        Iyy=draw(st.floats(0.3, 0.8)),
+        Izz=draw(st.floats(0.5, 1.0)),
+        Ixz=cross,
+        model=model,
+        **extra,
+    )
+
+
+def _gains(draw, width):
+    return {s: tuple(draw(positive) for _ in range(width)) for s in ("z", "phi", "theta", "psi")}
+
+
+@st.composite
+def controllers(draw):
+    kind = draw(st.sampled_from(["pd", "ismc", "rc"]))
+    switching = draw(st.sampled_from(["sign", "saturation", "tanh"]))
+    layer = draw(st.floats(0.005, 0.5))
+    if kind == "pd":
+        return PD(gains=_gains(draw, 2))
+    if kind == "ismc":
+        return ISMC(
+            pd=PD(gains=_gains(draw, 2)),
+            G=_gains(draw, 2),
+            rho={s: draw(st.floats(0.0, 50.0)) for s in ("z", "phi", "theta", "psi")},
+            switching=switching,
+            boundary_layer=layer,
+        )
+    subs = {
+        s: RCSubsystem(
+            (draw(st.sampled_from([-1.0, 1.0])) * draw(positive), draw(positive) * 10.0),
+            draw(st.floats(-5.0, -0.1)),
+            draw(positive),
+            draw(positive),
+            draw(positive),
+            draw(st.floats(0.0, 5.0)),
+        )
+        for s in ("z", "phi", "theta", "psi")
+    }
+    law = draw(st.sampled_from(["corrected", "printed"]))
+    return RobustController(subsystems=subs, law=law, switching=switching, boundary_layer=layer)
+
+
+def _vec(draw, lo=-3.0, hi=3.0):
+    return tuple(draw(st.floats(lo, hi)) for _ in range(3))
+
+
+@st.composite
+def references(draw):
+    kind = draw(st.sampled_from(["hover", "step", "circle", "helix", "lissajous", "paper"]))
+    yaw = draw(st.floats(-1.0, 1.0))
+    if kind == "hover":
+        return Hover(_vec(draw), yaw)
+    if kind == "step":
+        return Step(_vec(draw), _vec(draw), draw(st.floats(0.0, 10.0)), yaw)
+    if kind in ("circle", "helix"):
+        cls = Circle if kind == "circle" else Helix
+        return cls(
+            _vec(draw), draw(positive), draw(st.floats(-2.0, 2.0)), draw(finite), draw(finite), yaw
+        )
+    if kind == "lissajous":
+        return Lissajous(
+            _vec(draw), draw(positive), draw(positive), draw(positive), draw(positive),
+            draw(finite), yaw,
+        )  # fmt: skip
+    return PaperTrajectory(z_transition=draw(st.sampled_from([0.0, 2.0])))
+
+
+CHANNEL_NAMES = (
+    "accel_x", "accel_y", "accel_z", "accel_phi", "accel_theta", "accel_psi",
+    "control_uz_bar", "control_tau_phi", "control_tau_theta", "control_tau_psi",
+)  # fmt: skip
+
+
+@st.composite
+def terms(draw):
+    kind = draw(
+        st.sampled_from(["cosine", "sawtooth", "hold", "step_hold", "band", "const", "pulse"])
+    )
+    ch = draw(st.sampled_from(CHANNEL_NAMES))
+    a = draw(st.floats(-1.5, 1.5))
+    if kind == "cosine":
+        return Cosine(ch, a, draw(st.floats(0.0, 20.0)), draw(finite), draw(finite))
+    if kind == "sawtooth":
+        return Sawtooth(ch, a, draw(positive), draw(st.booleans()))
+    if kind == "hold":
+        return RandomHold(ch, a, draw(positive))
+    if kind == "step_hold":
+        return RandomHold(ch, a, None)
+    if kind == "band":
+        return BandLimitedNoise(ch, a, draw(positive), draw(st.integers(1, 6)))
+    if kind == "const":
+        return Constant(ch, a)
+    start = draw(st.floats(0.0, 5.0))
+    return Pulse(ch, a, start, start + draw(st.floats(0.0, 5.0)))
+
+
+@st.composite
+def rotor_configs(draw):
+    if not draw(st.booleans()):
+        return None
+    layout = draw(st.sampled_from([hexa_x, hexa_plus]))
+    motor = draw(st.sampled_from([0.0, 0.04]))
+    geometry = layout(motor_time_constant=motor, max_thrust=draw(st.floats(8.0, 15.0)))
+    failure = None
+    if draw(st.booleans()):
+        failure = RotorFailure(
+            draw(st.integers(0, 5)), draw(st.floats(0.0, 5.0)), draw(st.floats(0.0, 0.9)),
+            draw(st.booleans()),
+        )  # fmt: skip
+    return RotorConfig(
+        geometry,
+        priority=draw(st.sampled_from(["thrust", "attitude"])),
+        failure=failure,
+        ideal=draw(st.booleans()),
+    )
+
+
+@st.composite
+def scenarios(draw, rotors=True):
+    vehicle = draw(vehicles())
+    x0 = [0.0] * N_PLANT
+    for i in range(N_PLANT):
+        x0[i] = draw(st.floats(-0.3, 0.3))
+    return Scenario(
+        duration=10.0,
+        step=0.001,
+        vehicle=vehicle,
+        initial_state=tuple(x0),
+        reference=draw(references()),
+        controller=draw(controllers()),
+        architecture=OuterLoop(
+            k1=draw(positive),
+            k2=draw(positive),
+            k3=draw(positive),
+            k4=draw(positive),
+            angle_rate_reference=draw(st.sampled_from(["filtered", "zero"])),
+            virtual_thrust=draw(st.sampled_from(["filtered", "action"])),
+            filter_time_constant=draw(st.floats(0.01, 0.1)),
+        ),  # fmt: skip
+        disturbances=Disturbances(
+            tuple(draw(st.lists(terms(), max_size=6))),
+            scale=draw(st.floats(0.0, 2.0)),
+            seed=draw(st.integers(0, 2**31)),
+        ),
+        rotors=draw(rotor_configs()) if rotors else None,
+    )
+
+
+@st.composite
+def closed_loop_states(draw, scenario):
+    """A state of the closed loop: moderate angles, rates and errors, rotor thrusts in range."""
+    x = np.zeros(N_STATE)
+    for i in range(N_PLANT):
+        span = 1.0 if i in (S.PHI, S.THETA) else 3.0
+        x[i] = draw(st.floats(-span, span))
+    for i in range(CONTROLLER_OFFSET, ROTOR_OFFSET):
+        x[i] = draw(st.floats(-1.0, 1.0))
+    if scenario.rotors is not None:
+        for i in range(scenario.rotors.geometry.n_rotors):
+            x[ROTOR_OFFSET + i] = draw(st.floats(0.0, 8.0))
+    return x
+
+
+# ---------------------------------------------------------------------------- comparisons
+
+
+def _both_rhs(scenario: Scenario, x: np.ndarray, t: float):
+    run = compile_run(scenario)
+    x0 = run.x0.copy()
+    _, ws = kernel.initialise(x0, run.model)
+    dx_c, sig_c = kernel.rhs_and_signals(t, x.copy(), run.model, ws)
+    loop = ClosedLoop(scenario)
+    loop.start_up(initial_state(scenario))
+    dx_r, sample = loop.derivative(t, x.copy())
+    return dx_c, sig_c, dx_r, signal_vector(sample)
+
+
+def assert_close(compiled, reference, tol, what):
+    scale = max(float(np.max(np.abs(reference))), 1.0)
+    err = np.abs(np.asarray(compiled) - np.asarray(reference))
+    worst = int(np.argmax(err))
+    assert err[worst] <= tol * scale, (
+        f"{what}[{worst}]: compiled {compiled[worst]!r} vs reference {reference[worst]!r}"
+    )
+
+
+def _check_rhs(data, rotors):
+    scenario = data.draw(scenarios(rotors=rotors))
+    x = data.draw(closed_loop_states(scenario))
+    t = data.draw(st.floats(0.0, 10.0))
+    dx_c, sig_c, dx_r, sig_r = _both_rhs(scenario, x, t)
+    tol = RHS_TOL if scenario.rotors is None else ROTOR_RHS_TOL
+    assert_close(dx_c, dx_r, tol, "dx/dt")
+    assert_close(sig_c[CHECKED_SIGNALS], sig_r[CHECKED_SIGNALS], tol, "signals")
+    assert_close(sig_c, sig_r, tol, "all signals")
+
+
+@settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.data())
+def test_right_hand_sides_agree_at_random_states_and_times(data):
+    _check_rhs(data, rotors=False)
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.data())
+def test_right_hand_sides_with_rotors_agree(data):
+    _check_rhs(data, rotors=True)
+
+
+@pytest.mark.parametrize("backend_state", ["filtered", "zero"])
+def test_start_up_sets_the_same_initial_errors_and_filter_states(backend_state):
+    sc = rotorsmc.paper_scenario("ismc").replace(
+        architecture=OuterLoop(angle_rate_reference=backend_state)
+    )
+    run = compile_run(sc)
+    x_c, ws = kernel.initialise(run.x0.copy(), run.model)
+    loop = ClosedLoop(sc)
+    x_r = loop.start_up(initial_state(sc))
+    np.testing.assert_allclose(x_c, x_r, rtol=RHS_TOL, atol=RHS_TOL)
+    e0 = [ws[kernel.W_E0 + i] for i in range(8)]
+    e0_r = [v for s in ("z", "phi", "theta", "psi") for v in loop.initial_errors[s]]
+    np.testing.assert_allclose(e0, e0_r, rtol=RHS_TOL, atol=RHS_TOL)
+
+
+# ------------------------------------------------------------------------------ closed loops
+
+
+def _rc(law="corrected", switching="sign"):
+    return RobustController.paper(law=law, switching=switching)
+
+
+SHORT_RUNS = {
+    "pd": dict(controller=PD()),
+    "ismc-sign": dict(controller=ISMC()),
+    "ismc-tanh": dict(controller=ISMC(switching="tanh", boundary_layer=0.05)),
+    "rc-corrected-sign": dict(controller=_rc()),
+    "rc-printed-saturation": dict(controller=_rc("printed", "saturation")),
+    "rc-tanh": dict(controller=_rc("corrected", "tanh")),
+    "rigid-body-ismc": dict(controller=ISMC(), vehicle=Vehicle(model="rigid_body")),
+    "band-limited-pd": dict(disturbances=paper_disturbances("band_limited")),
+    "per-step-ismc": dict(controller=ISMC(), disturbances=paper_disturbances("per_step")),
+    "circle-rk4": dict(reference=Circle(radius=1.5), integrator="rk4"),
+    "lissajous-euler": dict(reference=Lissajous(), integrator="euler"),
+    "smoothed-table2-zero-rate": dict(
+        reference=PaperTrajectory(z_transition=2.0),
+        architecture=OuterLoop(angle_rate_reference="zero", virtual_thrust="action"),
+    ),
+    "rotors-failure": dict(
+        rotors=RotorConfig(hexa_x(), failure=RotorFailure(2, 0.8, 0.3, True)),
+    ),
+}
+
+
+@pytest.mark.parametrize("case", sorted(SHORT_RUNS))
+def test_closed_loops_of_a_few_seconds_agree(case):
+    sc = rotorsmc.paper_scenario().replace(duration=2.0, log_every=1, **SHORT_RUNS[case])
+    a = rotorsmc.simulate(sc)
+    b = rotorsmc.simulate(sc, backend="reference")
+    assert (a.status, a.t_end) == (b.status, b.t_end)
+    tol = RUN_TOL * (1e3 if sc.rotors is not None else 1.0)
+    scale = np.maximum(np.abs(b.states).max(axis=0), 1.0)
+    assert np.all(np.abs(a.states - b.states) <= tol * scale), case
+    assert np.all(np.abs(a.controller_states - b.controller_states) <= tol * np.maximum(
+        np.abs(b.controller_states).max(axis=0), 1.0)), case  # fmt: skip
+    for k, v in b.metrics.items():
+        assert math.isclose(a.metrics[k], v, rel_tol=1e3 * tol, abs_tol=1e3 * tol), k
+
+
+@pytest.mark.parametrize("controller", ["pd", "ismc", "rc-paper", "rc-designed"])
+def test_the_paper_scenario_gives_the_same_metrics_on_both_backends(controller):
+    sc = rotorsmc.paper_scenario(controller).replace(log_every=0)
+    a = rotorsmc.simulate(sc)
+    b = rotorsmc.simulate(sc, backend="reference")
+    assert a.status == b.status
+    assert round(a.t_end / sc.step) == round(b.t_end / sc.step)  # to the step
+    assert set(a.metrics) == set(b.metrics)
+    for k, v in a.metrics.items():
+        assert math.isclose(b.metrics[k], v, rel_tol=1e-9, abs_tol=1e-12), (k, v, b.metrics[k])
