@@ -24,7 +24,6 @@ from typing import NamedTuple
 import numpy as np
 
 from ..conventions import (
-    CHANNELS,
     CONTROLLER_OFFSET,
     F_PHI_REF,
     F_THETA_REF,
@@ -41,7 +40,13 @@ from ..vehicle import PLANT_MODELS
 from . import outer_loop as eq
 from .laws import LawOutput, subsystem_laws
 from .plant import Attitude, Wrench, accelerations
-from .signals import ReferenceSample, disturbance_terms, disturbance_values, reference_function
+from .signals import (
+    DisturbanceSample,
+    ReferenceSample,
+    disturbance_terms,
+    disturbance_values,
+    reference_function,
+)
 
 
 class Sample(NamedTuple):
@@ -54,7 +59,7 @@ class Sample(NamedTuple):
     theta_ref_rate: float
     actions: tuple[float, float, float, float]  # ū_z m/s², τφ, τθ, τψ N m from the laws
     applied: Wrench  # what the plant receives (after disturbances, eq 41 and the rotors)
-    disturbances: dict  # channel -> value
+    disturbances: DisturbanceSample
     laws: dict  # subsystem -> LawOutput
     saturated: bool
     rotor_thrusts: tuple[float, ...]  # N (empty when rotors are off)
@@ -124,17 +129,17 @@ class ClosedLoop:
             (x[S.PSI] - ref.yaw, x[S.R] - ref.yaw_rate),
         )
 
-    def applied_wrench(self, x, actions, dist: dict) -> Wrench:
+    def applied_wrench(self, x, actions, dist: DisturbanceSample) -> Wrench:
         """Control-signal disturbances, then eq 41 on the nominal vehicle."""
-        uz_bar = actions[0] + dist["control_uz_bar"]
+        uz_bar = actions[0] + dist.control_uz_bar
         thrust = eq.feedback_linearised_thrust(
             self.nominal.mass, self.nominal.gravity, uz_bar, x[S.PHI], x[S.THETA]
         )
         return Wrench(
             thrust,
-            actions[1] + dist["control_tau_phi"],
-            actions[2] + dist["control_tau_theta"],
-            actions[3] + dist["control_tau_psi"],
+            actions[1] + dist.control_tau_phi,
+            actions[2] + dist.control_tau_theta,
+            actions[3] + dist.control_tau_psi,
         )
 
     # ------------------------------------------------------------------------ start-up, rhs
@@ -207,12 +212,13 @@ class ClosedLoop:
                 dx[ROTOR_OFFSET + i] = float(stage.thrust_rates[i])
 
         attitude = Attitude(x[S.PHI], x[S.THETA], x[S.PSI], x[S.P], x[S.Q], x[S.R])
-        acc = accelerations(self.plant, attitude, wrench)
-        for axis, (position, rate) in enumerate(
-            ((S.X, S.VX), (S.Y, S.VY), (S.Z, S.VZ), (S.PHI, S.P), (S.THETA, S.Q), (S.PSI, S.R))
-        ):
-            dx[position] = x[rate]
-            dx[rate] = acc[axis] + dist[CHANNELS[axis]]
+        ddx, ddy, ddz, ddphi, ddtheta, ddpsi = accelerations(self.plant, attitude, wrench)
+        dx[S.X], dx[S.VX] = x[S.VX], ddx + dist.accel_x
+        dx[S.Y], dx[S.VY] = x[S.VY], ddy + dist.accel_y
+        dx[S.Z], dx[S.VZ] = x[S.VZ], ddz + dist.accel_z
+        dx[S.PHI], dx[S.P] = x[S.P], ddphi + dist.accel_phi
+        dx[S.THETA], dx[S.Q] = x[S.Q], ddtheta + dist.accel_theta
+        dx[S.PSI], dx[S.R] = x[S.R], ddpsi + dist.accel_psi
 
         sample = Sample(
             ref,
@@ -235,7 +241,7 @@ class ClosedLoop:
 
     def diverged(self, x: np.ndarray) -> str:
         """Why the state ``x`` ends the run ('' if it does not): the divergence test."""
-        if not all(math.isfinite(v) for v in x[: self.integrated_states()]):
+        if not np.isfinite(x[: self.integrated_states()]).all():
             return "nonfinite"
         if abs(x[S.PHI]) >= math.pi / 2 or abs(x[S.THETA]) >= math.pi / 2:
             return "attitude"

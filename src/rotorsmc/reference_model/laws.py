@@ -179,8 +179,8 @@ def rc_laws(controller: RobustController, nominal: Vehicle) -> dict:
         A = T @ np.array([[0.0, 1.0], [0.0, 0.0]]) @ np.linalg.inv(T)
         B = T @ np.array([0.0, input_gain(nominal, s)])
         laws[s] = RCLaw(
-            T.tolist(), A.tolist(), B.tolist(), p.R, p.K1, p.K2, p.K3, p.rho, controller.law, controller.switching,
-            controller.boundary_layer,
+            T.tolist(), A.tolist(), B.tolist(), p.R, p.K1, p.K2, p.K3, p.rho,
+            controller.law, controller.switching, controller.boundary_layer,
         )  # fmt: skip
     return laws
 

@@ -12,8 +12,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..conventions import (
-    CHANNELS,
     CONTROLLER_OFFSET,
+    N_CHANNELS,
     N_CONTROLLER,
     N_PLANT,
     N_STATE,
@@ -41,8 +41,7 @@ def signal_vector(sample: Sample) -> np.ndarray:
     sig[Sig.AX_REF : Sig.AZ_REF + 1] = ref.acceleration
     sig[Sig.UZ_BAR : Sig.UZ_BAR + 4] = sample.actions
     sig[Sig.UZ : Sig.UZ + 4] = sample.applied
-    for c, channel in enumerate(CHANNELS):
-        sig[Sig.DIST0 + c] = sample.disturbances[channel]
+    sig[Sig.DIST0 : Sig.DIST0 + N_CHANNELS] = sample.disturbances
     for i, name in enumerate(SUBSYSTEMS):
         sig[Sig.SURF0 + i] = sample.laws[name].surface
         sig[Sig.ADJ0 + i] = sample.laws[name].adjoint

@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
 from typing import NamedTuple
 
 import numpy as np
@@ -196,7 +197,8 @@ def reference_function(reference: Reference) -> Callable[[float], ReferenceSampl
 
 def cosine_value(term: Cosine, scale: float, t: float) -> float:
     """``scale (amplitude cos(ω t + phase) + offset)``."""
-    return scale * (term.amplitude * math.cos(term.angular_frequency * t + term.phase) + term.offset)
+    wave = math.cos(term.angular_frequency * t + term.phase)
+    return scale * (term.amplitude * wave + term.offset)
 
 
 def sawtooth_value(term: Sawtooth, scale: float, t: float) -> float:
@@ -212,13 +214,13 @@ def hold_index(rate: float, t: float) -> int:
     return math.floor(t * rate + 1e-9)
 
 
-def random_hold_value(term: RandomHold, scale: float, t: float, values, step: float) -> float:
-    """``amplitude`` times the drawn value of the hold interval containing t."""
-    j = min(max(hold_index(term.hold_rate(step), t), 0), len(values) - 1)
-    return scale * term.amplitude * values[j]
+def random_hold_value(amplitude: float, rate: float, values: list, t: float) -> float:
+    """``amplitude`` times the drawn value of the hold interval (``rate`` Hz) containing t."""
+    j = min(max(hold_index(rate, t), 0), len(values) - 1)
+    return amplitude * values[j]
 
 
-def band_limited_value(term: BandLimitedNoise, scale: float, t: float, draws) -> float:
+def band_limited_value(term: BandLimitedNoise, scale: float, draws, t: float) -> float:
     """``amplitude / components Σ cos(ω_j t + φ_j)`` over the drawn components."""
     angular_frequencies, phases = draws
     total = sum(math.cos(w * t + p) for w, p in zip(angular_frequencies, phases, strict=True))
@@ -234,11 +236,29 @@ def pulse_value(term: Pulse, scale: float, t: float) -> float:
     return scale * term.value if term.start <= t < term.stop else 0.0
 
 
+class DisturbanceSample(NamedTuple):
+    """The summed disturbance on every channel at one time (conventions.CHANNELS order)."""
+
+    accel_x: float
+    accel_y: float
+    accel_z: float
+    accel_phi: float
+    accel_theta: float
+    accel_psi: float
+    control_uz_bar: float
+    control_tau_phi: float
+    control_tau_theta: float
+    control_tau_psi: float
+
+
+assert DisturbanceSample._fields == CHANNELS  # one channel order everywhere
+
+
 @dataclass(frozen=True)
 class DisturbanceTerm:
-    """One term of a run: its channel and ``t -> value``."""
+    """One term of a run: its channel (index into CHANNELS) and ``t -> value``."""
 
-    channel: str
+    channel: int
     value: Callable[[float], float]
 
 
@@ -255,32 +275,32 @@ def disturbance_terms(
     for i, term in enumerate(disturbances.terms):
         rng = disturbances.term_rng(ss, i)
         if isinstance(term, Cosine):
-            fn = lambda t, term=term: cosine_value(term, k, t)  # noqa: E731
+            fn = partial(cosine_value, term, k)
         elif isinstance(term, Sawtooth):
-            fn = lambda t, term=term: sawtooth_value(term, k, t)  # noqa: E731
+            fn = partial(sawtooth_value, term, k)
         elif isinstance(term, RandomHold):
             values = term.draw(rng, duration, step).tolist()
-            fn = lambda t, term=term, v=values: random_hold_value(term, k, t, v, step)  # noqa: E731
+            fn = partial(random_hold_value, term.amplitude * k, term.hold_rate(step), values)
         elif isinstance(term, BandLimitedNoise):
             draws = tuple(a.tolist() for a in term.draw(rng, duration, step))
-            fn = lambda t, term=term, d=draws: band_limited_value(term, k, t, d)  # noqa: E731
+            fn = partial(band_limited_value, term, k, draws)
         elif isinstance(term, Constant):
-            fn = lambda t, term=term: constant_value(term, k, t)  # noqa: E731
+            fn = partial(constant_value, term, k)
         elif isinstance(term, Pulse):
-            fn = lambda t, term=term: pulse_value(term, k, t)  # noqa: E731
+            fn = partial(pulse_value, term, k)
         else:
             raise ConfigError(
                 f"disturbances.terms[{i}]",
                 type(term).__name__,
                 "is not a disturbance term rotorsmc can fly",
             )
-        out.append(DisturbanceTerm(term.channel, fn))
+        out.append(DisturbanceTerm(CHANNELS.index(term.channel), fn))
     return out
 
 
-def disturbance_values(terms: list[DisturbanceTerm], t: float) -> dict[str, float]:
-    """Sum of the terms per channel at time t (every channel of CHANNELS, 0 when none)."""
-    values = dict.fromkeys(CHANNELS, 0.0)
+def disturbance_values(terms: list[DisturbanceTerm], t: float) -> DisturbanceSample:
+    """Sum of the terms per channel at time t (0 on a channel without terms)."""
+    values = [0.0] * len(CHANNELS)
     for term in terms:
         values[term.channel] += term.value(t)
-    return values
+    return DisturbanceSample._make(values)
