@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import kernel
+from .controllers import ISMC, PD, RobustController
 from .conventions import (
     CONTROLLER_OFFSET,
     N_CONTROLLER,
@@ -21,13 +22,16 @@ from .conventions import (
     ROTOR_OFFSET,
     Sig,
 )
+from .disturbance import TERM_TYPES
 from .errors import ConfigError
 from .integrator import get_integrator
 from .metrics import N_ACC, high_pass_alpha, summarize
+from .reference import REFERENCES
 from .reference_model.runner import simulate_reference
 from .results import STATUS_NAMES, SimulationResult, status_message
 from .rotor_config import RotorArrays
 from .scenario import Scenario
+from .vehicle import PLANT_MODELS
 
 BACKENDS = ("compiled", "reference")
 """Where a run is computed: the compiled kernel or the readable reference model."""
@@ -68,10 +72,43 @@ class CompiledRun:
         )
 
 
+KERNEL_CONTROLLERS = (PD, ISMC, RobustController)
+"""The controller classes whose parameters the compiled kernel's laws read."""
+KERNEL_REFERENCES = tuple(sorted(set(REFERENCES.values()), key=lambda c: c.__name__))
+KERNEL_TERMS = tuple(TERM_TYPES.values())
+
+
+def _known(kind: str, value: object, known: tuple[type, ...]) -> None:
+    """Refuse a part of a class the kernel was not written for (a subclass included: its
+    parameters would be read with the layout of its parent's kind code)."""
+    if type(value) not in known:
+        raise ConfigError(
+            kind,
+            type(value).__name__,
+            f"is not a {kind.split('.')[0].rstrip('s')} the compiled kernel knows; "
+            f"known: {', '.join(c.__name__ for c in known)}",
+        )
+
+
+def check_compilable(scenario: Scenario) -> None:
+    """Raise ConfigError (one line, naming the part) if the kernel cannot fly ``scenario``."""
+    _known("controller", scenario.controller, KERNEL_CONTROLLERS)
+    _known("reference", scenario.reference, KERNEL_REFERENCES)
+    for i, term in enumerate(scenario.disturbances.terms):
+        _known(f"disturbances.terms[{i}]", term, KERNEL_TERMS)
+    for vehicle in (scenario.vehicle, scenario.plant_vehicle):
+        if vehicle.model not in PLANT_MODELS:
+            raise ConfigError("vehicle.model", vehicle.model, f"must be one of {PLANT_MODELS}")
+
+
 def compile_run(
     scenario: Scenario, seed: int | np.random.SeedSequence | None = None
 ) -> CompiledRun:
-    """Lay out ``scenario`` as kernel arrays; ``seed`` overrides the disturbance seed."""
+    """Lay out ``scenario`` as kernel arrays; ``seed`` overrides the disturbance seed.
+
+    Refuses (ConfigError) a controller, reference or disturbance term the kernel does not know.
+    """
+    check_compilable(scenario)
     x0 = np.zeros(N_STATE)
     x0[:N_PLANT] = scenario.initial_state
     plant = scenario.plant_vehicle

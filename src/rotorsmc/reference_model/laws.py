@@ -197,9 +197,10 @@ def subsystem_laws(controller: Controller, nominal: Vehicle) -> dict:
     """One law per subsystem (z, φ, θ, ψ) for ``controller`` and the nominal vehicle."""
     build = LAW_BUILDERS.get(type(controller))
     if build is None:
+        known = ", ".join(c.__name__ for c in LAW_BUILDERS)
         raise ConfigError(
             "controller",
             type(controller).__name__,
-            f"is not a controller rotorsmc can fly; known: {[c.__name__ for c in LAW_BUILDERS]}",
+            f"is not a controller rotorsmc knows; known: {known}",
         )
     return build(controller, nominal)

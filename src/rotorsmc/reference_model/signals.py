@@ -29,7 +29,7 @@ from ..disturbance import (
     Sawtooth,
 )
 from ..errors import ConfigError
-from ..reference import Circle, Hover, Lissajous, PaperTrajectory, Reference, Step
+from ..reference import Circle, Helix, Hover, Lissajous, PaperTrajectory, Reference, Step
 
 
 class ReferenceSample(NamedTuple):
@@ -173,23 +173,25 @@ REFERENCE_FUNCTIONS: dict[type, Callable[[Reference, float], ReferenceSample]] =
     Hover: hover_reference,
     Step: step_reference,
     Circle: circle_reference,
+    Helix: circle_reference,
     Lissajous: lissajous_reference,
     PaperTrajectory: table2_reference,
 }
-"""The reference classes the reference model knows (a Helix is a Circle)."""
+"""The reference classes the reference model knows (a Helix is a climbing Circle)."""
 
 
 def reference_function(reference: Reference) -> Callable[[float], ReferenceSample]:
-    """``t -> ReferenceSample`` of ``reference``; refuses a reference it does not know."""
-    for cls in type(reference).__mro__:
-        if cls in REFERENCE_FUNCTIONS:
-            fn = REFERENCE_FUNCTIONS[cls]
-            return lambda t: fn(reference, t)
-    raise ConfigError(
-        "reference",
-        type(reference).__name__,
-        f"is not a reference rotorsmc can fly; known: {[c.__name__ for c in REFERENCE_FUNCTIONS]}",
-    )
+    """``t -> ReferenceSample`` of ``reference``; refuses a class it does not know (a
+    subclass included: what it overrides would be ignored)."""
+    fn = REFERENCE_FUNCTIONS.get(type(reference))
+    if fn is None:
+        known = ", ".join(c.__name__ for c in REFERENCE_FUNCTIONS)
+        raise ConfigError(
+            "reference",
+            type(reference).__name__,
+            f"is not a reference rotorsmc knows; known: {known}",
+        )
+    return partial(fn, reference)
 
 
 # ---------------------------------------------------------------------------- disturbances
@@ -274,25 +276,27 @@ def disturbance_terms(
     out = []
     for i, term in enumerate(disturbances.terms):
         rng = disturbances.term_rng(ss, i)
-        if isinstance(term, Cosine):
+        kind = type(term)
+        if kind is Cosine:
             fn = partial(cosine_value, term, k)
-        elif isinstance(term, Sawtooth):
+        elif kind is Sawtooth:
             fn = partial(sawtooth_value, term, k)
-        elif isinstance(term, RandomHold):
+        elif kind is RandomHold:
             values = term.draw(rng, duration, step).tolist()
             fn = partial(random_hold_value, term.amplitude * k, term.hold_rate(step), values)
-        elif isinstance(term, BandLimitedNoise):
+        elif kind is BandLimitedNoise:
             draws = tuple(a.tolist() for a in term.draw(rng, duration, step))
             fn = partial(band_limited_value, term, k, draws)
-        elif isinstance(term, Constant):
+        elif kind is Constant:
             fn = partial(constant_value, term, k)
-        elif isinstance(term, Pulse):
+        elif kind is Pulse:
             fn = partial(pulse_value, term, k)
-        else:
+        else:  # a subclass included: what it overrides would be ignored
             raise ConfigError(
                 f"disturbances.terms[{i}]",
-                type(term).__name__,
-                "is not a disturbance term rotorsmc can fly",
+                kind.__name__,
+                "is not a disturbance term rotorsmc knows; known: Cosine, Sawtooth, RandomHold, "
+                "BandLimitedNoise, Constant, Pulse",
             )
         out.append(DisturbanceTerm(CHANNELS.index(term.channel), fn))
     return out
