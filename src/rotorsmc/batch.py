@@ -79,21 +79,22 @@ class BatchResult:
 
 
 _ROTOR_FIELDS = {
-    "rB": "B",
-    "rBp": "B_pinv",
-    "rfmax": "f_max",
-    "rpart": "partitions",
-    "rbinv": "basis_inv",
-    "rvoff": "vertex_offsets",
+    "rotor_B": "B",
+    "rotor_B_pinv": "B_pinv",
+    "rotor_f_max": "f_max",
+    "rotor_partitions": "partitions",
+    "rotor_basis_inv": "basis_inv",
+    "rotor_vertex_offsets": "vertex_offsets",
 }
-"""Kernel model field -> RotorArrays attribute."""
+"""RunModel field -> RotorArrays attribute."""
 
 
 def _n_rotors(run: CompiledRun) -> int:
     return int(run.rotors.rot[1]) if run.rotors.rot[0] else 0
 
 
-def _stack(runs: list[CompiledRun]) -> dict[str, np.ndarray]:
+def _stack(runs: list[CompiledRun]) -> tuple[np.ndarray, kernel.RunModel]:
+    """(initial states, the RunModel of every run's arrays stacked along axis 0)."""
     b = len(runs)
     rots = [r.rotors for r in runs]
     n = max(r.B.shape[2] for r in rots)
@@ -120,21 +121,21 @@ def _stack(runs: list[CompiledRun]) -> dict[str, np.ndarray]:
     for i, r in enumerate(runs):
         drows[i, : r.drows.shape[0]] = r.drows
         dtable[i, : r.dtable.size] = r.dtable
-    return {
-        "x0": np.stack([r.x0 for r in runs]),
-        "plant_kind": np.array([r.plant_kind for r in runs], dtype=np.int64),
-        "vp": np.stack([r.vp for r in runs]),
-        "vm": np.stack([r.vm for r in runs]),
-        "ctrl_kind": np.array([r.ctrl_kind for r in runs], dtype=np.int64),
-        "cp": np.stack([r.cp for r in runs]),
-        "arch": np.stack([r.arch for r in runs]),
-        "ref_kind": np.array([r.ref_kind for r in runs], dtype=np.int64),
-        "rp": np.stack([r.rp for r in runs]),
-        "drows": drows,
-        "dtable": dtable,
-        "rot": np.stack([r.rot for r in rots]),
+    models = kernel.RunModel(
+        plant_kind=np.array([r.plant_kind for r in runs], dtype=np.int64),
+        plant=np.stack([r.vp for r in runs]),
+        nominal=np.stack([r.vm for r in runs]),
+        controller_kind=np.array([r.ctrl_kind for r in runs], dtype=np.int64),
+        controller=np.stack([r.cp for r in runs]),
+        outer_loop=np.stack([r.arch for r in runs]),
+        reference_kind=np.array([r.ref_kind for r in runs], dtype=np.int64),
+        reference=np.stack([r.rp for r in runs]),
+        disturbance_rows=drows,
+        disturbance_table=dtable,
+        rotor=np.stack([r.rot for r in rots]),
         **{field: stacked[attr] for field, attr in _ROTOR_FIELDS.items()},
-    }
+    )
+    return np.stack([r.x0 for r in runs]), models
 
 
 @contextlib.contextmanager
@@ -189,7 +190,7 @@ def simulate_batch(
     if log_every < 0:
         raise ConfigError("log_every", log_every, "must be >= 0")
     runs = [compile_run(sc, None if seeds is None else seeds[i]) for i, sc in enumerate(scenarios)]
-    arr = _stack(runs)
+    x0, models = _stack(runs)
     b = len(runs)
     n = first.n_steps
     h = first.step
@@ -202,11 +203,11 @@ def simulate_batch(
     out = np.zeros((b, 3), dtype=np.int64)
     with _threads(threads):
         kernel.run_batch(
-            arr["x0"],
+            x0,
             h,
             n,
             (ta, tb, tc),
-            tuple(arr[f] for f in kernel.MODEL_FIELDS),
+            models,
             log_every,
             high_pass_alpha(h),
             (log_t, log_x, log_sig),

@@ -8,14 +8,16 @@ docs/performance.md for why this composition rather than first-class function ar
 Closed-loop state (conventions): plant [0:12], controller states [12:20] (two per subsystem),
 outer-loop filters [20:23], rotor thrusts [23:31] (motor dynamics, when enabled).
 
-The model of one run travels as one tuple (:data:`MODEL_FIELDS`, built by
-``simulation.CompiledRun.model``): ``(plant_kind, vp, vm, ctrl_kind, cp, arch, ref_kind, rp,
-drows, dtable, rot, rB, rBp, rfmax, rpart, rbinv, rvoff)``.
+The model of one run travels as one named tuple, :class:`RunModel` (built by
+``simulation.CompiledRun.model``); a batch passes a RunModel of arrays stacked along a leading
+run axis. The workspace ``ws`` is one float array whose layout is named below (``W_*``, and
+the per-stage time block ``T_*``): array views would cost reference counting in the hot loop.
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit, prange
@@ -78,38 +80,60 @@ from .rotor_kernel import W_ROTOR_SCRATCH, rotor_stage
 from .trig import sincos
 from .vehicle import V_G, V_MASS, plant_accel
 
+
+class RunModel(NamedTuple):
+    """Everything the kernel reads about one run (arrays laid out by the parameter classes).
+
+    Kind codes select the branch of each compiled piece; the arrays are the parameters in the
+    layouts of :mod:`rotorsmc.vehicle` (``V_*``), :mod:`rotorsmc.controllers`,
+    :mod:`rotorsmc.architecture` (``A_*``), :mod:`rotorsmc.reference`,
+    :mod:`rotorsmc.disturbance` (``D_*`` rows and their table) and
+    :mod:`rotorsmc.rotor_config` (``R_*`` and the allocator's tables).
+    """
+
+    plant_kind: int  # vehicle.PAPER or vehicle.RIGID_BODY
+    plant: np.ndarray  # the true vehicle
+    nominal: np.ndarray  # the vehicle the controllers know (eq 41, input gains)
+    controller_kind: int
+    controller: np.ndarray  # (4, N_CTRL_PARAMS): one row per subsystem
+    outer_loop: np.ndarray  # architecture.OuterLoop.to_array()
+    reference_kind: int
+    reference: np.ndarray
+    disturbance_rows: np.ndarray  # (terms, N_TERM_COLS)
+    disturbance_table: np.ndarray  # random draws of the terms
+    rotor: np.ndarray  # rotor_config R_* parameters (rotor[R_ENABLED] == 0: ideal wrench)
+    rotor_B: np.ndarray  # (2, 4, n) effectiveness: healthy, and as the allocator is told
+    rotor_B_pinv: np.ndarray
+    rotor_f_max: np.ndarray
+    rotor_partitions: np.ndarray
+    rotor_basis_inv: np.ndarray
+    rotor_vertex_offsets: np.ndarray
+
+
+MODEL_FIELDS = RunModel._fields
+
 # Workspace layout.
 W_E0 = 0  # initial errors, 2 per subsystem (ISMC)
 W_INIT = 8  # 1 while the initial errors are being recorded
-W_TIME = 9  # per stage: the reference (12) then the disturbances (N_CHANNELS)
-TIME_BLOCK = 12 + N_CHANNELS
-W_ACC = W_TIME + MAX_STAGES * TIME_BLOCK
+W_TIME = 9  # per stage: the reference (12, R_* order) then the disturbances (N_CHANNELS)
+T_REFERENCE = 0  # offsets inside one stage's time block
+T_DISTURBANCE = 12
+TIME_BLOCK = T_DISTURBANCE + N_CHANNELS
+W_ACC = W_TIME + MAX_STAGES * TIME_BLOCK  # plant accelerations (ẍ, ÿ, z̈, φ̈, θ̈, ψ̈)
 W_DST = W_ACC + 6
 W_DIAG = W_DST + 2
 W_WRENCH = W_DIAG + 2  # applied (u_z, τφ, τθ, τψ) after the rotors
 W_ROTOR = W_WRENCH + 4
 N_WORK = W_ROTOR + W_ROTOR_SCRATCH
 
+# Disturbance channels inside a time block (conventions.CHANNELS order).
+(CH_ACCEL_X, CH_ACCEL_Y, CH_ACCEL_Z, CH_ACCEL_PHI, CH_ACCEL_THETA, CH_ACCEL_PSI,
+ CH_UZ_BAR, CH_TAU_PHI, CH_TAU_THETA, CH_TAU_PSI) = range(N_CHANNELS)  # fmt: skip
+# Wrench components (W_WRENCH + ...) and accelerations (W_ACC + ...).
+U_THRUST, U_TAU_PHI, U_TAU_THETA, U_TAU_PSI = range(4)
+ACC_X, ACC_Y, ACC_Z, ACC_PHI, ACC_THETA, ACC_PSI = range(6)
+
 HALF_PI = 0.5 * math.pi
-MODEL_FIELDS = (
-    "plant_kind",
-    "vp",
-    "vm",
-    "ctrl_kind",
-    "cp",
-    "arch",
-    "ref_kind",
-    "rp",
-    "drows",
-    "dtable",
-    "rot",
-    "rB",
-    "rBp",
-    "rfmax",
-    "rpart",
-    "rbinv",
-    "rvoff",
-)
 SIG_SURF0 = int(Sig.SURF0)
 SIG_ADJ0 = int(Sig.ADJ0)
 
@@ -141,22 +165,19 @@ def closed_loop_rhs(t, x, model, ws, toff, dx, row, sig):
     stages of a step at once by :func:`run_one`, or by :func:`_time_signals`). Scratch values
     live at fixed offsets of ``ws``: array views would cost reference counting here.
     """
-    plant_kind, vp, vm, ctrl_kind, cp, arch = (
-        model[0],
-        model[1],
-        model[2],
-        model[3],
-        model[4],
-        model[5],
+    vm, ctrl_kind, cp, arch = (
+        model.nominal,
+        model.controller_kind,
+        model.controller,
+        model.outer_loop,
     )
-    rot, rB, rBp, rfmax, rpart, rbinv, rvoff = model[10:]
     g = vm[V_G]
     phi, theta, psi = x[S.PHI], x[S.THETA], x[S.PSI]
     sphi, cphi = sincos(phi)
     sth, cth = sincos(theta)
     spsi, cpsi = sincos(psi)
-    rf = toff
-    ds = toff + 12
+    rf = toff + T_REFERENCE
+    ds = toff + T_DISTURBANCE
 
     # Altitude first: ū_z feeds the virtual x/y loops (eq 47-48).
     uz_bar = _subsystem(
@@ -207,20 +228,36 @@ def closed_loop_rhs(t, x, model, ws, toff, dx, row, sig):
 
     # Disturbances on the control signals enter before the feedback linearisation.
     wr = W_WRENCH
-    ws[wr] = feedback_linearised_thrust(vm[V_MASS], g, uz_bar + ws[ds + 6], cphi, cth)
-    ws[wr + 1] = tau_phi + ws[ds + 7]
-    ws[wr + 2] = tau_theta + ws[ds + 8]
-    ws[wr + 3] = tau_psi + ws[ds + 9]
+    ws[wr + U_THRUST] = feedback_linearised_thrust(
+        vm[V_MASS], g, uz_bar + ws[ds + CH_UZ_BAR], cphi, cth
+    )
+    ws[wr + U_TAU_PHI] = tau_phi + ws[ds + CH_TAU_PHI]
+    ws[wr + U_TAU_THETA] = tau_theta + ws[ds + CH_TAU_THETA]
+    ws[wr + U_TAU_PSI] = tau_psi + ws[ds + CH_TAU_PSI]
     sat = 0.0
-    if rot[0] != 0.0:
+    if model.rotor[0] != 0.0:
         sat = rotor_stage(
-            t, x, rot, rB, rBp, rfmax, rpart, rbinv, rvoff, ws, wr, W_ROTOR, dx, row, sig
+            t,
+            x,
+            model.rotor,
+            model.rotor_B,
+            model.rotor_B_pinv,
+            model.rotor_f_max,
+            model.rotor_partitions,
+            model.rotor_basis_inv,
+            model.rotor_vertex_offsets,
+            ws,
+            wr,
+            W_ROTOR,
+            dx,
+            row,
+            sig,
         )
 
     a = W_ACC
     plant_accel(
-        plant_kind,
-        vp,
+        model.plant_kind,
+        model.plant,
         x,
         cphi,
         sphi,
@@ -228,25 +265,25 @@ def closed_loop_rhs(t, x, model, ws, toff, dx, row, sig):
         sth,
         cpsi,
         spsi,
-        ws[wr],
-        ws[wr + 1],
-        ws[wr + 2],
-        ws[wr + 3],
+        ws[wr + U_THRUST],
+        ws[wr + U_TAU_PHI],
+        ws[wr + U_TAU_THETA],
+        ws[wr + U_TAU_PSI],
         ws,
         a,
     )
     dx[row, S.X] = x[S.VX]
-    dx[row, S.VX] = ws[a] + ws[ds]
+    dx[row, S.VX] = ws[a + ACC_X] + ws[ds + CH_ACCEL_X]
     dx[row, S.Y] = x[S.VY]
-    dx[row, S.VY] = ws[a + 1] + ws[ds + 1]
+    dx[row, S.VY] = ws[a + ACC_Y] + ws[ds + CH_ACCEL_Y]
     dx[row, S.Z] = x[S.VZ]
-    dx[row, S.VZ] = ws[a + 2] + ws[ds + 2]
+    dx[row, S.VZ] = ws[a + ACC_Z] + ws[ds + CH_ACCEL_Z]
     dx[row, S.PHI] = x[S.P]
-    dx[row, S.P] = ws[a + 3] + ws[ds + 3]
+    dx[row, S.P] = ws[a + ACC_PHI] + ws[ds + CH_ACCEL_PHI]
     dx[row, S.THETA] = x[S.Q]
-    dx[row, S.Q] = ws[a + 4] + ws[ds + 4]
+    dx[row, S.Q] = ws[a + ACC_THETA] + ws[ds + CH_ACCEL_THETA]
     dx[row, S.PSI] = x[S.R]
-    dx[row, S.R] = ws[a + 5] + ws[ds + 5]
+    dx[row, S.R] = ws[a + ACC_PSI] + ws[ds + CH_ACCEL_PSI]
 
     if row != 0:
         return  # only the first stage's signals are the step's sample
@@ -378,8 +415,8 @@ def _log(log_t, log_x, log_sig, j, t, x, sig):
 @njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False)
 def _time_signals(t, model, ws):
     """The reference and disturbances at one time ``t`` into the first time block of ``ws``."""
-    reference_eval(model[6], model[7], t, ws, W_TIME)
-    disturbance_eval(model[8], model[9], t, ws, W_TIME + 12)
+    reference_eval(model.reference_kind, model.reference, t, ws, W_TIME + T_REFERENCE)
+    disturbance_eval(model.disturbance_rows, model.disturbance_table, t, ws, W_TIME + T_DISTURBANCE)
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False)
@@ -395,13 +432,12 @@ def run_one(x0, h, n, tableau, model, log_every, hp_alpha, logs, acc, out, scrat
     ta, tb, tc = tableau
     log_t, log_x, log_sig = logs
     kst, x, y, sig, stage_sig, ws, offsets, ref_trig, dist_trig, hta, phase = scratch
-    ref_kind, rp, drows, dtable, rot, arch = (
-        model[6],
-        model[7],
-        model[8],
-        model[9],
-        model[10],
-        model[5],
+    ref_kind, rp = model.reference_kind, model.reference
+    drows, dtable, rot, arch = (
+        model.disturbance_rows,
+        model.disturbance_table,
+        model.rotor,
+        model.outer_loop,
     )
     ns = tb.size
     for i in range(N_STATE):
@@ -432,11 +468,13 @@ def run_one(x0, h, n, tableau, model, log_every, hp_alpha, logs, acc, out, scrat
         anchor = until_anchor == 0
         until_anchor = ANCHOR_STEPS - 1 if anchor else until_anchor - 1
         reference_eval_stages(
-            ref_kind, rp, t, offsets, ref_trig, phase[-1], anchor, ws, W_TIME, TIME_BLOCK
-        )
+            ref_kind, rp, t, offsets, ref_trig, phase[-1], anchor, ws, W_TIME + T_REFERENCE,
+            TIME_BLOCK,
+        )  # fmt: skip
         disturbance_eval_stages(
-            drows, dtable, t, offsets, dist_trig, phase, anchor, ws, W_TIME + 12, TIME_BLOCK
-        )
+            drows, dtable, t, offsets, dist_trig, phase, anchor, ws, W_TIME + T_DISTURBANCE,
+            TIME_BLOCK,
+        )  # fmt: skip
         # One call site for the right-hand side (it is inlined): stage 0 is the sample at t_k.
         # At k = 0 a start-up pass (s = -1) comes first: with ws[W_INIT] set, the right-hand
         # side records the initial errors and sets the filter states (in y, then in x). Going
@@ -512,16 +550,32 @@ def _scratch(stages, rows):
 @njit(cache=True)
 def run_single(x0, h, n, tableau, model, log_every, hp_alpha, logs, acc, out):
     """One run (serial entry point; the same :func:`run_one` as a batch)."""
-    scratch = _scratch(tableau[1].size, model[8])
+    scratch = _scratch(tableau[1].size, model.disturbance_rows)
     run_one(x0, h, n, tableau, model, log_every, hp_alpha, logs, acc, out, scratch)
 
 
 @njit(cache=True, error_model="numpy", _nrt=False, inline="always")
 def _model_at(models, b):
-    """Run ``b``'s model tuple from the stacked per-run arrays."""
-    return (models[0][b], models[1][b], models[2][b], models[3][b], models[4][b], models[5][b],
-            models[6][b], models[7][b], models[8][b], models[9][b], models[10][b], models[11][b],
-            models[12][b], models[13][b], models[14][b], models[15][b], models[16][b])  # fmt: skip
+    """Run ``b``'s RunModel from a RunModel of per-run arrays stacked along axis 0."""
+    return RunModel(
+        models.plant_kind[b],
+        models.plant[b],
+        models.nominal[b],
+        models.controller_kind[b],
+        models.controller[b],
+        models.outer_loop[b],
+        models.reference_kind[b],
+        models.reference[b],
+        models.disturbance_rows[b],
+        models.disturbance_table[b],
+        models.rotor[b],
+        models.rotor_B[b],
+        models.rotor_B_pinv[b],
+        models.rotor_f_max[b],
+        models.rotor_partitions[b],
+        models.rotor_basis_inv[b],
+        models.rotor_vertex_offsets[b],
+    )
 
 
 @njit(cache=True, parallel=True)
@@ -530,7 +584,7 @@ def run_batch(x0, h, n, tableau, models, log_every, hp_alpha, logs, acc, out):
     log_t, log_x, log_sig = logs
     for b in prange(x0.shape[0]):
         model = _model_at(models, b)
-        scratch = _scratch(tableau[1].size, models[8][b])
+        scratch = _scratch(tableau[1].size, models.disturbance_rows[b])
         run_one(
             x0[b],
             h,
@@ -551,7 +605,7 @@ def initialise(x0, model):
     """(x, ws): the initial closed-loop state with its filter states set, and the workspace
     holding the initial errors: :func:`run_one`'s own start-up, a run of zero steps."""
     tableau = (np.zeros((1, 1)), np.ones(1), np.zeros(1))  # one stage at t = 0
-    scratch = _scratch(1, model[8])
+    scratch = _scratch(1, model.disturbance_rows)
     logs = (np.zeros(1), np.zeros((1, N_STATE)), np.zeros((1, N_SIGNALS)))
     acc, out = np.zeros(N_ACC), np.zeros(3, dtype=np.int64)
     # Zero steps and no logging as int64 variables: integer literals would make numba compile

@@ -55,9 +55,9 @@ class CompiledRun:
     rotors: RotorArrays
 
     @property
-    def model(self) -> tuple:
-        """The model tuple of the kernel (kernel.MODEL_FIELDS order)."""
-        return (
+    def model(self) -> kernel.RunModel:
+        """The kernel's named model of this run."""
+        return kernel.RunModel(
             self.plant_kind,
             self.vp,
             self.vm,
