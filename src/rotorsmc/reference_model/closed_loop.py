@@ -32,7 +32,6 @@ from ..conventions import (
     N_STATE,
     ROTOR_OFFSET,
     SUBSYSTEMS,
-    S,
 )
 from ..errors import ConfigError
 from ..scenario import Scenario
@@ -40,6 +39,7 @@ from ..vehicle import PLANT_MODELS
 from . import outer_loop as eq
 from .laws import LawOutput, subsystem_laws
 from .plant import Attitude, Wrench, accelerations
+from .rotors import rotor_stage
 from .signals import (
     DisturbanceSample,
     ReferenceSample,
@@ -47,6 +47,23 @@ from .signals import (
     disturbance_values,
     reference_function,
 )
+
+
+class PlantState(NamedTuple):
+    """The plant state x̄ in the paper order (eq 40-46), SI units."""
+
+    x: float
+    vx: float
+    y: float
+    vy: float
+    z: float
+    vz: float
+    phi: float
+    phi_rate: float
+    theta: float
+    theta_rate: float
+    psi: float
+    psi_rate: float
 
 
 class Sample(NamedTuple):
@@ -93,47 +110,46 @@ class ClosedLoop:
 
     # ------------------------------------------------------------------ the pieces in order
 
-    def altitude_error(self, x, ref: ReferenceSample) -> tuple[float, float]:
-        return x[S.Z] - ref.position[2], x[S.VZ] - ref.velocity[2]
+    def altitude_error(self, p: PlantState, ref: ReferenceSample) -> tuple[float, float]:
+        return p.z - ref.position[2], p.vz - ref.velocity[2]
 
-    def virtual_references(self, x, ref: ReferenceSample, uz_virtual: float):
+    def virtual_references(self, p: PlantState, ref: ReferenceSample, uz_virtual: float):
         """(φ_ref, θ_ref) of eq 48 and 47 from the x/y errors and the ū_z they divide by."""
         gu = eq.thrust_acceleration(self.loop, self.nominal.gravity, uz_virtual)
-        phi, theta, psi = x[S.PHI], x[S.THETA], x[S.PSI]
         theta_ref = eq.virtual_pitch_reference(
             self.loop,
             gu,
-            x[S.X] - ref.position[0],
-            x[S.VX] - ref.velocity[0],
+            p.x - ref.position[0],
+            p.vx - ref.velocity[0],
             ref.acceleration[0],
-            phi,
-            theta,
-            psi,
+            p.phi,
+            p.theta,
+            p.psi,
         )
         phi_ref = eq.virtual_roll_reference(
             self.loop,
             gu,
-            x[S.Y] - ref.position[1],
-            x[S.VY] - ref.velocity[1],
+            p.y - ref.position[1],
+            p.vy - ref.velocity[1],
             ref.acceleration[1],
-            theta,
-            psi,
+            p.theta,
+            p.psi,
         )
         return phi_ref, theta_ref
 
-    def angle_errors(self, x, ref: ReferenceSample, phi_ref, theta_ref, phi_rate, theta_rate):
+    def angle_errors(self, p: PlantState, ref, phi_ref, theta_ref, phi_ref_rate, theta_ref_rate):
         """(e_φ, e_θ, e_ψ): angle minus reference, rate minus reference rate."""
         return (
-            (x[S.PHI] - phi_ref, x[S.P] - phi_rate),
-            (x[S.THETA] - theta_ref, x[S.Q] - theta_rate),
-            (x[S.PSI] - ref.yaw, x[S.R] - ref.yaw_rate),
+            (p.phi - phi_ref, p.phi_rate - phi_ref_rate),
+            (p.theta - theta_ref, p.theta_rate - theta_ref_rate),
+            (p.psi - ref.yaw, p.psi_rate - ref.yaw_rate),
         )
 
-    def applied_wrench(self, x, actions, dist: DisturbanceSample) -> Wrench:
+    def applied_wrench(self, p: PlantState, actions, dist: DisturbanceSample) -> Wrench:
         """Control-signal disturbances, then eq 41 on the nominal vehicle."""
         uz_bar = actions[0] + dist.control_uz_bar
         thrust = eq.feedback_linearised_thrust(
-            self.nominal.mass, self.nominal.gravity, uz_bar, x[S.PHI], x[S.THETA]
+            self.nominal.mass, self.nominal.gravity, uz_bar, p.phi, p.theta
         )
         return Wrench(
             thrust,
@@ -148,13 +164,14 @@ class ClosedLoop:
         """The initial closed-loop state with the filters at the values they filter, and
         every law's initial error recorded (eq 55's e(0))."""
         x = [float(v) for v in x0]
+        p = PlantState._make(x[:N_PLANT])
         ref = self.reference(0.0)
-        errors = {"z": self.altitude_error(x, ref)}
+        errors = {"z": self.altitude_error(p, ref)}
         uz_bar = self.laws["z"](errors["z"], errors["z"], controller_states(x, 0)).control
         x[F_UZ_BAR] = uz_bar
-        phi_ref, theta_ref = self.virtual_references(x, ref, uz_bar)
+        phi_ref, theta_ref = self.virtual_references(p, ref, uz_bar)
         x[F_PHI_REF], x[F_THETA_REF] = phi_ref, theta_ref
-        e_phi, e_theta, e_psi = self.angle_errors(x, ref, phi_ref, theta_ref, 0.0, 0.0)
+        e_phi, e_theta, e_psi = self.angle_errors(p, ref, phi_ref, theta_ref, 0.0, 0.0)
         errors.update(phi=e_phi, theta=e_theta, psi=e_psi)
         self.initial_errors = errors
         return np.array(x)
@@ -166,41 +183,46 @@ class ClosedLoop:
     def derivative(self, t: float, state: np.ndarray) -> tuple[np.ndarray, Sample]:
         """(dx/dt, the sample) at time t (s). :meth:`start_up` must have run."""
         x = state.tolist()
+        p = PlantState._make(x[:N_PLANT])
         loop = self.loop
         ref = self.reference(t)
         dist = disturbance_values(self.terms, t)
         dx = [0.0] * N_STATE
 
-        z_law = self.law(0, self.altitude_error(x, ref), x)
+        z_law = self.law(0, self.altitude_error(p, ref), x)
         uz_bar = z_law.control
-        uz_virtual = x[F_UZ_BAR] if loop.virtual_thrust == "filtered" else uz_bar
+        uz_filtered, phi_ref_filtered, theta_ref_filtered = (
+            x[F_UZ_BAR],
+            x[F_PHI_REF],
+            x[F_THETA_REF],
+        )
+        uz_virtual = uz_filtered if loop.virtual_thrust == "filtered" else uz_bar
         tau = loop.filter_time_constant
-        dx[F_UZ_BAR] = eq.first_order_rate(uz_bar, x[F_UZ_BAR], tau)
+        dx[F_UZ_BAR] = eq.first_order_rate(uz_bar, uz_filtered, tau)
 
-        phi_ref, theta_ref = self.virtual_references(x, ref, uz_virtual)
-        dx[F_PHI_REF] = eq.first_order_rate(phi_ref, x[F_PHI_REF], tau)
-        dx[F_THETA_REF] = eq.first_order_rate(theta_ref, x[F_THETA_REF], tau)
-        filtered = loop.angle_rate_reference == "filtered"
-        phi_rate = dx[F_PHI_REF] if filtered else 0.0
-        theta_rate = dx[F_THETA_REF] if filtered else 0.0
-        e_phi, e_theta, e_psi = self.angle_errors(x, ref, phi_ref, theta_ref, phi_rate, theta_rate)
+        phi_ref, theta_ref = self.virtual_references(p, ref, uz_virtual)
+        dx[F_PHI_REF] = phi_ref_rate = eq.first_order_rate(phi_ref, phi_ref_filtered, tau)
+        dx[F_THETA_REF] = theta_ref_rate = eq.first_order_rate(theta_ref, theta_ref_filtered, tau)
+        if loop.angle_rate_reference != "filtered":
+            phi_ref_rate = theta_ref_rate = 0.0
+        e_phi, e_theta, e_psi = self.angle_errors(
+            p, ref, phi_ref, theta_ref, phi_ref_rate, theta_ref_rate
+        )
         outputs = {
             "z": z_law,
             "phi": self.law(1, e_phi, x),
             "theta": self.law(2, e_theta, x),
             "psi": self.law(3, e_psi, x),
         }
-        for i, name in enumerate(SUBSYSTEMS):
-            rates = outputs[name].state_rates
-            dx[CONTROLLER_OFFSET + 2 * i] = rates[0]
-            dx[CONTROLLER_OFFSET + 2 * i + 1] = rates[1]
-        actions = tuple(outputs[name].control for name in SUBSYSTEMS)
-        wrench = self.applied_wrench(x, actions, dist)
+        c = CONTROLLER_OFFSET
+        for name in SUBSYSTEMS:
+            dx[c], dx[c + 1] = outputs[name].state_rates
+            c += 2
+        actions = (uz_bar, outputs["phi"].control, outputs["theta"].control, outputs["psi"].control)
+        wrench = self.applied_wrench(p, actions, dist)
 
         saturated, thrusts = False, ()
         if self.rotors is not None:
-            from .rotors import rotor_stage
-
             n = self.n_rotors
             stage = rotor_stage(
                 self.rotors, self.nominal, t, tuple(wrench), state[ROTOR_OFFSET : ROTOR_OFFSET + n]
@@ -208,24 +230,25 @@ class ClosedLoop:
             wrench = Wrench(*stage.applied)
             saturated = bool(stage.saturated)
             thrusts = tuple(float(f) for f in stage.thrusts)
-            for i in range(n):
-                dx[ROTOR_OFFSET + i] = float(stage.thrust_rates[i])
+            dx[ROTOR_OFFSET : ROTOR_OFFSET + n] = [float(v) for v in stage.thrust_rates]
 
-        attitude = Attitude(x[S.PHI], x[S.THETA], x[S.PSI], x[S.P], x[S.Q], x[S.R])
+        attitude = Attitude(p.phi, p.theta, p.psi, p.phi_rate, p.theta_rate, p.psi_rate)
         ddx, ddy, ddz, ddphi, ddtheta, ddpsi = accelerations(self.plant, attitude, wrench)
-        dx[S.X], dx[S.VX] = x[S.VX], ddx + dist.accel_x
-        dx[S.Y], dx[S.VY] = x[S.VY], ddy + dist.accel_y
-        dx[S.Z], dx[S.VZ] = x[S.VZ], ddz + dist.accel_z
-        dx[S.PHI], dx[S.P] = x[S.P], ddphi + dist.accel_phi
-        dx[S.THETA], dx[S.Q] = x[S.Q], ddtheta + dist.accel_theta
-        dx[S.PSI], dx[S.R] = x[S.R], ddpsi + dist.accel_psi
+        dx[:N_PLANT] = (
+            p.vx, ddx + dist.accel_x,
+            p.vy, ddy + dist.accel_y,
+            p.vz, ddz + dist.accel_z,
+            p.phi_rate, ddphi + dist.accel_phi,
+            p.theta_rate, ddtheta + dist.accel_theta,
+            p.psi_rate, ddpsi + dist.accel_psi,
+        )  # fmt: skip
 
         sample = Sample(
             ref,
             phi_ref,
             theta_ref,
-            phi_rate,
-            theta_rate,
+            phi_ref_rate,
+            theta_ref_rate,
             actions,
             wrench,
             dist,
@@ -241,12 +264,13 @@ class ClosedLoop:
 
     def diverged(self, x: np.ndarray) -> str:
         """Why the state ``x`` ends the run ('' if it does not): the divergence test."""
-        if not np.isfinite(x[: self.integrated_states()]).all():
+        values = x[: self.integrated_states()].tolist()
+        if not math.isfinite(sum(values)):  # a NaN or inf anywhere makes the sum non-finite
             return "nonfinite"
-        if abs(x[S.PHI]) >= math.pi / 2 or abs(x[S.THETA]) >= math.pi / 2:
+        p = PlantState._make(values[:N_PLANT])
+        if abs(p.phi) >= math.pi / 2 or abs(p.theta) >= math.pi / 2:
             return "attitude"
-        bound = self.loop.position_bound
-        if max(abs(x[S.X]), abs(x[S.Y]), abs(x[S.Z])) > bound:
+        if max(abs(p.x), abs(p.y), abs(p.z)) > self.loop.position_bound:
             return "position"
         return ""
 

@@ -9,7 +9,7 @@ tracking error ``e = (e1, e2) = (x - x_ref, ẋ - ẋ_ref)`` with the input gain
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numpy as np
@@ -121,14 +121,17 @@ class RCLaw:
     law: str
     switching: str
     boundary_layer: float
+    Q1: float = field(init=False)  # 𝒜21 + R 𝒜11
+    Q2: float = field(init=False)  # 𝒜22 + R 𝒜12
+    C: tuple[float, float, float] = field(init=False)  # (C1, C2, C3) of eq 14
 
-    @property
-    def Q1(self) -> float:
-        return self.A[1][0] + self.R * self.A[0][0]
-
-    @property
-    def Q2(self) -> float:
-        return self.A[1][1] + self.R * self.A[0][1]
+    def __post_init__(self) -> None:
+        # Q1, Q2 and eq 14's coefficients depend on the gains only: computed once.
+        q1 = self.A[1][0] + self.R * self.A[0][0]
+        q2 = self.A[1][1] + self.R * self.A[0][1]
+        object.__setattr__(self, "Q1", q1)
+        object.__setattr__(self, "Q2", q2)
+        object.__setattr__(self, "C", self.eq14_coefficients())
 
     def eq14_coefficients(self) -> tuple[float, float, float]:
         """(C1, C2, C3) of eq 14: C1 = K3 (Q1 𝒜11 + Q2 𝒜21) + K1 Q1 (+ K2 R, corrected),
@@ -148,7 +151,7 @@ class RCLaw:
         adjoint = z2 + self.R * z1
         adjoint_rate = self.Q1 * z1 + self.Q2 * z2 + self.B[1] * u
         surface = self.K1 * adjoint + self.K2 * adjoint_integral + self.K3 * adjoint_rate
-        c1, c2, c3 = self.eq14_coefficients()
+        c1, c2, c3 = self.C
         sw = switching(self.switching, surface, self.boundary_layer)
         u_rate = -(c1 * z1 + c2 * z2 + c3 * u + self.rho * sw) / (self.B[1] * self.K3)
         return LawOutput(u, (adjoint, u_rate), surface, adjoint)

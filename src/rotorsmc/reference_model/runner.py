@@ -87,16 +87,17 @@ def simulate_reference(
         t = k * h
         for s in range(stages):
             y = x.copy()
-            y[:nx] += h * (a[s, :s] @ slopes[:s, :nx])
-            slopes[s], sample_s = loop.derivative(t + c[s] * h, y)
+            if s > 0:
+                y[:nx] += h * (a[s, :s] @ slopes[:s, :nx])
+            slopes[s], stage_sample = loop.derivative(t + c[s] * h, y)
             if s == 0:
-                sample = sample_s
+                sample = stage_sample
+        position_ref = sample.reference.position
         times.append(t)
-        ref = sample.reference.position
-        errors.append((x[0] - ref[0], x[2] - ref[1], x[4] - ref[2]))
-        inputs.append(tuple(sample.applied))
+        errors.append((x[0] - position_ref[0], x[2] - position_ref[1], x[4] - position_ref[2]))
+        inputs.append(sample.applied)
         actions.append(sample.actions)
-        saturated.append(float(sample.saturated))
+        saturated.append(sample.saturated)
         thrusts.append(sample.rotor_thrusts)
         logged = le > 0 and (k % le == 0 or k == n)
         if logged:
@@ -125,7 +126,7 @@ def simulate_reference(
         np.array(errors),
         np.array(inputs),
         np.array(actions),
-        np.array(saturated),
+        np.array(saturated, dtype=float),
         np.array(thrusts).reshape(len(times), loop.n_rotors),
         h,
     )
