@@ -19,7 +19,7 @@ from rotorsmc.conventions import SUBSYSTEMS, S, Sig
 from rotorsmc.design import check_lmi, is_hurwitz, reaching_rho, surface_roots
 from rotorsmc.errors import ConfigError, DesignError
 from rotorsmc.linear import LinearDisturbance, simulate_linear
-from rotorsmc.presets import (
+from rotorsmc.rc_design import (
     DEFAULT_POLE_BOUND,
     chattering_band,
     design_rc,

@@ -1,5 +1,9 @@
 """The ``rotorsmc`` command line: simulate, design, study, sweep.
 
+Every command's handler is here (argparse in, exit code out); the work is done by the library
+(:func:`rotorsmc.simulate`, :mod:`rotorsmc.rc_design`, :mod:`rotorsmc.studies`), imported when
+the command runs, so that no command loads what only another one needs (cvxpy, Dask, pyarrow).
+
 Every error the library raises on purpose (:class:`rotorsmc.errors.RotorsmcError`) becomes one
 line on stderr and exit code 2; a run that diverges writes its results and exits with 3.
 """
@@ -10,7 +14,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from .errors import RotorsmcError
+from .errors import ConfigError, RotorsmcError
 
 EXIT_ERROR = 2
 EXIT_DIVERGED = 3
@@ -53,7 +57,7 @@ def _parser() -> argparse.ArgumentParser:
     st.add_argument(
         "--disturbance-reading",
         choices=["zoh", "per_step", "band_limited"],
-        help="reading of the random torque disturbance (SPEC section 7)",
+        help="reading of the random torque disturbance (docs/paper-notes.md, R6)",
     )
     st.add_argument("--seed", type=_positive_int, help="disturbance seed")
     st.add_argument(
@@ -108,21 +112,91 @@ def _simulate(args: argparse.Namespace) -> int:
 
 
 def _design(args: argparse.Namespace) -> int:
-    from .presets import run_design_command
+    """``rotorsmc design [SCENARIO.toml] --out DIR``: write ``DIR/design.json``, print a table.
 
-    return run_design_command(args.scenario, Path(args.out))
+    Returns 0. Bad input raises :class:`~rotorsmc.errors.ConfigError`; an infeasible LMI
+    raises :class:`~rotorsmc.errors.DesignError` with the solver status (one line, exit 2).
+    """
+    from .io import write_json
+    from .rc_design import design_rc, format_report, load_design_input
+
+    scenario, options = load_design_input(args.scenario)
+    report = design_rc(scenario, options).report()
+    path = write_json(Path(args.out) / "design.json", report)
+    print(format_report(report))
+    print(f"wrote {path}")
+    return 0
 
 
 def _study(args: argparse.Namespace) -> int:
-    from .study import run_study_command
+    """``rotorsmc study NAME --out DIR [...]``: run the study, print its runs and claims.
 
-    return run_study_command(args)
+    Returns 0 once every file is written; a diverged controller is a result, reported in the
+    files and on stdout, not a failure of the study.
+    """
+    from .studies.paper_report import status_text
+    from .studies.paper_study import run_study
+    from .studies.study_setup import actuator_text, random_torque_reading, resolve_controllers
+
+    if args.name != "paper":
+        raise ConfigError("study", args.name, "unknown study; valid: ['paper']")
+    res = run_study(
+        Path(args.out),
+        controllers=resolve_controllers(args.controllers),
+        duration=args.duration,
+        disturbance_reading=args.disturbance_reading,
+        seed=args.seed,
+        actuators=getattr(args, "actuators", "ideal") or "ideal",
+        progress=not args.no_progress,
+    )
+    sc = res.scenario
+    print(
+        f"paper study: {sc.duration:g} s, random torque "
+        f"'{random_torque_reading(sc.disturbances)}', seed {sc.disturbances.seed}, "
+        f"actuators {actuator_text(sc)}"
+    )
+    for label, r in res.results.items():
+        m = r.metrics
+        print(
+            f"  {label:<12} {status_text(r):<26} IAE {m['iae']:10.4f}  ITAE {m['itae']:11.4f}"
+            f"  E_T inputs {m['energy_inputs']:12.4f}  actions {m['energy_actions']:11.4f}"
+        )
+    for c in res.claims:
+        print(f"  [{c.verdict}] {c.statement}")
+    print(
+        f"  wrote {len(res.files)} files under {res.out} in {res.wall_time_s:.1f} s "
+        f"(report: {res.files['report_html']})"
+    )
+    return 0
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    from .sweep import run_sweep_command
+    """``rotorsmc sweep SWEEP.toml --out DIR [--workers N] [--scheduler ADDRESS]``."""
+    from .studies.sweep_run import run_sweep
+    from .studies.sweep_summary import format_stat, summary_rows
 
-    return run_sweep_command(args)
+    result = run_sweep(
+        args.sweep,
+        args.out,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        progress=not args.no_progress,
+    )
+    spec = result.spec
+    rate = f", {result.runs_per_minute:.0f} runs/min" if result.n_executed else ""
+    print(
+        f"{spec.name}: {result.n_runs} runs in {result.out} ({result.n_skipped} already done, "
+        f"{result.n_executed} run now on {result.backend} in {result.wall_s:.1f} s{rate})"
+    )
+    m0 = spec.summary_metrics[0]
+    for row in summary_rows(spec, result.table, None, m0):
+        print(
+            f"  {row['controller']:<12} diverged {row['diverged']:>4}/{row['runs']:<4} "
+            f"{m0} median {format_stat(row['median'])} "
+            f"[{format_stat(row['q1'])}, {format_stat(row['q3'])}]"
+        )
+    print(f"  wrote {', '.join(str(f) for f in result.files)}")
+    return 0
 
 
 COMMANDS = {"simulate": _simulate, "design": _design, "study": _study, "sweep": _sweep}

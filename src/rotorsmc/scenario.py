@@ -73,8 +73,8 @@ class Scenario:
     rotors
         ``None`` (ideal actuators, the paper) or a :class:`rotorsmc.rotor_config.RotorConfig`.
     design
-        Options of the ``rc-designed`` preset (:class:`rotorsmc.presets.DesignOptions`, the
-        file's ``[design]`` table), or ``None`` for the defaults.
+        Options of the ``rc-designed`` preset (:class:`rotorsmc.rc_design_options.DesignOptions`,
+        the file's ``[design]`` table), or ``None`` for the defaults.
     """
 
     name: str = "custom"
@@ -152,7 +152,7 @@ def controller_from_name(name: str, scenario: Scenario | None = None) -> Control
     if name in ("rc", "rc-paper"):
         return RobustController.paper()
     if name == "rc-designed":
-        from .presets import designed_rc
+        from .rc_design import designed_rc
 
         return designed_rc(scenario if scenario is not None else Scenario())
     raise ConfigError("controller", name, f"unknown controller; valid: {list(CONTROLLER_NAMES)}")
@@ -323,7 +323,7 @@ def scenario_from_dict(data: dict, *, source: str = "<dict>") -> Scenario:
 
         kw["rotors"] = rotor_config_from_dict(data["rotors"])
     if "design" in data:
-        from .presets import DesignOptions
+        from .rc_design_options import DesignOptions
 
         kw["design"] = DesignOptions.from_dict(data["design"])
     partial = Scenario(**kw)

@@ -1,0 +1,850 @@
+"""The RC design pipeline: the paper's gains, and the RC designed for a given scenario.
+
+(Formerly ``rotorsmc.presets``, still importable under that name.) The options of the design
+are :class:`rotorsmc.rc_design_options.DesignOptions`; ``rotorsmc design`` prints
+:func:`format_report` of :func:`design_report` and writes it as ``design.json``.
+
+* ``paper``: :meth:`rotorsmc.controllers.RobustController.paper` (eq 50-52, the printed R,
+  K1..K3 and ρ).
+* ``designed``: :func:`designed_rc` / :func:`design_rc`, per subsystem (z, φ, θ, ψ):
+
+  1. ``T`` of eq 50 (:func:`rotorsmc.design.paper_transformation`), ``𝒜 = T A T⁻¹``,
+     ``ℬ = T B`` with the nominal input gain ``b`` (eq 7, eq 13);
+  2. ``R`` from the attractive-ellipsoid LMI (eq 30 in convex form, eq 38) with a bound on the
+     z1 pole (:func:`rotorsmc.design.design_lmi`); for these double integrators the optimum
+     puts the z1 pole ``𝒜11 - 𝒜12 R`` exactly at ``-pole_bound``, with ``α2 = pole_bound``;
+  3. ``K1, K2, K3`` from the second-order filter of eq 36-37
+     (:func:`rotorsmc.design.surface_gains`, natural frequency and damping);
+  4. ``ρ = α1 + χ̄`` from the reaching condition (eq 17-20) with ``χ̄`` the bound of the
+     disturbance term of ``Φ̇`` computed from the scenario's disturbance bounds
+     (:meth:`rotorsmc.linear.LinearRC.chi_bound`), and α1 from a target reach time;
+  5. the ultimate bound of eq 29-34 (corrected, ``b = ζ̄ sqrt(λmax(ε X)/α2)``) and the reach
+     time ``t_r = |Φ(0)|/α1`` (eq 20-25), with ``Φ(0)`` from the scenario's initial state.
+
+Choices the paper leaves open (all named parameters of :class:`DesignOptions`; see also
+docs/paper-notes.md):
+
+* **Pole bounds** (rad/s): z1 pole at -3 for φ and θ, so the attitude loops sit well above
+  the outer x/y loop (:class:`rotorsmc.architecture.OuterLoop`, ωn = 0.8 rad/s: a ratio of
+  almost 4, the usual cascade separation); -2 for ψ (no loop above it) and -2 for z. The
+  paper's R put the pole at -1.674 for every subsystem.
+* **Surface filter** (eq 36-37): ωn = 8 rad/s for φ and θ, 6 rad/s for z and ψ, ζ = 0.9:
+  in the sliding phase the matched disturbance reaches φ through the band-pass
+  ``K3 s / (K3 s² + K1 s + K2)``, whose gain at low frequency is ``ω/ωn²``, so a fast filter
+  rejects more; ζ = 0.9 keeps it almost without overshoot. ``K3 = 1`` is a gauge: K1, K2, ρ
+  and α1 all scale with it and eq 14 gives the same ``u̇`` (Φ is then in units of φ̇).
+* **Disturbance bounds** per subsystem (Assumption 1, eq 5; docs/paper-notes.md, D12): every term of
+  the scenario enters the subsystem's acceleration row, i.e. it is *matched*: ``ξ = [0, d]``
+  in error coordinates with ``|d| <= d̄``, where ``d̄`` is the sum of the bound of the
+  subsystem's acceleration channel, the control-channel bounds mapped through the plant
+  (``ū_z`` enters z with gain 1; torques through the inverse inertia of the true plant, which
+  for eq 2 is ``[[Izz, 0, -Ixz], [0, a1/Iyy, 0], [-Ixz, 0, Ixx]] / a1``, so φ and ψ also see
+  the other axis's torque disturbance through ``Ixz``), and ``sup |z̈_ref|`` (``sup |ψ̈_ref|``)
+  over the run, since the error dynamics are ``ë = ū + ξ - ẍ_ref``; with a mass error
+  (``uncertainty.mass``) also the gravity part ``|m/m_true - 1| g`` of the residual that eq 41
+  leaves. Multiplied by ``disturbance_margin`` (default 1). Not bounded a priori, and therefore
+  not included: the accelerations of the virtual references φ_ref, θ_ref (eq 47-48, produced by
+  the outer loop; they jump at Table 2's segment edges, where ẍ_ref and ÿ_ref jump), the
+  gyroscopic terms ``a2..a4`` of eq 3, the cross-inertia effect of the controllers' own
+  torques, and the input-gain mismatch of an uncertain vehicle times the control.
+* **Rates and jumps**: the sawtooth on ``ū_z`` and the random-hold torques jump, so their
+  rate bound is infinite and **eq 5's Assumption 1 (``||ξ̇|| <= δ2 < ∞``) does not hold** for
+  the paper's disturbances. It is not needed here: the RC takes φ̇ from the nominal model, so
+  ξ enters ``Φ̇`` only as ``χ = M4 ξ̄`` (eq 17's ``M5 ξ̄̇`` term belongs to a surface on the
+  true φ̇, eq 16) and the reaching condition ``ρ_i >= α1 + |χ_i|`` holds for any bounded ξ,
+  jumps included. ``δ2`` is still reported, from the smooth terms only (jump terms listed
+  separately), and so is eq 19-20's unstructured ``ρ >= α1 + ||M4|| δ3 + ||M5|| δ4``
+  (``rho_eq19``), for comparison.
+* **α1**: ``α1 = max(|Φ(0)|, max |ΔΦ_jump|) / reach_time_target`` (default 0.5 s), where
+  ``ΔΦ_jump`` is the surface jump caused by a step in the reference (Table 2's 0.2 m z
+  steps), but at least ``alpha1_fraction · χ̄`` (default 0.25) so that the reaching margin is
+  not negligible against the disturbance; if both are zero, ``α1 = K3 ℬ2`` (a switching
+  amplitude of one input unit per second in ``u̇``).
+* **Ultimate bound**: after the reaching phase ``|Φ| <= Φ_band`` (the chattering band of the
+  discrete sliding mode, :func:`chattering_band`), and Φ computed with the nominal φ̇ gives
+  ``K3 φ̈ + K1 φ̇ + K2 φ = Φ̇ + K3 ẇ`` with ``w = [R, I] ξ̄``, so
+  ``|φ| <= ||h_w||₁ w̄ + ||h_Φ||₁ Φ_band`` (L1 norms of the impulse responses of
+  ``K3 s/(K3 s² + K1 s + K2)`` and ``s/(K3 s² + K1 s + K2)``) once the filter's transient has
+  decayed: this ``δ6`` replaces eq 28's, which drops the state terms of φ̇ and φ̈ when it
+  bounds eq 27 and so is not a derived bound (it is reported, as ``ultimate_bound_eq28``, and
+  is 10-1000 times larger here). Then ``ζ̄ = ||𝒜12|| δ6 + ||ξ̄1||`` (eq 29, ``ξ̄1 = 0`` for matched
+  ξ) and ``b = ζ̄ sqrt(λmax(ε X)/α2)`` bounds ``|z1| = |e1|`` (eq 31-34, corrected).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from types import MappingProxyType
+
+import numpy as np
+
+from . import kernel
+from .controllers import (
+    PAPER_RC_GAINS,
+    PAPER_RC_R,
+    PAPER_RC_RHO,
+    SWITCHING,
+    RobustController,
+)
+from .conventions import SUBSYSTEMS
+from .design import (
+    PAPER_ALPHA2,
+    PAPER_EPSILON,
+    PAPER_X,
+    PAPER_Y_ANGLES,
+    PAPER_Y_Z,
+    LmiDesign,
+    check_lmi,
+    design_lmi,
+    disturbance_bounds_transformed,
+    optimal_X_for_fixed_R,
+    paper_transformation,
+    reach_time,
+    reaching_rho,
+    split_system,
+    surface_gains,
+    ultimate_bound,
+    zeta_bound,
+)
+from .errors import ConfigError, DesignError
+from .integrator import get_integrator
+from .linear import DOUBLE_INTEGRATOR, LinearRC
+from .rc_design_options import (
+    DEFAULT_ALPHA1_FRACTION,
+    DEFAULT_DAMPING,
+    DEFAULT_K3,
+    DEFAULT_NATURAL_FREQUENCY,
+    DEFAULT_POLE_BOUND,
+    DEFAULT_REACH_TIME_TARGET,
+    REACHING_BOUNDS,
+    DesignOptions,
+)
+from .reference import R_AZ, R_DDPSI, R_DPSI, R_PSI, R_VZ, R_Z
+from .scenario import Scenario, load_scenario, paper_scenario_path
+from .validation import number as _checked_number
+
+__all__ = [
+    "DEFAULT_ALPHA1_FRACTION",
+    "DEFAULT_DAMPING",
+    "DEFAULT_K3",
+    "DEFAULT_NATURAL_FREQUENCY",
+    "DEFAULT_POLE_BOUND",
+    "DEFAULT_REACH_TIME_TARGET",
+    "PRINTED_BOUND_TIME",
+    "PRINTED_ULTIMATE_BOUND",
+    "REACHING_BOUNDS",
+    "REPORT_NOTES",
+    "SIGN_BAND_FACTOR",
+    "DesignOptions",
+    "RcDesign",
+    "SubsystemDesign",
+    "SubsystemDisturbance",
+    "chattering_band",
+    "design_rc",
+    "design_report",
+    "designed_rc",
+    "filter_l1_norm",
+    "format_report",
+    "initial_errors",
+    "load_design_input",
+    "reference_jumps",
+    "subsystem_disturbance",
+]
+
+PRINTED_ULTIMATE_BOUND = 0.0010
+"""The paper's printed ultimate bound b (Section V.B, eq 32); it cannot be reproduced
+(docs/paper-notes.md, D10)."""
+
+PRINTED_BOUND_TIME = 2.046
+"""The paper's printed time to reach the bound, s (Section V.B, with γ = 1e-4)."""
+
+_MATCHED = np.array([[0.0], [1.0]])
+"""Input direction of a disturbance on a subsystem's acceleration row (error coordinates)."""
+
+
+# --------------------------------------------------------------------------------------------
+# Scenario-derived quantities
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class SubsystemDisturbance:
+    """Bound of the matched disturbance ``d`` on one subsystem's acceleration row.
+
+    Attributes
+    ----------
+    bound : float
+        ``d̄ >= |d(t)|`` (m/s² for z, rad/s² for the angles), margin included; ``δ1`` of eq 5
+        in error coordinates (``ξ = [0, d]``).
+    rate_bound_smooth : float
+        Bound on ``|ḋ|`` from the smooth terms only (m/s³, rad/s³); jump terms excluded.
+    jump_terms : tuple of str
+        The terms that jump (infinite rate bound): Assumption 1's ``δ2`` does not exist.
+    contributions : dict
+        The parts of ``bound`` by source (channel or reference), before the margin.
+    """
+
+    bound: float
+    rate_bound_smooth: float
+    jump_terms: tuple[str, ...]
+    contributions: dict
+
+
+def _channel_gains(scenario: Scenario, subsystem: str) -> dict[str, float]:
+    """Gain from each disturbance channel to the subsystem's acceleration row (eq 2)."""
+    if subsystem == "z":
+        # Eq 41-42: ū_z + d passes through the feedback linearisation, scaled by m/m_true.
+        ratio = scenario.vehicle.mass / scenario.plant_vehicle.mass
+        return {"accel_z": 1.0, "control_uz_bar": ratio}
+    inv_inertia = np.linalg.inv(scenario.plant_vehicle.inertia_matrix)
+    row = {"phi": 0, "theta": 1, "psi": 2}[subsystem]
+    torques = ("control_tau_phi", "control_tau_theta", "control_tau_psi")
+    gains = {f"accel_{subsystem}": 1.0}
+    for j, ch in enumerate(torques):
+        gains[ch] = abs(float(inv_inertia[row, j]))
+    return gains
+
+
+def _reference_samples(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
+    """Times (s) of every step of the run and the reference there (R_* layout)."""
+    t = np.arange(scenario.n_steps + 1) * scenario.step
+    return t, scenario.reference.evaluate(t)
+
+
+def subsystem_disturbance(
+    scenario: Scenario, subsystem: str, *, margin: float = 1.0
+) -> SubsystemDisturbance:
+    """The matched disturbance bound of ``subsystem`` under ``scenario`` (see module notes).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Its disturbances (scaled terms), true plant inertia and reference are used.
+    subsystem : {"z", "phi", "theta", "psi"}
+    margin : float
+        Factor on the bound.
+
+    Returns
+    -------
+    SubsystemDisturbance
+    """
+    if subsystem not in SUBSYSTEMS:
+        raise ConfigError("subsystem", subsystem, f"must be one of {list(SUBSYSTEMS)}")
+    gains = _channel_gains(scenario, subsystem)
+    dist = scenario.disturbances
+    contributions: dict[str, float] = {}
+    rate = 0.0
+    jumps = []
+    for i, term in enumerate(dist.terms):
+        g = gains.get(term.channel, 0.0)
+        if g == 0.0:
+            continue
+        label = f"{type(term).__name__}({term.channel})[{i}]"
+        contributions[term.channel] = (
+            contributions.get(term.channel, 0.0) + g * dist.scale * term.bound()
+        )
+        term_rate = term.rate_bound()
+        if math.isfinite(term_rate):
+            rate += g * dist.scale * term_rate
+        else:
+            jumps.append(label)
+    if subsystem == "z":
+        # A mass error leaves (m/m_true - 1)(g + ū_z) after eq 41; its gravity part is known.
+        ratio = scenario.vehicle.mass / scenario.plant_vehicle.mass
+        if ratio != 1.0:
+            contributions["mass_uncertainty_gravity"] = abs(ratio - 1.0) * scenario.vehicle.gravity
+    if subsystem in ("z", "psi"):
+        _, ref = _reference_samples(scenario)
+        col = R_AZ if subsystem == "z" else R_DDPSI
+        contributions[f"reference_acceleration_{subsystem}"] = float(np.max(np.abs(ref[:, col])))
+    bound = margin * sum(contributions.values())
+    return SubsystemDisturbance(
+        bound=bound,
+        rate_bound_smooth=margin * rate,
+        jump_terms=tuple(jumps),
+        contributions=contributions,
+    )
+
+
+def initial_errors(scenario: Scenario) -> dict[str, tuple[float, float]]:
+    """Tracking errors ``(e1, e2)`` of each subsystem at t = 0 under an RC.
+
+    Computed by the closed-loop kernel itself (:func:`rotorsmc.kernel.initialise`), so the
+    virtual references φ_ref, θ_ref (eq 47-48) are exactly those of a run. Every RC starts with
+    ``u(0) = 0`` (eq 14), so ``ū_z(0) = 0`` and the errors do not depend on the RC's gains.
+    """
+    from .simulation import compile_run
+
+    run = compile_run(scenario.replace(controller=RobustController.paper()))
+    _, ws = kernel.initialise(run.x0, run.model)
+    return {
+        s: (float(ws[kernel.W_E0 + 2 * i]), float(ws[kernel.W_E0 + 2 * i + 1]))
+        for i, s in enumerate(SUBSYSTEMS)
+    }
+
+
+def reference_jumps(scenario: Scenario, subsystem: str) -> list[tuple[float, float]]:
+    """``(t, Δ)`` of every jump of the subsystem's position reference (z or ψ), in SI units.
+
+    A jump (Table 2's 0.2 m z steps, a Step reference) moves ``e1`` by ``-Δ`` and starts a new
+    reaching phase; it is detected as a sample-to-sample change larger than what the
+    reference's own velocity explains.
+    """
+    if subsystem not in ("z", "psi"):
+        return []
+    t, ref = _reference_samples(scenario)
+    col = R_Z if subsystem == "z" else R_PSI
+    vel = R_VZ if subsystem == "z" else R_DPSI
+    d = np.diff(ref[:, col])
+    allowed = 2.0 * scenario.step * np.maximum(np.abs(ref[:-1, vel]), np.abs(ref[1:, vel])) + 1e-9
+    idx = np.nonzero(np.abs(d) > allowed)[0]
+    return [(float(t[k + 1]), float(d[k])) for k in idx]
+
+
+# --------------------------------------------------------------------------------------------
+# Bounds of the sliding phase
+# --------------------------------------------------------------------------------------------
+
+
+def filter_l1_norm(K1: float, K2: float, K3: float) -> float:
+    """``||h||₁`` of ``h`` = impulse response of ``K3 s / (K3 s² + K1 s + K2)`` (eq 36).
+
+    ``h = ġ`` with ``g`` the impulse response of ``1/(s² + a s + b)``, ``a = K1/K3``,
+    ``b = K2/K3`` (``g(0) = 0``, ``g(∞) = 0``), so ``||h||₁`` is the total variation of ``g``,
+    twice the sum of ``|g|`` at its extrema. Closed forms: underdamped (roots ``σ ± jω_d``,
+    ``ωn = sqrt(b)``): extrema at ``t_k = (atan2(ω_d, -σ) + kπ)/ω_d`` with
+    ``|g(t_k)| = e^{σ t_k}/ωn``, a geometric series; otherwise a single maximum of
+    ``g = (e^{s1 t} - e^{s2 t})/(s1 - s2)`` (``t e^{s t}`` when critical): ``2/(e ωn)`` for
+    ζ = 1. It bounds ``sup |φ|`` per unit of ``sup |w|`` in the sliding phase.
+
+    Parameters
+    ----------
+    K1, K2, K3 : float
+        Surface gains (> 0).
+
+    Returns
+    -------
+    float
+        ``||h||₁``, s (per unit of w: φ is in w's units times seconds).
+    """
+    for name, v in (("K1", K1), ("K2", K2), ("K3", K3)):
+        _checked_number(name, v, positive=True)
+    a, b = K1 / K3, K2 / K3
+    wn = math.sqrt(b)
+    disc = a * a - 4.0 * b
+    if disc < -1e-12 * a * a:
+        sigma = -0.5 * a
+        wd = 0.5 * math.sqrt(-disc)
+        t0 = math.atan2(wd, -sigma) / wd
+        return 2.0 * math.exp(sigma * t0) / (wn * (1.0 - math.exp(sigma * math.pi / wd)))
+    if abs(disc) <= 1e-12 * a * a:
+        return 2.0 / (math.e * wn)
+    s1 = 0.5 * (-a + math.sqrt(disc))
+    s2 = 0.5 * (-a - math.sqrt(disc))
+    t_max = math.log(s2 / s1) / (s1 - s2)
+    return 2.0 * (math.exp(s1 * t_max) - math.exp(s2 * t_max)) / (s1 - s2)
+
+
+SIGN_BAND_FACTOR = MappingProxyType({"euler": 1.0, "bs3": 19.0 / 18.0, "rk4": 2.0})
+"""Factor c of the sign-switching band ``c h (ρ + χ̄)`` per integrator (see chattering_band)."""
+
+
+def chattering_band(
+    switching: str,
+    rho: float,
+    chi: float,
+    step: float,
+    boundary_layer: float,
+    integrator: str = "bs3",
+) -> float:
+    """Band ``|Φ| <= Φ_band`` kept after the reaching phase (surface units).
+
+    ``Φ̇ = -ρ sw(Φ) + χ`` with ``|χ| <= χ̄ < ρ``; write ``B = ρ + χ̄`` and ``α1 = ρ - χ̄``.
+
+    * ``sign`` with a fixed step ``h``: each stage derivative lies in ``[-B, -α1]`` where the
+      stage value is positive and in ``[α1, B]`` where it is negative, so a step moves Φ by at
+      most ``h B`` and the first step across zero lands within ``h B``. Euler then keeps
+      ``|Φ| <= h B``. For BS3 (weights 2/9, 1/3, 4/9 at c = 0, 1/2, 3/4), starting from
+      ``0 < Φ_k <= h B``: a positive second stage needs ``Φ_k < h|f1|/2``, giving
+      ``Φ_{k+1} < h|f1|/2 - 2h|f1|/9 + 7hB/9 <= (19/18) h B``; a positive third stage alone
+      gives at most ``(31/36) h B``; otherwise Φ decreases; and from ``(h B, (19/18) h B]``
+      every stage is on the same side. So ``|Φ| <= (19/18) h B`` is invariant. For RK4 the
+      factor 2 is an estimate, not derived (:data:`SIGN_BAND_FACTOR`).
+    * ``sat(Φ/ε)``: Φ settles where ``ρ Φ/ε = χ``, ``|Φ| <= ε χ̄/ρ``; ``tanh``:
+      ``|Φ| <= ε atanh(χ̄/ρ)`` (continuous time; infinite when ``ρ <= χ̄``).
+    """
+    if switching == "sign":
+        factor = SIGN_BAND_FACTOR.get(integrator)
+        if factor is None:
+            raise ConfigError("integrator", integrator, f"must be one of {list(SIGN_BAND_FACTOR)}")
+        return factor * step * (rho + chi)
+    if rho <= chi:
+        return math.inf
+    if switching == "saturation":
+        return boundary_layer * chi / rho
+    if switching == "tanh":
+        return boundary_layer * math.atanh(chi / rho)
+    raise ConfigError("switching", switching, f"must be one of {list(SWITCHING)}")
+
+
+# --------------------------------------------------------------------------------------------
+# The design
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class SubsystemDesign:
+    """The designed RC of one subsystem and what it guarantees.
+
+    Attributes
+    ----------
+    name : str
+    rc : LinearRC
+        The controller in general form (error coordinates ``x = e``).
+    lmi : LmiDesign
+        The attractive-ellipsoid solution (X, Y, R, α2, ε, status, ...).
+    pole_bound, natural_frequency, damping : float
+        rad/s, rad/s, 1.
+    disturbance : SubsystemDisturbance
+    initial_error : tuple of float
+        ``(e1, e2)`` at t = 0.
+    Phi0 : float
+        Surface at t = 0 (surface units).
+    jumps : tuple
+        ``(t, Δ, ΔΦ)`` for every reference jump.
+    alpha1, chi_bound, rho, rho_eq19 : float
+        Reaching margin, disturbance term, chosen ρ, and eq 19-20's unstructured ρ
+        (surface units per second).
+    delta3, delta4 : float
+        Eq 18's ``||T|| δ1`` and ``||T|| δ2`` (δ2 from the smooth terms only).
+    chattering_band, delta6, zeta_bar, ultimate_bound : float
+        Sliding-phase bounds (surface units; φ units; z1 units per second; z1 units).
+    zeta_bar_eq28, ultimate_bound_eq28 : float
+        The same from eq 28-29 as printed (for comparison).
+    reach_time : float
+        ``|Φ(0)|/α1``, s.
+    """
+
+    name: str
+    rc: LinearRC
+    lmi: LmiDesign
+    pole_bound: float
+    natural_frequency: float
+    damping: float
+    disturbance: SubsystemDisturbance
+    initial_error: tuple[float, float]
+    Phi0: float
+    jumps: tuple
+    alpha1: float
+    chi_bound: float
+    rho: float
+    rho_eq19: float
+    delta3: float
+    delta4: float
+    chattering_band: float
+    delta6: float
+    zeta_bar: float
+    ultimate_bound: float
+    zeta_bar_eq28: float
+    ultimate_bound_eq28: float
+    reach_time: float
+
+
+@dataclass(frozen=True, eq=False)
+class RcDesign:
+    """A designed :class:`~rotorsmc.controllers.RobustController` with its design data."""
+
+    controller: RobustController
+    subsystems: MappingProxyType
+    options: DesignOptions
+    scenario_name: str
+
+    def report(self) -> dict:
+        """The ``design.json`` content (see :func:`design_report`)."""
+        out: dict = {"scenario": self.scenario_name}
+        for s in SUBSYSTEMS:
+            out[s] = _subsystem_report(self.subsystems[s], self.controller)
+        out["options"] = self.options.as_dict()
+        out["notes"] = list(REPORT_NOTES)
+        return out
+
+
+REPORT_NOTES = (
+    "R, X, Y, P are matrices (lists of rows); surface_roots and closed_loop_eigenvalues are "
+    "[re, im] pairs in rad/s.",
+    "ultimate_bound bounds |z1| = |e1| (m for z, rad for the angles) after the reaching phase "
+    "and the surface filter's transient; it assumes the disturbance bound delta1 holds.",
+    "reach_time = |Phi(0)|/alpha1 (eq 20-25); every reference jump starts a new reaching "
+    "phase (reference_jumps).",
+    "The paper's random torques and sawtooth jump: Assumption 1 (eq 5) has no finite delta2; "
+    "the implemented RC (nominal phi_dot) does not need it (see rotorsmc.rc_design).",
+    "The paper's b = 0.0010 and T = 2.046 s cannot be reproduced from its data "
+    "(docs/paper-notes.md, D10, eq 32).",
+)
+
+
+def _mat(a) -> list:
+    return np.atleast_2d(np.asarray(a, dtype=float)).tolist()
+
+
+def _pairs(values) -> list:
+    return [[float(np.real(v)), float(np.imag(v))] for v in np.ravel(values)]
+
+
+def _or_none(v: float):
+    return v if math.isfinite(v) else None
+
+
+def _subsystem_report(d: SubsystemDesign, controller: RobustController) -> dict:
+    rc = d.rc
+    lmi = d.lmi
+    return {
+        # the contract keys
+        "R": _mat(lmi.R),
+        "X": _mat(lmi.X),
+        "alpha2": lmi.alpha2,
+        "epsilon": lmi.epsilon,
+        "lmi_max_eigenvalue": lmi.lmi_max_eigenvalue,
+        "surface_roots": _pairs(rc.surface_roots()),
+        "ultimate_bound": _or_none(d.ultimate_bound),
+        "reach_time": _or_none(d.reach_time),
+        "rho": d.rho,
+        # the rest of the design
+        "T": _mat(rc.T),
+        "input_gain": float(rc.B[1, 0]),
+        "Y": _mat(lmi.Y),
+        "P": _mat(lmi.P),
+        "lmi_status": lmi.status,
+        "lmi_objective": lmi.objective,
+        "lmi_solve_time_s": lmi.solve_time_s,
+        "pole_bound": d.pole_bound,
+        "z1_poles": _pairs(rc.z1_poles()),
+        "surface_natural_frequency": d.natural_frequency,
+        "surface_damping": d.damping,
+        "K1": float(rc.K1[0]),
+        "K2": float(rc.K2[0]),
+        "K3": float(rc.K3[0]),
+        "Q1": _mat(rc.Q1),
+        "Q2": _mat(rc.Q2),
+        "closed_loop_eigenvalues": _pairs(rc.closed_loop_eigenvalues()),
+        "initial_error": list(d.initial_error),
+        "Phi0": d.Phi0,
+        "reference_jumps": [
+            {"time": t, "size": s, "surface_jump": p, "reach_time": abs(p) / d.alpha1}
+            for t, s, p in d.jumps
+        ],
+        "delta1": d.disturbance.bound,
+        "delta1_contributions": dict(d.disturbance.contributions),
+        "delta2_smooth": d.disturbance.rate_bound_smooth,
+        "jump_terms": list(d.disturbance.jump_terms),
+        "delta3": d.delta3,
+        "delta4_smooth": d.delta4,
+        "alpha1": d.alpha1,
+        "chi_bound": d.chi_bound,
+        "rho_eq19_unstructured": d.rho_eq19,
+        "chattering_band": _or_none(d.chattering_band),
+        "delta6": _or_none(d.delta6),
+        "zeta_bar": _or_none(d.zeta_bar),
+        "zeta_bar_eq28": d.zeta_bar_eq28,
+        "ultimate_bound_eq28": d.ultimate_bound_eq28,
+        "paper": _paper_comparison(d, controller),
+    }
+
+
+def _paper_comparison(d: SubsystemDesign, controller: RobustController) -> dict:
+    """The paper's preset for this subsystem, checked against the same scenario."""
+    s = d.name
+    ts = d.rc.system
+    Y = PAPER_Y_Z if s == "z" else PAPER_Y_ANGLES
+    check = check_lmi(ts.A11, ts.A12, [[PAPER_X]], [[Y]], PAPER_ALPHA2, PAPER_EPSILON)
+    x_opt = optimal_X_for_fixed_R(ts.A11, ts.A12, [[PAPER_RC_R[s]]])
+    K1, K2, K3 = PAPER_RC_GAINS[s]
+    paper_rc = LinearRC.build(
+        DOUBLE_INTEGRATOR,
+        d.rc.B,
+        T=d.rc.T,
+        R=PAPER_RC_R[s],
+        K1=K1,
+        K2=K2,
+        K3=K3,
+        rho=PAPER_RC_RHO[s],
+    )
+    chi = float(paper_rc.chi_bound(_MATCHED, [d.disturbance.bound])[0])
+    _, Phi0, _, _ = paper_rc.law_terms(np.array(d.initial_error), [0.0], [0.0])
+    margin = PAPER_RC_RHO[s] - chi
+    return {
+        "R": PAPER_RC_R[s],
+        "X": PAPER_X,
+        "Y": Y,
+        "alpha2": PAPER_ALPHA2,
+        "epsilon": PAPER_EPSILON,
+        "lmi_eigenvalues": [float(v) for v in check.eigenvalues],
+        "lmi_feasible": check.feasible,
+        "optimal_X_for_paper_R": float(x_opt.X[0, 0]),
+        "z1_poles": _pairs(paper_rc.z1_poles()),
+        "K1": K1,
+        "K2": K2,
+        "K3": K3,
+        "surface_roots": _pairs(paper_rc.surface_roots()),
+        "rho": PAPER_RC_RHO[s],
+        "chi_bound": chi,
+        "reaching_guaranteed": bool(margin > 0.0),
+        "reach_time": float(abs(Phi0[0]) / margin) if margin > 0.0 else None,
+        "printed_ultimate_bound": PRINTED_ULTIMATE_BOUND,
+        "printed_bound_time": PRINTED_BOUND_TIME,
+    }
+
+
+def _design_subsystem(
+    scenario: Scenario,
+    s: str,
+    options: DesignOptions,
+    e0: tuple[float, float],
+) -> SubsystemDesign:
+    b = scenario.vehicle.input_gains[s]
+    B = np.array([[0.0], [b]])
+    T = paper_transformation(s)
+    h = options.pole_bound[s]
+    # Step 1-2: eq 7, 13, 30, 38. A DesignError names the subsystem and keeps the status.
+    ts = split_system(DOUBLE_INTEGRATOR, B, T)
+    try:
+        lmi = design_lmi(
+            ts.A11, ts.A12, pole_bound=h, alpha2=options.alpha2, epsilon=options.epsilon
+        )
+    except DesignError as exc:
+        text = str(exc)
+        if exc.status is not None:
+            text = text.removesuffix(f" (solver status: {exc.status})")
+        raise DesignError(
+            f"RC design of subsystem '{s}' (pole_bound = {h:g} rad/s"
+            f"{'' if options.alpha2 is None else f', alpha2 = {options.alpha2:g}'}"
+            f"): {text}",
+            status=exc.status,
+        ) from None
+    # Step 3: eq 36-37.
+    wn, zeta = options.natural_frequency[s], options.damping[s]
+    K = surface_gains(wn, zeta, options.K3[s])
+    rc0 = LinearRC.build(DOUBLE_INTEGRATOR, B, T=T, R=lmi.R, K1=K.K1, K2=K.K2, K3=K.K3)
+    # Step 4: eq 17-20 with the scenario's matched disturbance.
+    dist = subsystem_disturbance(scenario, s, margin=options.disturbance_margin)
+    chi = float(rc0.chi_bound(_MATCHED, [dist.bound])[0])
+    _, Phi0_arr, _, _ = rc0.law_terms(np.array(e0), [0.0], [0.0])
+    Phi0 = float(Phi0_arr[0])
+    jumps = []
+    for t_jump, size in reference_jumps(scenario, s):
+        # e1 = x - x_ref moves by -Δ; Φ is linear in (e, ∫φ, u).
+        _, dPhi, _, _ = rc0.law_terms(np.array([-size, 0.0]), [0.0], [0.0])
+        jumps.append((t_jump, size, float(dPhi[0])))
+    if options.alpha1 is not None and s in options.alpha1:
+        alpha1 = options.alpha1[s]
+    else:
+        biggest = max([abs(Phi0)] + [abs(j[2]) for j in jumps])
+        alpha1 = max(biggest / options.reach_time_target, options.alpha1_fraction * chi)
+        if alpha1 <= 0.0:
+            alpha1 = float(K.K3 * abs(ts.B2[0, 0]))
+    delta3, delta4 = disturbance_bounds_transformed(T, dist.bound, dist.rate_bound_smooth)
+    rho_eq19 = float(reaching_rho(K.K1, K.K3, lmi.R, rc0.Q1, rc0.Q2, alpha1, delta3, delta4)[0])
+    rho = alpha1 + chi if options.reaching_bound == "matched" else rho_eq19
+    rc = dataclasses.replace(
+        rc0,
+        rho=np.array([rho]),
+        law=options.law,
+        switching=options.switching,
+        boundary_layer=options.boundary_layer,
+    )
+    # Step 5: the sliding-phase bounds (module notes) and eq 29-34.
+    band = chattering_band(
+        options.switching,
+        rho,
+        chi,
+        scenario.step,
+        options.boundary_layer,
+        get_integrator(scenario.integrator).name,
+    )
+    l1_w = filter_l1_norm(K.K1, K.K2, K.K3)
+    w_bar = float(np.abs(np.hstack([rc.R, np.eye(1)]) @ T @ _MATCHED)[0, 0] * dist.bound)
+    delta6 = l1_w * w_bar + (l1_w / K.K3) * band
+    xi1_bar = float(np.abs(T[:1] @ _MATCHED)[0, 0] * dist.bound)
+    zeta_bar = float(np.linalg.norm(ts.A12, 2)) * delta6 + xi1_bar
+    bound = (
+        ultimate_bound(lmi.X, lmi.epsilon, lmi.alpha2, zeta_bar)
+        if math.isfinite(zeta_bar)
+        else math.inf
+    )
+    zb28 = zeta_bound(K.K1, K.K2, K.K3, lmi.R, rc.Q1, rc.Q2, ts.A12, delta3, delta4, rho)
+    bound28 = ultimate_bound(lmi.X, lmi.epsilon, lmi.alpha2, zb28.zeta_bar)
+    return SubsystemDesign(
+        name=s,
+        rc=rc,
+        lmi=lmi,
+        pole_bound=h,
+        natural_frequency=wn,
+        damping=zeta,
+        disturbance=dist,
+        initial_error=e0,
+        Phi0=Phi0,
+        jumps=tuple(jumps),
+        alpha1=alpha1,
+        chi_bound=chi,
+        rho=rho,
+        rho_eq19=rho_eq19,
+        delta3=delta3,
+        delta4=delta4,
+        chattering_band=band,
+        delta6=delta6,
+        zeta_bar=zeta_bar,
+        ultimate_bound=bound,
+        zeta_bar_eq28=zb28.zeta_bar,
+        ultimate_bound_eq28=bound28,
+        reach_time=reach_time([Phi0], alpha1) if alpha1 > 0 else math.inf,
+    )
+
+
+def design_rc(scenario: Scenario, options: DesignOptions | None = None, **kwargs) -> RcDesign:
+    """Design the RC for ``scenario`` (steps 1-5 of the module docstring).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Nominal vehicle (input gains), true plant (disturbance map), disturbances, reference,
+        initial state and step are used.
+    options : DesignOptions, optional
+        All choices; keyword arguments (the fields of :class:`DesignOptions`) override them.
+
+    Returns
+    -------
+    RcDesign
+        ``.controller`` (preset "designed") and ``.subsystems[s]`` (:class:`SubsystemDesign`).
+
+    Raises
+    ------
+    DesignError
+        If the LMI of a subsystem has no solution (e.g. ``alpha2 >= 2 pole_bound``); the
+        message names the subsystem and the solver status.
+    ConfigError
+        On a bad option.
+    """
+    if not isinstance(scenario, Scenario):
+        raise ConfigError("scenario", type(scenario).__name__, "must be a rotorsmc Scenario")
+    names = [f.name for f in dataclasses.fields(DesignOptions)]
+    for k, v in kwargs.items():
+        if k not in names:
+            raise ConfigError(f"design.{k}", v, f"unknown option; valid: {', '.join(names)}")
+    if options is None and scenario.design is not None:
+        options = scenario.design  # the scenario file's [design] table
+    if options is None:
+        options = DesignOptions(**kwargs)
+    elif kwargs:
+        # A partial per-subsystem override keeps the other subsystems of ``options``.
+        merged = {
+            k: {**getattr(options, k), **v}
+            if isinstance(v, Mapping) and isinstance(getattr(options, k), Mapping)
+            else v
+            for k, v in kwargs.items()
+        }
+        options = dataclasses.replace(options, **merged)
+    e0 = initial_errors(scenario)
+    subs = {s: _design_subsystem(scenario, s, options, e0[s]) for s in SUBSYSTEMS}
+    controller = RobustController(
+        subsystems={s: d.rc.to_subsystem() for s, d in subs.items()},
+        law=options.law,
+        switching=options.switching,
+        boundary_layer=options.boundary_layer,
+        preset="designed",
+    )
+    return RcDesign(
+        controller=controller,
+        subsystems=MappingProxyType(subs),
+        options=options,
+        scenario_name=scenario.name,
+    )
+
+
+def designed_rc(scenario: Scenario, **kwargs) -> RobustController:
+    """The designed RC for ``scenario`` (``preset="designed"``); see :func:`design_rc`.
+
+    Keyword arguments are the fields of :class:`DesignOptions`, e.g.
+    ``designed_rc(s, pole_bound={"theta": 4.0}, natural_frequency=10.0, damping=0.9)``.
+    """
+    return design_rc(scenario, **kwargs).controller
+
+
+def design_report(scenario: Scenario, **kwargs) -> dict:
+    """The design of :func:`design_rc` as a JSON-ready dict (the ``design.json`` content).
+
+    For each subsystem ``z, phi, theta, psi`` (top-level keys) the contract keys ``R, X,
+    alpha2, epsilon, lmi_max_eigenvalue, surface_roots, ultimate_bound, reach_time, rho``, and
+    the rest of the design (T, Y, P, pole bound, z1 poles, K1..K3, δ1..δ4, α1, χ̄, the
+    unstructured eq 19-20 ρ, the chattering band, δ6, ζ̄, eq 28's bound, reference jumps) and
+    ``paper``: the paper's preset checked on the same scenario (its LMI point's eigenvalues,
+    the optimum X for its R against the printed 1.319e4, its surface roots, its ρ against the
+    disturbance term χ̄). Also ``scenario``, ``options`` and ``notes``.
+    """
+    return design_rc(scenario, **kwargs).report()
+
+
+# --------------------------------------------------------------------------------------------
+# Scenario input and the report as text
+# --------------------------------------------------------------------------------------------
+
+
+def load_design_input(path: str | Path | None) -> tuple[Scenario, DesignOptions]:
+    """A scenario and design options from a TOML file (default: the paper's scenario).
+
+    The file is a scenario file that may carry a ``[design]`` table with the fields of
+    :class:`DesignOptions` (per-subsystem values as sub-tables), e.g.
+    ``[design.pole_bound] theta = 4.0``; ``rotorsmc simulate`` reads the same table for the
+    ``rc-designed`` controller.
+    """
+    scenario = load_scenario(paper_scenario_path() if path is None else Path(path))
+    return scenario, scenario.design if scenario.design is not None else DesignOptions()
+
+
+def _fmt(v, spec: str = ".4g") -> str:
+    if v is None:
+        return "-"
+    return format(v, spec)
+
+
+def format_report(report: dict) -> str:
+    """A readable table of a :func:`design_report`."""
+    head = (
+        f"{'':6} {'pole':>6} {'R':>10} {'X':>10} {'alpha2':>7} {'lmi_max_eig':>12} "
+        f"{'surface roots (rad/s)':>24} {'rho':>10} {'rho paper':>10} {'bound':>10} "
+        f"{'t_reach':>8}"
+    )
+    lines = [
+        f"RC design for scenario '{report['scenario']}' (attractive ellipsoid eq 30/38, "
+        "surface eq 36-37, reaching eq 17-20)",
+        head,
+    ]
+    for s in SUBSYSTEMS:
+        d = report[s]
+        roots = ", ".join(
+            f"{re:.3g}{im:+.3g}j" if im else f"{re:.3g}" for re, im in d["surface_roots"]
+        )
+        lines.append(
+            f"{s:6} {d['pole_bound']:>6.3g} {d['R'][0][0]:>10.4g} {d['X'][0][0]:>10.4g} "
+            f"{d['alpha2']:>7.3g} {d['lmi_max_eigenvalue']:>12.3g} {roots:>24} "
+            f"{d['rho']:>10.4g} {d['paper']['rho']:>10.4g} {_fmt(d['ultimate_bound']):>10} "
+            f"{_fmt(d['reach_time'], '.3g'):>8}"
+        )
+    lines.append(
+        "bound: ultimate bound on |e1| (m for z, rad for the angles); rho paper: eq 52's "
+        "value, below the disturbance term chi where 'reaching not guaranteed':"
+    )
+    for s in SUBSYSTEMS:
+        d = report[s]
+        p = d["paper"]
+        verdict = "guaranteed" if p["reaching_guaranteed"] else "not guaranteed"
+        jumps = f"; jump terms: {', '.join(d['jump_terms'])}" if d["jump_terms"] else ""
+        lines.append(
+            f"  {s}: delta1 = {d['delta1']:.4g}, chi = {d['chi_bound']:.4g}, "
+            f"alpha1 = {d['alpha1']:.4g}; paper rho {p['rho']:.4g} vs chi "
+            f"{p['chi_bound']:.4g}: reaching {verdict}{jumps}"
+        )
+    return "\n".join(lines)

@@ -1,0 +1,261 @@
+"""The paper's study (Section V) rerun end to end: ``rotorsmc study paper --out DIR``.
+
+The study flies the paper scenario (``scenarios/paper.toml``) with PD, ISMC, the RC with the
+paper's gains (``rc-paper``) and the RC designed by this project (``rc-designed``), scores the
+runs against the paper's Table 3 and energies, checks the paper's four claims one by one, and
+measures how the headline metrics move across the readings of the random torque disturbance
+(docs/paper-notes.md, R6, eq 49 and the text after it) and across seeds, because the paper
+leaves that signal unclear.
+
+Files written under ``DIR``::
+
+    metrics.csv            one row per controller (columns: paper_report.METRICS_CSV_COLUMNS)
+    table3.md              Table 3 and the energies, ours beside the paper's, with ratios
+    figures/fig2.png..fig6.png   the paper's figures 2-6
+    runs/<controller>.parquet    the logged run of each controller (rotorsmc.io.write_timeseries:
+                           one column per signal with its unit; status, message, metrics and
+                           the study settings in the file metadata under the key "rotorsmc");
+                           a rerun into the same DIR removes the runs of controllers it did
+                           not fly
+    design.json            the design report of rotorsmc.rc_design.design_report
+    study.json             settings, scenario, per-run summaries, claims, sensitivity rows,
+                           interpretations and the RC parameters flown, machine-readable
+    report.md, report.html the report (the HTML is self-contained: figures embedded as base64)
+
+Only this module loops over the study's runs and writes its files; the runs themselves are
+:func:`rotorsmc.simulate` (logged) and :func:`rotorsmc.batch.simulate_batch` (metrics only, for
+the sensitivity table, :mod:`rotorsmc.studies.sensitivity`). The setup is
+:mod:`rotorsmc.studies.study_setup`, the claims :mod:`rotorsmc.studies.claims`, the files'
+content :mod:`rotorsmc.studies.paper_report`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .. import __version__
+from ..results import SimulationResult
+from ..scenario import Scenario
+from ..simulation import simulate
+from .claims import Claim, Outcome, evaluate_claims
+from .document import render_html, render_markdown
+from .paper_report import (
+    FIGURE_FILES,
+    interpretation_items,
+    metrics_csv_text,
+    rc_parameters,
+    report_blocks,
+    scenario_dict,
+    table3_blocks,
+)
+from .sensitivity import SensitivityRow, run_sensitivity
+from .study_setup import (
+    DEFAULT_CONTROLLERS,
+    random_torque_reading,
+    resolve_controllers,
+    study_scenario,
+)
+
+
+@dataclass(frozen=True)
+class StudyResult:
+    """Outcome of :func:`run_study`.
+
+    Attributes
+    ----------
+    out
+        The output folder.
+    scenario
+        The scenario every run started from (duration, reading, seed and actuators applied).
+    results
+        The logged run of each controller, by label.
+    claims
+        The paper's claims, checked.
+    sensitivity
+        The sensitivity table, one row per (controller, reading).
+    files
+        Every file written, by role (``"metrics_csv"``, ``"fig2"``, ``"run_pd"``, ...).
+    wall_time_s
+        Wall-clock time of the study, s.
+    """
+
+    out: Path
+    scenario: Scenario
+    results: Mapping[str, SimulationResult]
+    claims: tuple[Claim, ...]
+    sensitivity: tuple[SensitivityRow, ...]
+    files: Mapping[str, Path] = field(default_factory=dict)
+    wall_time_s: float = 0.0
+
+    @property
+    def controllers(self) -> tuple[str, ...]:
+        return tuple(self.results)
+
+    @property
+    def metrics(self) -> dict[str, dict]:
+        """Metrics of each controller's run, by label."""
+        return {label: r.metrics for label, r in self.results.items()}
+
+
+def _progress(total: int, enabled: bool):
+    from tqdm import tqdm
+
+    disable = (not enabled) or not (hasattr(sys.stderr, "isatty") and sys.stderr.isatty())
+    return tqdm(
+        total=total,
+        file=sys.stderr,
+        disable=disable,
+        unit="step",
+        leave=True,
+        bar_format="{desc:<28}{bar}| {n_fmt}/{total_fmt} [{elapsed}]",
+    )
+
+
+def run_study(
+    out: str | Path,
+    *,
+    controllers: str | Sequence[str] | None = DEFAULT_CONTROLLERS,
+    duration: float | None = None,
+    disturbance_reading: str | None = None,
+    seed: int | None = None,
+    actuators: str = "ideal",
+    progress: bool = True,
+) -> StudyResult:
+    """Rerun the paper's Section V study and write its files under ``out`` (module docstring).
+
+    Parameters
+    ----------
+    out
+        Output folder (created).
+    controllers
+        Labels among :data:`DEFAULT_CONTROLLERS` (``rc`` is an alias of ``rc-paper``).
+    duration, disturbance_reading, seed, actuators
+        See :func:`study_scenario`.
+    progress
+        Show a progress bar on stderr (only when it is a terminal).
+
+    Returns
+    -------
+    StudyResult
+        The runs, claims, sensitivity rows and the paths written. A controller that diverges
+        is a result (its status and t_end are reported), not an error.
+    """
+    from ..io import atomic_write_bytes, write_json, write_timeseries
+    from ..plots import PAPER_FIGURES
+    from ..rc_design import design_report
+
+    t0 = time.perf_counter()
+    labels = resolve_controllers(controllers)
+    scenario = study_scenario(
+        duration=duration, disturbance_reading=disturbance_reading, seed=seed, actuators=actuators
+    )
+    reading = random_torque_reading(scenario.disturbances)
+    out = Path(out)
+    (out / "figures").mkdir(parents=True, exist_ok=True)
+    (out / "runs").mkdir(parents=True, exist_ok=True)
+    files: dict[str, Path] = {}
+    bar = _progress(len(labels) + 4, progress)
+    try:
+        results: dict[str, SimulationResult] = {}
+        for label in labels:
+            bar.set_description(f"simulating {label}")
+            results[label] = simulate(scenario.with_controller(label))
+            bar.update()
+
+        bar.set_description("sensitivity (batch)")
+        known = {(label, reading): r.scenario.controller for label, r in results.items()}
+        sensitivity = run_sensitivity(scenario, labels, known=known)
+        bar.update()
+
+        bar.set_description("design report")
+        files["design_json"] = write_json(out / "design.json", design_report(scenario))
+        bar.update()
+
+        bar.set_description("figures")
+        images: dict[str, bytes] = {}
+        for stem in FIGURE_FILES:
+            path = out / "figures" / f"{stem}.png"
+            PAPER_FIGURES[stem](results, path)
+            files[stem] = path
+            images[f"figures/{stem}.png"] = path.read_bytes()
+        bar.update()
+
+        bar.set_description("run data and report")
+        settings = {
+            "study": "paper",
+            "disturbance_reading": reading,
+            "seed": scenario.disturbances.seed,
+            "actuators": actuators,
+            "duration_s": scenario.duration,
+            "step_s": scenario.step,
+            "log_every": scenario.log_every,
+        }
+        for label, r in results.items():
+            files[f"run_{label}"] = write_timeseries(
+                r, out / "runs" / f"{label}.parquet", extra={**settings, "controller": label}
+            )
+        # A rerun with fewer controllers into the same DIR must not leave an earlier run's
+        # data beside the new report (only the study's own file names are touched).
+        for label in DEFAULT_CONTROLLERS:
+            stale = out / "runs" / f"{label}.parquet"
+            if label not in results and stale.exists():
+                stale.unlink()
+        files["metrics_csv"] = atomic_write_bytes(
+            out / "metrics.csv", metrics_csv_text(results).encode()
+        )
+        files["table3_md"] = atomic_write_bytes(
+            out / "table3.md", render_markdown(table3_blocks(results, scenario)).encode()
+        )
+        claims = evaluate_claims({k: Outcome.of(r) for k, r in results.items()})
+        wall = time.perf_counter() - t0
+        files["study_json"] = out / "study.json"
+        files["report_md"] = out / "report.md"
+        files["report_html"] = out / "report.html"
+        blocks = report_blocks(scenario, results, claims, sensitivity, files, out, labels)
+        write_json(
+            files["study_json"],
+            {
+                "study": "paper",
+                "rotorsmc_version": __version__,
+                "settings": settings,
+                "scenario": scenario_dict(scenario),
+                "controllers": list(labels),
+                "runs": {k: {**r.summary(), "controller": k} for k, r in results.items()},
+                "claims": [
+                    {
+                        "key": c.key,
+                        "statement": c.statement,
+                        "verdict": c.verdict,
+                        "evidence": c.evidence,
+                    }
+                    for c in claims
+                ],
+                "sensitivity": [dataclasses.asdict(s) for s in sensitivity],
+                "interpretations": interpretation_items(scenario, results),
+                "rc_parameters": rc_parameters(results),
+                "files": {k: str(p.relative_to(out)) for k, p in files.items()},
+                "wall_time_s_before_report": wall,
+            },
+        )
+        atomic_write_bytes(files["report_md"], render_markdown(blocks).encode())
+        atomic_write_bytes(
+            files["report_html"],
+            render_html(blocks, "rotorsmc: the paper's study", images).encode(),
+        )
+        bar.update()
+    finally:
+        bar.close()
+    return StudyResult(
+        out=out,
+        scenario=scenario,
+        results=results,
+        claims=claims,
+        sensitivity=sensitivity,
+        files=files,
+        wall_time_s=time.perf_counter() - t0,
+    )

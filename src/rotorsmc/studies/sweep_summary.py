@@ -1,0 +1,174 @@
+"""Summary statistics of a sweep's results and ``summary.md``.
+
+Per controller, and per controller and value of each swept axis (numeric axes with many values
+in equal-width bins): the number of runs, the divergences, and the median, quartiles and worst
+case of each summary metric over the completed runs.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from ..io import atomic_write_bytes
+from .sweep_spec import SweepSpec, axis_kind
+
+MAX_EXACT_GROUPS = 12
+"""A numeric axis with more distinct values than this is summarised in equal-width bins."""
+N_BINS = 5
+
+
+def result_columns(table) -> dict[str, np.ndarray]:
+    """Every column of a results table as an object array (``None`` where a value is missing)."""
+    return {n: np.asarray(table.column(n).to_pylist(), dtype=object) for n in table.column_names}
+
+
+def axis_groups(
+    spec: SweepSpec, cols: dict[str, np.ndarray], axis: str
+) -> list[tuple[str, object]]:
+    """(label, mask-function input) groups of ``axis``: exact values or equal-width bins."""
+    vals = [v for v in cols[axis] if v is not None]
+    distinct = sorted(set(vals), key=lambda v: (isinstance(v, str), v))
+    if axis_kind(axis) != "number" or len(distinct) <= MAX_EXACT_GROUPS:
+        return [(f"{v:g}" if isinstance(v, float) else str(v), ("eq", v)) for v in distinct]
+    edges = np.linspace(min(distinct), max(distinct), N_BINS + 1)
+    out = []
+    for k in range(N_BINS):
+        lo, hi = edges[k], edges[k + 1]
+        out.append((f"[{lo:.3g}, {hi:.3g}{']' if k == N_BINS - 1 else ')'}", ("bin", lo, hi, k)))
+    return out
+
+
+def group_mask(col: np.ndarray, group: tuple) -> np.ndarray:
+    """Which entries of ``col`` fall in ``group`` (one of :func:`axis_groups`)."""
+    if group[0] == "eq":
+        return np.array([v == group[1] for v in col], dtype=bool)
+    _, lo, hi, k = group
+    last = k == N_BINS - 1
+    return np.array(
+        [v is not None and lo <= v and (v <= hi if last else v < hi) for v in col], dtype=bool
+    )
+
+
+def distribution(values: np.ndarray) -> dict[str, float]:
+    """Median, quartiles and worst case (the largest value) of a metric."""
+    v = np.asarray(values, dtype=float)
+    v = v[np.isfinite(v)]
+    if v.size == 0:
+        return {"median": math.nan, "q1": math.nan, "q3": math.nan, "worst": math.nan}
+    q1, med, q3 = np.percentile(v, [25, 50, 75])
+    return {"median": float(med), "q1": float(q1), "q3": float(q3), "worst": float(v.max())}
+
+
+def format_stat(v: float) -> str:
+    """A statistic as summary.md writes it (an em dash when it is not finite)."""
+    return "—" if not math.isfinite(v) else f"{v:.4g}"
+
+
+def summary_axes(spec: SweepSpec, cols: dict[str, np.ndarray]) -> list[str]:
+    """Axes summarised per value: every swept axis with two or more values, except the
+    controller and the seed axes (the Monte Carlo dimension)."""
+    out = []
+    for a in spec.axis_names:
+        if a in ("controller", "disturbance_seed") or a not in cols:
+            continue
+        if len({v for v in cols[a] if v is not None}) > 1:
+            out.append(a)
+    return out
+
+
+def summary_rows(spec: SweepSpec, table, axis: str | None, metric: str) -> list[dict]:
+    """Per controller (and per value of ``axis``): runs, divergences, metric distribution.
+
+    The distribution is over the completed runs; a diverged run's integrals cover only
+    ``[0, t_end]`` and would flatter it, so it counts in ``diverged`` instead.
+    """
+    cols = result_columns(table)
+    completed = cols["status"] == "completed"
+    rows = []
+    controllers = list(dict.fromkeys(cols["controller"]))
+    groups = axis_groups(spec, cols, axis) if axis else [("all", None)]
+    for c in controllers:
+        in_c = cols["controller"] == c
+        for label, g in groups:
+            m = in_c & (group_mask(cols[axis], g) if axis else True)
+            n = int(m.sum())
+            if n == 0:
+                continue
+            d = distribution(cols[metric][m & completed].astype(float))
+            rows.append(
+                {
+                    "controller": c,
+                    "value": label,
+                    "runs": n,
+                    "diverged": int((m & ~completed).sum()),
+                    **d,
+                }
+            )
+    return rows
+
+
+def write_summary(spec: SweepSpec, table, path: Path) -> Path:
+    """``summary.md``: per controller, and per controller and axis value, the distribution of
+    every summary metric (median, quartiles, worst) and the divergence rate."""
+    cols = result_columns(table)
+    n = table.num_rows
+    n_div = int((cols["status"] != "completed").sum())
+    lines = [f"# Sweep `{spec.name}`", ""]
+    if spec.description:
+        lines += [spec.description, ""]
+    axes = ", ".join(f"`{a.name}` ({len(a.values)})" for a in spec.grid) or "none"
+    rnd = ", ".join(f"`{a.name}` U[{a.low:g}, {a.high:g}]" for a in spec.random) or "none"
+    lines += [
+        f"Base scenario `{spec.base_source}` ({spec.base.duration:g} s, step {spec.base.step:g} s, "
+        f"{spec.base.integrator}); root seed {spec.seed}; grid axes: {axes}; "
+        f"{spec.replicate} replicate(s) per point; random axes: {rnd}"
+        f"{f' ({spec.samples} samples)' if spec.samples else ''}.",
+        "",
+        f"{n} runs, {n_div} diverged ({100.0 * n_div / max(n, 1):.1f} %).",
+        "",
+        "Distributions are over the completed runs (median [Q1, Q3], worst = largest value); "
+        "a diverged run (stopped at `t_end`) counts in *diverged* and not in the quartiles, "
+        "since its integrals cover only part of the flight.",
+        "",
+        "## Per controller",
+        "",
+    ]
+    head = "| controller | runs | diverged |" + "".join(
+        f" {m} median [Q1, Q3] | {m} worst |" for m in spec.summary_metrics
+    )
+    lines += [head, "|" + "---|" * (3 + 2 * len(spec.summary_metrics))]
+    per_metric = {m: summary_rows(spec, table, None, m) for m in spec.summary_metrics}
+    for k, row in enumerate(per_metric[spec.summary_metrics[0]]):
+        cells = [row["controller"], str(row["runs"]), _rate(row)]
+        for m in spec.summary_metrics:
+            r = per_metric[m][k]
+            cells += [
+                f"{format_stat(r['median'])} [{format_stat(r['q1'])}, {format_stat(r['q3'])}]",
+                format_stat(r["worst"]),
+            ]
+        lines.append("| " + " | ".join(cells) + " |")
+    lines.append("")
+    for axis in summary_axes(spec, cols):
+        lines += [f"## By `{axis}`", ""]
+        for m in spec.summary_metrics:
+            lines += [
+                f"### {m}",
+                "",
+                f"| controller | {axis} | runs | diverged | median | Q1 | Q3 | worst |",
+                "|---|---|---|---|---|---|---|---|",
+            ]
+            for r in summary_rows(spec, table, axis, m):
+                lines.append(
+                    f"| {r['controller']} | {r['value']} | {r['runs']} | {_rate(r)} | "
+                    f"{format_stat(r['median'])} | {format_stat(r['q1'])} | "
+                    f"{format_stat(r['q3'])} | {format_stat(r['worst'])} |"
+                )
+            lines.append("")
+    return atomic_write_bytes(path, ("\n".join(lines).rstrip() + "\n").encode())
+
+
+def _rate(row: dict) -> str:
+    return f"{row['diverged']} ({100.0 * row['diverged'] / row['runs']:.0f} %)"
