@@ -255,3 +255,18 @@ def test_thread_count_out_of_range_is_rejected(bases, threads):
     with pytest.raises(ConfigError) as info:
         simulate_batch([bases["pd"]], threads=threads)
     assert info.value.field == "threads"
+
+
+def test_a_reference_batch_gives_the_compiled_batch():
+    from rotorsmc.batch import simulate_batch
+    from rotorsmc.scenario import paper_scenario
+
+    scenarios = [paper_scenario(c).replace(duration=1.0) for c in ("pd", "ismc", "rc-paper")]
+    a = simulate_batch(scenarios, seed=3, log_every=10)
+    b = simulate_batch(scenarios, seed=3, log_every=10, backend="reference")
+    assert a.status == b.status
+    np.testing.assert_array_equal(a.n_logged, b.n_logged)
+    np.testing.assert_allclose(b.states, a.states, rtol=1e-9, atol=1e-12)
+    for ma, mb in zip(a.metrics, b.metrics, strict=True):
+        for k, v in ma.items():
+            assert mb[k] == pytest.approx(v, rel=1e-9, abs=1e-12), k

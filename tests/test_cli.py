@@ -96,3 +96,26 @@ def test_console_script_runs_without_traceback(tmp_path):
     )
     assert proc.returncode == 2
     assert proc.stderr.strip() == "rotorsmc: error: vehicle.mass = -1.0: must be > 0 kg"
+
+
+def test_simulate_on_the_reference_backend_gives_the_compiled_numbers(tmp_path, capsys):
+    scen = _write(tmp_path, _short())
+    runs = {}
+    for backend in ("compiled", "reference"):
+        out = tmp_path / backend
+        args = ["simulate", str(scen), "--out", str(out), "--controller", "ismc"]
+        assert main([*args, "--backend", backend]) == 0
+        runs[backend] = json.loads((out / "metrics.json").read_text())
+        assert (out / "timeseries.parquet").exists()
+    a, b = runs["compiled"]["metrics"], runs["reference"]["metrics"]
+    assert set(a) == set(b)
+    for k, v in a.items():
+        assert b[k] == pytest.approx(v, rel=1e-9, abs=1e-12), k
+
+
+def test_an_unknown_backend_is_refused_by_the_parser(tmp_path, capsys):
+    scen = _write(tmp_path, _short())
+    with pytest.raises(SystemExit) as exc:
+        main(["simulate", str(scen), "--out", str(tmp_path), "--backend", "gpu"])
+    assert exc.value.code == 2
+    assert "--backend" in capsys.readouterr().err

@@ -27,7 +27,7 @@ from .integrator import get_integrator
 from .metrics import N_ACC, high_pass_alpha, summarize
 from .rotor_config import RotorArrays
 from .scenario import Scenario
-from .simulation import CompiledRun, compile_run, status_message
+from .simulation import BACKENDS, CompiledRun, compile_run, simulate, status_message
 
 
 def spawn_seeds(seed: int | np.random.SeedSequence, n: int) -> list[np.random.SeedSequence]:
@@ -138,6 +138,35 @@ def _stack(runs: list[CompiledRun]) -> tuple[np.ndarray, kernel.RunModel]:
     return np.stack([r.x0 for r in runs]), models
 
 
+def _reference_batch(scenarios, seeds, log_every: int) -> BatchResult:
+    """The batch on the reference model, one run after the other, laid out as the kernel's."""
+    results = [
+        simulate(sc, seed=None if seeds is None else seeds[i], log_every=log_every,
+                 backend="reference")
+        for i, sc in enumerate(scenarios)
+    ]  # fmt: skip
+    common = (
+        tuple(r.status for r in results),
+        np.array([r.status_code for r in results], dtype=np.int64),
+        np.array([r.t_end for r in results]),
+        tuple(r.message for r in results),
+        tuple(r.metrics for r in results),
+    )
+    if log_every == 0:
+        return BatchResult(*common)
+    n_logged = np.array([r.time.size for r in results], dtype=np.int64)
+    n_log = scenarios[0].n_steps // log_every + 2
+    states = np.zeros((len(results), n_log, N_PLANT))
+    signals = np.zeros((len(results), n_log, N_SIGNALS))
+    for i, r in enumerate(results):
+        states[i, : r.time.size] = r.states
+        signals[i, : r.time.size] = r.signals
+    longest = results[int(np.argmax(n_logged))].time
+    time = np.zeros(n_log)
+    time[: longest.size] = longest
+    return BatchResult(*common, time, states, signals, n_logged)
+
+
 @contextlib.contextmanager
 def _threads(n: int | None):
     if n is None:
@@ -160,12 +189,14 @@ def simulate_batch(
     seeds: Sequence[int | np.random.SeedSequence] | None = None,
     log_every: int = 0,
     threads: int | None = None,
+    backend: str = "compiled",
 ) -> BatchResult:
     """Run every scenario (same duration, step and integrator) in parallel.
 
     ``seed`` spawns one child seed per run; ``seeds`` gives them explicitly; neither keeps each
     scenario's own seed. ``log_every`` > 0 also returns decimated traces. ``threads`` caps the
-    numba threads for this call (default: all cores).
+    numba threads for this call (default: all cores). ``backend="reference"`` runs each
+    scenario in turn on the reference model (same results to rounding, slow).
     """
     scenarios = list(scenarios)
     if not scenarios:
@@ -189,6 +220,10 @@ def simulate_batch(
         raise ConfigError("seeds", len(seeds), f"must have one seed per run ({len(scenarios)})")
     if log_every < 0:
         raise ConfigError("log_every", log_every, "must be >= 0")
+    if backend not in BACKENDS:
+        raise ConfigError("backend", backend, f"must be one of {list(BACKENDS)}")
+    if backend == "reference":
+        return _reference_batch(scenarios, seeds, log_every)
     runs = [compile_run(sc, None if seeds is None else seeds[i]) for i, sc in enumerate(scenarios)]
     x0, models = _stack(runs)
     b = len(runs)

@@ -44,6 +44,12 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--seed", type=_positive_int, help="disturbance seed (overrides the file)")
     s.add_argument("--log-every", type=_positive_int, help="log every n-th step")
     s.add_argument("--duration", type=float, help="simulated time, s (overrides the file)")
+    s.add_argument(
+        "--backend",
+        choices=["compiled", "reference"],
+        default="compiled",
+        help="compiled kernel (default) or the readable reference model (same numbers, slow)",
+    )
 
     d = sub.add_parser("design", help="attractive-ellipsoid design of the RC for a scenario")
     d.add_argument("scenario", nargs="?", help="scenario TOML (default: the paper's)")
@@ -68,6 +74,12 @@ def _parser() -> argparse.ArgumentParser:
         "those rotors with rotor 1 lost at 50 s",
     )
     st.add_argument("--no-progress", action="store_true", help="no progress display")
+    st.add_argument(
+        "--backend",
+        choices=["compiled", "reference"],
+        default="compiled",
+        help="compiled kernel (default) or the readable reference model (~100 x slower)",
+    )
 
     sw = sub.add_parser("sweep", help="Monte Carlo / parameter sweep from a sweep TOML")
     sw.add_argument("sweep", help="sweep TOML file (e.g. sweeps/perturbation.toml)")
@@ -93,7 +105,7 @@ def _simulate(args: argparse.Namespace) -> int:
         label = args.controller
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    result = simulate(scenario, seed=args.seed, log_every=args.log_every)
+    result = simulate(scenario, seed=args.seed, log_every=args.log_every, backend=args.backend)
     summary = result.summary()
     summary["controller"] = label
     write_json(out / "metrics.json", summary)
@@ -148,6 +160,7 @@ def _study(args: argparse.Namespace) -> int:
         seed=args.seed,
         actuators=getattr(args, "actuators", "ideal") or "ideal",
         progress=not args.no_progress,
+        backend=getattr(args, "backend", "compiled"),
     )
     sc = res.scenario
     print(

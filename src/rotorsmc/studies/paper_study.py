@@ -125,6 +125,7 @@ def run_study(
     seed: int | None = None,
     actuators: str = "ideal",
     progress: bool = True,
+    backend: str = "compiled",
 ) -> StudyResult:
     """Rerun the paper's Section V study and write its files under ``out`` (module docstring).
 
@@ -138,6 +139,9 @@ def run_study(
         See :func:`study_scenario`.
     progress
         Show a progress bar on stderr (only when it is a terminal).
+    backend
+        ``"compiled"`` (default) or ``"reference"`` (the readable model, ~100 x slower; the
+        sensitivity runs too).
 
     Returns
     -------
@@ -164,12 +168,12 @@ def run_study(
         results: dict[str, SimulationResult] = {}
         for label in labels:
             bar.set_description(f"simulating {label}")
-            results[label] = simulate(scenario.with_controller(label))
+            results[label] = simulate(scenario.with_controller(label), backend=backend)
             bar.update()
 
         bar.set_description("sensitivity (batch)")
         known = {(label, reading): r.scenario.controller for label, r in results.items()}
-        sensitivity = run_sensitivity(scenario, labels, known=known)
+        sensitivity = run_sensitivity(scenario, labels, known=known, backend=backend)
         bar.update()
 
         bar.set_description("design report")
@@ -194,6 +198,7 @@ def run_study(
             "duration_s": scenario.duration,
             "step_s": scenario.step,
             "log_every": scenario.log_every,
+            "backend": backend,
         }
         for label, r in results.items():
             files[f"run_{label}"] = write_timeseries(

@@ -54,6 +54,7 @@ def run_sensitivity(
     seeds: Sequence[int] | None = None,
     readings: Sequence[str] = RANDOM_READINGS,
     known: Mapping[tuple[str, str], object] | None = None,
+    backend: str = "compiled",
 ) -> tuple[SensitivityRow, ...]:
     """Headline metrics of every controller under every reading and seed (one batch).
 
@@ -81,7 +82,7 @@ def run_sensitivity(
                 scenarios.append(sc)
                 run_seeds.append(s)
                 keys.append((label, reading))
-    batch = simulate_batch(scenarios, seeds=run_seeds, log_every=0)
+    batch = simulate_batch(scenarios, seeds=run_seeds, log_every=0, backend=backend)
     rows = []
     for reading in readings:
         for label in controllers:
