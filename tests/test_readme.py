@@ -8,6 +8,7 @@ from pathlib import Path
 
 import pytest
 
+import rotorsmc
 from rotorsmc.cli import _parser
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -55,8 +56,13 @@ def test_readme_python_example_runs(tmp_path, monkeypatch):
     exec(compile(code, "README.md", "exec"), namespace)
     assert namespace["result"].status == "completed"
     assert (tmp_path / "ismc.parquet").exists()
+    assert namespace["same"] == pytest.approx(
+        rotorsmc.simulate(namespace["short"]).metrics["iae"], rel=1e-9
+    )
 
 
-@pytest.mark.parametrize("doc", ["conventions.md", "paper-notes.md", "performance.md", "sweeps.md"])
+@pytest.mark.parametrize(
+    "doc", ["architecture.md", "conventions.md", "paper-notes.md", "performance.md", "sweeps.md"]
+)
 def test_docs_exist(doc):
     assert (ROOT / "docs" / doc).stat().st_size > 1000
