@@ -119,3 +119,32 @@ def test_an_unknown_backend_is_refused_by_the_parser(tmp_path, capsys):
         main(["simulate", str(scen), "--out", str(tmp_path), "--backend", "gpu"])
     assert exc.value.code == 2
     assert "--backend" in capsys.readouterr().err
+
+
+def test_version_names_the_package(capsys):
+    import rotorsmc
+
+    with pytest.raises(SystemExit) as exc:
+        main(["--version"])
+    assert exc.value.code == 0
+    assert capsys.readouterr().out.strip() == f"rotorsmc {rotorsmc.__version__}"
+
+
+def test_metrics_only_run_says_what_it_wrote(tmp_path, capsys):
+    scen = _write(tmp_path, _short())
+    out = tmp_path / "m"
+    assert main(["simulate", str(scen), "--out", str(out), "--log-every", "0"]) == 0
+    text = capsys.readouterr().out
+    assert sorted(p.name for p in out.iterdir()) == ["metrics.json"]
+    assert "timeseries.parquet" not in text and "quicklook.png" not in text
+    assert "metrics only" in text
+
+
+def test_an_out_that_cannot_be_made_names_out(tmp_path, capsys):
+    scen = _write(tmp_path, _short())
+    blocker = tmp_path / "a_file"
+    blocker.write_text("not a folder")
+    assert main(["simulate", str(scen), "--out", str(blocker / "run")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and err.startswith("rotorsmc: error: --out = ")
+    assert blocker.read_text() == "not a folder"

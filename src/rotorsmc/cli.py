@@ -31,10 +31,13 @@ def _positive_int(text: str) -> int:
 
 
 def _parser() -> argparse.ArgumentParser:
+    from . import __version__
+
     p = argparse.ArgumentParser(
         prog="rotorsmc",
         description="Robust flight control of multirotors: simulate, design, reproduce, sweep.",
     )
+    p.add_argument("--version", action="version", version=f"rotorsmc {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
 
     s = sub.add_parser("simulate", help="simulate one scenario")
@@ -119,7 +122,12 @@ def _simulate(args: argparse.Namespace) -> int:
         f"  energy (applied inputs) {m['energy_inputs']:.4f}  "
         f"energy (control actions) {m['energy_actions']:.4f}"
     )
-    print(f"  wrote {out / 'metrics.json'}, {out / 'timeseries.parquet'}, {out / 'quicklook.png'}")
+    written = [out / "metrics.json"]
+    if result.time.size:
+        written += [out / "timeseries.parquet", out / "quicklook.png"]
+    else:
+        print("  metrics only (log_every = 0): no time series or quick look written")
+    print(f"  wrote {', '.join(str(w) for w in written)}")
     return EXIT_DIVERGED if result.status != "completed" else 0
 
 
@@ -212,6 +220,21 @@ def _sweep(args: argparse.Namespace) -> int:
     return 0
 
 
+def _os_error_text(exc: OSError, args: argparse.Namespace) -> str:
+    """One line for a file-system error, naming ``--out`` when the path is under it."""
+    path = exc.filename or ""
+    reason = exc.strerror or str(exc)
+    out = getattr(args, "out", None)
+    if out and path:
+        try:
+            inside = Path(path).resolve().is_relative_to(Path(out).resolve())
+        except (OSError, ValueError):
+            inside = False
+        if inside or Path(out).resolve().is_relative_to(Path(path).resolve()):
+            return f"--out = {out!r}: cannot write {path}: {reason}"
+    return f"{path}: {reason}" if path else reason
+
+
 COMMANDS = {"simulate": _simulate, "design": _design, "study": _study, "sweep": _sweep}
 
 
@@ -227,7 +250,7 @@ def main(argv: list[str] | None = None) -> int:
         print("rotorsmc: interrupted", file=sys.stderr)
         return 130
     except OSError as exc:
-        print(f"rotorsmc: error: {exc.filename or ''}: {exc.strerror}", file=sys.stderr)
+        print(f"rotorsmc: error: {_os_error_text(exc, args)}", file=sys.stderr)
         return EXIT_ERROR
 
 
