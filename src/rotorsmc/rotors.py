@@ -170,6 +170,9 @@ _ROUND_TOL = 1e-12  # N; slack on the limits when picking the point on a line (r
 _MULTIPLIER_TOL = 1e-10  # N; a bound multiplier below -this is dropped from the working set
 _STEP_TOL = 1e-12  # N; an active-set step shorter than this counts as zero
 _LINE_RANGE = 1e9  # N; half-range searched for the nearest reachable u_z
+_FLAT_DIRECTION = 1e-200  # N per unit s; a thrust that moves less along the line is constant
+# (over |s| <= _LINE_RANGE it moves < 1e-191 N; smaller slopes made the interval bounds of
+# the vertex test overflow, inf - inf = NaN, and let an infeasible vertex pass)
 
 
 class Priority(IntEnum):
@@ -682,7 +685,7 @@ def _nearest_on_line(
                 j = partitions[b, r]
                 base = tmp[r] - vertex_offsets[b, mask, r]
                 d = tmp[4 + r]
-                if d == 0.0:
+                if abs(d) < _FLAT_DIRECTION:
                     if base < f_min - _THRUST_TOL or base > f_max[j] + _THRUST_TOL:
                         ok = False
                         break
@@ -738,30 +741,35 @@ def _min_norm_polish(B, f_min, f_max, w, f, work):
     """Move feasible ``f`` (``B f = w``, within limits) to the minimum-norm such thrusts.
 
     Primal active-set method for ``min ½|f|²  s.t.  B f = w, f_min <= f <= f_max``
-    (Nocedal & Wright, Algorithm 16.3) started from the vertex ``f``. Every iterate stays
-    feasible, so stopping early (iteration cap, near-singular system) still returns thrusts
-    that produce ``w``. ``work`` is scratch of length >= 28 + 3 n.
+    (Nocedal & Wright, Algorithm 16.3) started from the vertex ``f`` with an empty working
+    set: every rotor free, so the first step heads for the unconstrained minimum-norm point
+    and a bound enters only where it blocks. (Starting with the vertex's bounds active
+    stalls at a degenerate vertex, whose free columns have rank < 4, short of the minimum
+    norm.) The equality target is what the clamped start produces, ``B f``, which is ``w``
+    to rounding. Every iterate stays feasible, so stopping early (iteration cap,
+    near-singular system) still returns thrusts that produce ``w``. ``work`` is scratch of
+    length >= 28 + 3 n.
     """
     n = B.shape[1]
     lam = work[0:4]
     G = work[4:20]  # 4 x 4, row-major
     rhs = work[20:24]
+    produced = work[24:28]
     p = work[28 : 28 + n]
     state = work[28 + n : 28 + 2 * n]  # -1 at f_min, +1 at f_max, 0 free
     target = work[28 + 2 * n : 28 + 3 * n]
     for i in range(n):
-        if f[i] <= f_min:
-            state[i] = -1.0
-            f[i] = f_min
-        elif f[i] >= f_max[i]:
-            state[i] = 1.0
-            f[i] = f_max[i]
-        else:
-            state[i] = 0.0
+        f[i] = min(max(f[i], f_min), f_max[i])
+        state[i] = 0.0
+    for r in range(4):
+        acc = 0.0
+        for i in range(n):
+            acc += B[r, i] * f[i]
+        produced[r] = acc
     for _ in range(4 * n + 8):
         # equality-constrained step: free thrusts f_F = B_F^T λ with B_F B_F^T λ = w - B_W f_W
         for r in range(4):
-            acc = w[r]
+            acc = produced[r]
             for i in range(n):
                 if state[i] != 0.0:
                     acc -= B[r, i] * f[i]

@@ -32,8 +32,11 @@ The compiled allocator decides "within the limits" and "attainable" with a slack
 same places, so the two agree on which branch a wrench takes except for wrenches within about
 1e-10 N of the boundary of the attainable set. Where they take the same branch they compute
 the same mathematical object (the unique minimum-norm thrusts of the same wrench) by
-different algorithms, so they agree to rounding plus the 1e-12 N rounding slack of
-:data:`ROUNDING_SLACK`.
+different algorithms (vertex enumeration there, the attainable set's facets and a small
+active set here), so they agree to rounding plus the 1e-12 N rounding slack of
+:data:`ROUNDING_SLACK` (about 1e-11 N), and to about 1e-9 N where the answer is decided by the
+slack itself. tests/test_reference_rotors.py holds the two together and lists where the
+compiled allocator is known to differ.
 """
 
 from __future__ import annotations
@@ -63,13 +66,19 @@ __all__ = [
     "ThrustLimits",
     "allocate",
     "allocation_problem",
+    "allocator_informed",
     "believed_effectiveness",
     "desaturated_wrench",
+    "exact_wrench",
+    "has_motor_state",
+    "largest_fraction",
     "minimum_norm_thrusts",
     "motor_thrust_rates",
     "nearest_attainable_on_line",
+    "nearest_thrust",
     "produced_wrench",
     "pseudo_inverse_thrusts",
+    "real_effectiveness",
     "rotor_health",
     "rotor_stage",
     "stage_from_commands",
@@ -94,6 +103,11 @@ MULTIPLIER_TOL = 1e-10
 UZ, ROLL, PITCH, YAW = range(4)
 """Indices of the wrench (u_z, τφ, τθ, τψ)."""
 NO_DIRECTION = np.zeros(4)
+
+
+def vec(*values: float) -> np.ndarray:
+    """A wrench (u_z, τφ, τθ, τψ) as an array."""
+    return np.array(values, dtype=float)
 
 
 # --------------------------------------------------------------------------------------------
@@ -129,8 +143,11 @@ class AttainableSet:
         low(c) = Σ_i min(c·b_i f_min, c·b_i f_max,i)  <=  c·w  <=  Σ_i max(...) = high(c)
 
     and it is exactly the intersection of these slabs (the "attainable moment set" of control
-    allocation). ``spread(c) = Σ_i |c·b_i|`` is how far both planes move out per newton by
-    which every thrust limit is widened.
+    allocation). A slack of ``ε`` N on the thrust limits moves both planes out by
+    ``ε spread(c)`` with ``spread(c) = max_i |c·b_i|``: one rotor's limit moved by ``ε`` (the
+    compiled allocator puts its slack on the thrusts it solves for, not on those it holds at
+    a limit; summing over all rotors instead changes nothing but wrenches within ~1e-10 N of
+    the boundary).
 
     Requires ``B`` of rank 4 (see :class:`AllocationProblem`).
     """
@@ -138,7 +155,7 @@ class AttainableSet:
     normals: np.ndarray  # (m, 4) unit facet normals, one per triple of columns
     low: np.ndarray  # (m,)
     high: np.ndarray  # (m,)
-    spread: np.ndarray  # (m,)
+    spread: np.ndarray  # (m,) max_i |c·b_i|
 
     @classmethod
     def of(cls, effectiveness: np.ndarray, limits: ThrustLimits) -> AttainableSet:
@@ -158,7 +175,7 @@ class AttainableSet:
             normals=c,
             low=np.minimum(at_lower, at_upper).sum(axis=1),
             high=np.maximum(at_lower, at_upper).sum(axis=1),
-            spread=np.abs(along).sum(axis=1),
+            spread=np.abs(along).max(axis=1),
         )
 
     def line_interval(
@@ -170,8 +187,9 @@ class AttainableSet:
     ) -> tuple[float, float] | None:
         """The ``s`` in ``s_range`` with ``origin + s direction`` attainable, or None if none.
 
-        Attainable with every thrust limit widened by ``slack`` N. The set is convex, so these
-        ``s`` form an interval ``(s_lo, s_hi)``: each slab bounds ``s`` on one or both sides.
+        Attainable with the thrust limits widened by ``slack`` N (see the class docstring).
+        The set is convex, so these ``s`` form an interval ``(s_lo, s_hi)``: each slab bounds
+        ``s`` on both sides, or on none when the line is parallel to it.
         """
         s_lo, s_hi = s_range
         low = self.low - slack * self.spread
@@ -182,8 +200,9 @@ class AttainableSet:
         if np.any(parallel & ((at_origin < low) | (at_origin > high))):
             return None  # the line runs outside a slab, parallel to it
         crossing = ~parallel
-        t_low = (low[crossing] - at_origin[crossing]) / rate[crossing]
-        t_high = (high[crossing] - at_origin[crossing]) / rate[crossing]
+        with np.errstate(over="ignore"):  # a nearly parallel slab bounds s at ±inf: no bound
+            t_low = (low[crossing] - at_origin[crossing]) / rate[crossing]
+            t_high = (high[crossing] - at_origin[crossing]) / rate[crossing]
         if t_low.size:
             s_lo = max(s_lo, float(np.max(np.minimum(t_low, t_high))))
             s_hi = min(s_hi, float(np.min(np.maximum(t_low, t_high))))
@@ -213,6 +232,7 @@ class AllocationProblem:
     def of(
         cls, effectiveness: np.ndarray, limits: ThrustLimits, priority: Priority
     ) -> AllocationProblem:
+        """The problem of allocating with ``effectiveness`` (4 x n) within ``limits``."""
         full_rank = np.linalg.matrix_rank(effectiveness) == 4
         return cls(
             effectiveness=effectiveness,
@@ -361,6 +381,7 @@ def minimum_norm_thrusts(problem: AllocationProblem, wrench: np.ndarray) -> np.n
     """
     b, limits = problem.effectiveness, problem.limits
     n = b.shape[1]
+    asked = wrench
     start = lsq_linear(b, wrench, bounds=(limits.lower, limits.upper), method="bvls")
     f = limits.clip(start.x)
     wrench = b @ f
@@ -369,10 +390,13 @@ def minimum_norm_thrusts(problem: AllocationProblem, wrench: np.ndarray) -> np.n
         free = pinned == 0.0
         # least-norm thrusts with the pinned ones held: f_free = B_freeᵀ λ producing the rest
         rest = wrench - b[:, ~free] @ f[~free]
-        lam = np.linalg.solve(b[:, free] @ b[:, free].T, rest)
+        gram = b[:, free] @ b[:, free].T
+        lam = np.linalg.solve(gram, rest)
         target = b.T @ lam
         step = np.where(free, target - f, 0.0)
-        if np.max(np.abs(step)) <= STEP_TOL:
+        # A step below the rounding of this solve (STEP_TOL times the conditioning) is zero:
+        # taking it would pin a rotor at a degenerate vertex on noise and cycle.
+        if np.max(np.abs(step)) <= STEP_TOL * max(1.0, np.linalg.cond(gram)):
             # optimal if no pinned rotor would rather move inside (multipliers >= 0)
             multipliers = pinned * (target - f)
             worst = int(np.argmin(np.where(free, np.inf, multipliers)))
@@ -391,7 +415,7 @@ def minimum_norm_thrusts(problem: AllocationProblem, wrench: np.ndarray) -> np.n
         if blocking >= 0:
             pinned[blocking] = -1.0 if step[blocking] < 0.0 else 1.0
             f[blocking] = limits.lower if step[blocking] < 0.0 else limits.upper[blocking]
-    raise RuntimeError(f"minimum-norm allocation of {wrench} did not converge")
+    raise RuntimeError(f"minimum-norm allocation of {asked.tolist()!r} did not converge")
 
 
 def allocate(problem: AllocationProblem, wrench: np.ndarray) -> Allocation:
@@ -420,11 +444,6 @@ def allocate(problem: AllocationProblem, wrench: np.ndarray) -> Allocation:
 # --------------------------------------------------------------------------------------------
 
 
-def vec(*values: float) -> np.ndarray:
-    """A wrench (u_z, τφ, τθ, τψ) as an array."""
-    return np.array(values, dtype=float)
-
-
 def allocator_informed(config: RotorConfig, t: float) -> bool:
     """Whether the allocator allocates for the failed vehicle at time ``t`` s: it has been told
     of the failure (``allocator_informed``) and the failure time has come."""
@@ -432,11 +451,10 @@ def allocator_informed(config: RotorConfig, t: float) -> bool:
     return failure is not None and failure.allocator_informed and t >= failure.time
 
 
-def believed_effectiveness(config: RotorConfig, t: float) -> np.ndarray:
-    """The 4 x n matrix the allocator allocates with at ``t`` s: the healthy ``B``, or, once
-    it is told of a failure, ``B`` with the failed rotor's column scaled by the remaining
-    fraction."""
-    if allocator_informed(config, t):
+def believed_effectiveness(config: RotorConfig, informed: bool) -> np.ndarray:
+    """The 4 x n matrix the allocator allocates with: the healthy ``B``, or, ``informed`` of a
+    failure, ``B`` with the failed rotor's column scaled by the remaining fraction."""
+    if informed:
         f = config.failure
         return failed_effectiveness_matrix(config.geometry, f.rotor, f.remaining_fraction)
     return effectiveness_matrix(config.geometry)
@@ -446,12 +464,8 @@ def believed_effectiveness(config: RotorConfig, t: float) -> np.ndarray:
 def allocation_problem(config: RotorConfig, informed: bool) -> AllocationProblem:
     """The allocator of ``config``, for the healthy vehicle or, ``informed``, the failed one."""
     g = config.geometry
-    if informed:
-        f = config.failure
-        b = failed_effectiveness_matrix(g, f.rotor, f.remaining_fraction)
-    else:
-        b = effectiveness_matrix(g)
     limits = ThrustLimits(float(g.min_thrust), np.array(g.max_thrust_array))
+    b = believed_effectiveness(config, informed)
     return AllocationProblem.of(b, limits, PRIORITIES[config.priority])
 
 
@@ -480,10 +494,18 @@ def rotor_health(config: RotorConfig, t: float) -> np.ndarray:
     return health
 
 
+@lru_cache(maxsize=64)
+def real_effectiveness(config: RotorConfig) -> np.ndarray:
+    """The real vehicle's 4 x n ``B``: the healthy one (a failure is in the thrusts)."""
+    b = effectiveness_matrix(config.geometry)
+    b.setflags(write=False)
+    return b
+
+
 def produced_wrench(config: RotorConfig, thrusts: np.ndarray) -> tuple[float, float, float, float]:
     """``(u_z, τφ, τθ, τψ)`` (N, N m) that the actual rotor thrusts (N) produce: the healthy
     ``B`` times them (a failure is in the thrusts, not in the geometry)."""
-    uz, roll, pitch, yaw = effectiveness_matrix(config.geometry) @ thrusts
+    uz, roll, pitch, yaw = real_effectiveness(config) @ thrusts
     return float(uz), float(roll), float(pitch), float(yaw)
 
 
