@@ -7,7 +7,7 @@ Usage::
     python benchmarks/bench_design.py [--repeats 20] [--pole-bound 2.0]
 
 For each of z, φ, θ, ψ the regular form is computed from the paper's ``T`` (eq 50) and
-:func:`rotorsmc.design.design_lmi` is run ``repeats`` times, each call from scratch (problem
+:func:`rotorsmc.ellipsoid_lmi.design_lmi` is run ``repeats`` times, each call from scratch (problem
 build, the α2 grid and its golden-section refinement: 19 SDP solves with Clarabel). Two designs
 are timed: R free with a pole bound, and R fixed at the paper's value (eq 52). The script prints
 the median and the spread of the wall time per call, and the machine it ran on.
@@ -23,15 +23,8 @@ import time
 
 import numpy as np
 
-from rotorsmc.design import (
-    PAPER_R_ANGLES,
-    PAPER_R_Z,
-    PAPER_SUBSYSTEMS,
-    LmiDesign,
-    design_lmi,
-    paper_transformation,
-    split_system,
-)
+from rotorsmc.ellipsoid_lmi import PAPER_R_ANGLES, PAPER_R_Z, LmiDesign, design_lmi
+from rotorsmc.regular_form import PAPER_SUBSYSTEMS, paper_transformation, split_system
 
 INERTIA = {"Ixx": 0.5059, "Iyy": 0.4119, "Izz": 0.7822, "Ixz": -0.0910}  # Table 1, kg m^2
 DOUBLE_INTEGRATOR = np.array([[0.0, 1.0], [0.0, 0.0]])

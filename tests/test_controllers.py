@@ -17,17 +17,13 @@ from hypothesis import strategies as st
 import rotorsmc
 from rotorsmc.controllers import ISMC, PD, RC_KIND, RCSubsystem, RobustController, controller_law
 from rotorsmc.conventions import SUBSYSTEMS, S
-from rotorsmc.design import surface_gains
 from rotorsmc.disturbance import Constant, Cosine, Disturbances
 from rotorsmc.errors import ConfigError
-from rotorsmc.linear import (
-    DOUBLE_INTEGRATOR,
-    LinearDisturbance,
-    LinearRC,
-    simulate_linear,
-)
+from rotorsmc.linear_rc import DOUBLE_INTEGRATOR, LinearRC
+from rotorsmc.linear_sim import LinearDisturbance, simulate_linear
 from rotorsmc.reference import Hover
 from rotorsmc.scenario import Scenario
+from rotorsmc.surface_filter import surface_gains
 from rotorsmc.vehicle import Vehicle
 
 H = 1e-3  # the paper's step, s
@@ -200,7 +196,7 @@ def test_surface_derivative_has_only_the_M4_disturbance_term(law, shape):
     """GIVEN the general law at a random state with a random ξ
     THEN Φ̇ (by the chain rule on the linear map Φ(x, ∫φ, u)) equals -ρ sw(Φ) + M4 T ξ
     (corrected) and additionally K2 R z1 (printed): no ξ̇ term, because φ̇ comes from the
-    nominal model (the basis of the reaching condition in rotorsmc.presets)."""
+    nominal model (the basis of the reaching condition in rotorsmc.rc_design)."""
     n, m = shape
     rng = np.random.default_rng(n * 10 + m)
     A, B = rng.normal(size=(n, n)), rng.normal(size=(n, m))

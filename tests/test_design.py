@@ -13,36 +13,37 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from rotorsmc.design import (
+from rotorsmc.ellipsoid_lmi import (
     PAPER_ALPHA2,
     PAPER_EPSILON,
     PAPER_R_ANGLES,
     PAPER_R_Z,
-    PAPER_SURFACE_GAINS,
     PAPER_X,
     PAPER_Y_ANGLES,
     PAPER_Y_Z,
-    Q_matrices,
     bilinear_lmi_matrix,
     check_bilinear,
     check_lmi,
     design_lmi,
-    disturbance_bounds_transformed,
-    is_hurwitz,
     lmi_matrix,
     optimal_X_for_fixed_R,
-    paper_transformation,
-    reach_time,
-    reaching_rho,
     scalar_fixed_R_X_min,
-    split_system,
-    surface_gains,
-    surface_roots,
-    transformation_matrix,
     ultimate_bound,
-    zeta_bound,
 )
 from rotorsmc.errors import ConfigError, DesignError
+from rotorsmc.regular_form import (
+    Q_matrices,
+    paper_transformation,
+    split_system,
+    transformation_matrix,
+)
+from rotorsmc.sliding_bounds import (
+    disturbance_bounds_transformed,
+    reach_time,
+    reaching_rho,
+    zeta_bound,
+)
+from rotorsmc.surface_filter import PAPER_SURFACE_GAINS, is_hurwitz, surface_gains, surface_roots
 
 DOUBLE_INTEGRATOR = np.array([[0.0, 1.0], [0.0, 0.0]])
 

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import ast
 import importlib
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -12,10 +14,6 @@ import pytest
 import rotorsmc
 
 PKG = Path(rotorsmc.__file__).resolve().parent
-
-KNOWN_BACK_EDGE = ("rotorsmc.scenario", "rotorsmc.rc_design")
-"""``scenario.controller_from_name`` designs the ``rc-designed`` preset, while the design
-pipeline needs scenarios and the simulator: the one import that still closes a cycle."""
 
 
 def _modules() -> dict[str, tuple[Path, bool]]:
@@ -95,15 +93,27 @@ def cycles(graph: dict[str, set[str]]) -> list[list[str]]:
     return found
 
 
-def test_no_import_cycle_but_the_known_one():
-    graph = import_graph()
-    graph[KNOWN_BACK_EDGE[0]].discard(KNOWN_BACK_EDGE[1])
-    assert cycles(graph) == []
-
-
-@pytest.mark.xfail(strict=True, reason="scenario imports rc_design for the rc-designed preset")
 def test_no_import_cycle():
     assert cycles(import_graph()) == []
+
+
+def test_scenario_does_not_import_the_design_pipeline():
+    """The ``rc-designed`` preset is registered by rc_design (controller-preset registry), so
+    scenario.py needs none of the design modules, not even inside a function."""
+    design = {"rotorsmc.rc_design", "rotorsmc.design", "rotorsmc.ellipsoid_lmi"}
+    assert not import_graph()["rotorsmc.scenario"] & design
+
+
+def test_import_rotorsmc_leaves_cvxpy_alone():
+    """``import rotorsmc`` registers ``rc-designed`` (it imports rc_design) without importing
+    cvxpy: that happens when a design is solved."""
+    code = (
+        "import sys, rotorsmc\n"
+        "assert 'rc-designed' in rotorsmc.scenario.CONTROLLER_NAMES\n"
+        "assert 'cvxpy' not in sys.modules, 'cvxpy imported'"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
 
 
 def test_command_handlers_live_in_the_cli_module():
@@ -126,6 +136,22 @@ def test_command_handlers_live_in_the_cli_module():
         ("rotorsmc.sweep", "rotorsmc.studies.sweep_run", ["run_sweep", "run_chunk"]),
         ("rotorsmc.sweep", "rotorsmc.studies.sweep_spec", ["load_sweep", "SweepSpec"]),
         ("rotorsmc.sweep", "rotorsmc.studies.sweep_expand", ["expand", "build_scenario"]),
+        (
+            "rotorsmc.design",
+            "rotorsmc.regular_form",
+            ["transformation_matrix", "paper_transformation", "split_system", "Q_matrices"],
+        ),
+        (
+            "rotorsmc.design",
+            "rotorsmc.ellipsoid_lmi",
+            ["design_lmi", "check_lmi", "LmiDesign", "ultimate_bound", "PAPER_X"],
+        ),
+        ("rotorsmc.design", "rotorsmc.sliding_bounds", ["reaching_rho", "zeta_bound"]),
+        ("rotorsmc.design", "rotorsmc.surface_filter", ["surface_gains", "surface_roots"]),
+        ("rotorsmc.linear", "rotorsmc.linear_rc", ["LinearRC", "rc_law", "DOUBLE_INTEGRATOR"]),
+        ("rotorsmc.linear", "rotorsmc.linear_sim", ["simulate_linear", "LinearDisturbance"]),
+        ("rotorsmc.rc_design", "rotorsmc.rc_design_report", ["format_report", "REPORT_NOTES"]),
+        ("rotorsmc.presets", "rotorsmc.rc_design_report", ["format_report"]),
     ],
 )
 def test_old_module_names_re_export_the_new_homes(old, new, names):

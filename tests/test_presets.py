@@ -16,9 +16,9 @@ import rotorsmc
 from rotorsmc.cli import main
 from rotorsmc.controllers import RobustController
 from rotorsmc.conventions import SUBSYSTEMS, S, Sig
-from rotorsmc.design import check_lmi, is_hurwitz, reaching_rho, surface_roots
+from rotorsmc.ellipsoid_lmi import check_lmi
 from rotorsmc.errors import ConfigError, DesignError
-from rotorsmc.linear import LinearDisturbance, simulate_linear
+from rotorsmc.linear_sim import LinearDisturbance, simulate_linear
 from rotorsmc.rc_design import (
     DEFAULT_POLE_BOUND,
     chattering_band,
@@ -29,6 +29,8 @@ from rotorsmc.rc_design import (
     reference_jumps,
     subsystem_disturbance,
 )
+from rotorsmc.sliding_bounds import reaching_rho
+from rotorsmc.surface_filter import is_hurwitz, surface_roots
 
 REPO = Path(__file__).resolve().parents[1]
 CONTRACT_KEYS = (

@@ -18,6 +18,11 @@ from .vehicle import Vehicle  # noqa: E402
 
 __version__ = "0.1.0"
 
+# Registers the "rc-designed" controller preset: scenario.py keeps the registry and does not
+# import the design pipeline. Imported last (after the simulator: measured faster that way);
+# cvxpy is imported only when a design is solved.
+from . import rc_design  # noqa: E402, F401
+
 __all__ = [
     "ConfigError",
     "DesignError",

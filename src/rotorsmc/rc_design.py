@@ -2,7 +2,9 @@
 
 (Formerly ``rotorsmc.presets``, still importable under that name.) The options of the design
 are :class:`rotorsmc.rc_design_options.DesignOptions`; ``rotorsmc design`` prints
-:func:`format_report` of :func:`design_report` and writes it as ``design.json``.
+:func:`format_report` of :func:`design_report` and writes it as ``design.json`` (the report:
+:mod:`rotorsmc.rc_design_report`). Importing this module registers the ``rc-designed``
+controller preset (:func:`rotorsmc.scenario.register_controller_preset`).
 
 * ``paper``: :meth:`rotorsmc.controllers.RobustController.paper` (eq 50-52, the printed R,
   K1..K3 and ρ).
@@ -82,37 +84,12 @@ from types import MappingProxyType
 
 import numpy as np
 
-from . import kernel
-from .controllers import (
-    PAPER_RC_GAINS,
-    PAPER_RC_R,
-    PAPER_RC_RHO,
-    SWITCHING,
-    RobustController,
-)
+from .controllers import SWITCHING, RobustController
 from .conventions import SUBSYSTEMS
-from .design import (
-    PAPER_ALPHA2,
-    PAPER_EPSILON,
-    PAPER_X,
-    PAPER_Y_ANGLES,
-    PAPER_Y_Z,
-    LmiDesign,
-    check_lmi,
-    design_lmi,
-    disturbance_bounds_transformed,
-    optimal_X_for_fixed_R,
-    paper_transformation,
-    reach_time,
-    reaching_rho,
-    split_system,
-    surface_gains,
-    ultimate_bound,
-    zeta_bound,
-)
+from .ellipsoid_lmi import LmiDesign, design_lmi, ultimate_bound
 from .errors import ConfigError, DesignError
 from .integrator import get_integrator
-from .linear import DOUBLE_INTEGRATOR, LinearRC
+from .linear_rc import DOUBLE_INTEGRATOR, DOUBLE_INTEGRATOR_INPUT, LinearRC
 from .rc_design_options import (
     DEFAULT_ALPHA1_FRACTION,
     DEFAULT_DAMPING,
@@ -123,8 +100,20 @@ from .rc_design_options import (
     REACHING_BOUNDS,
     DesignOptions,
 )
+from .rc_design_report import (
+    PRINTED_BOUND_TIME,
+    PRINTED_ULTIMATE_BOUND,
+    REPORT_NOTES,
+    format_report,
+    report_dict,
+)
 from .reference import R_AZ, R_DDPSI, R_DPSI, R_PSI, R_VZ, R_Z
-from .scenario import Scenario, load_scenario, paper_scenario_path
+from .reference_model import ClosedLoop
+from .reference_model.runner import initial_state
+from .regular_form import paper_transformation, split_system
+from .scenario import Scenario, load_scenario, paper_scenario_path, register_controller_preset
+from .sliding_bounds import disturbance_bounds_transformed, reach_time, reaching_rho, zeta_bound
+from .surface_filter import surface_gains
 from .validation import number as _checked_number
 
 __all__ = [
@@ -155,14 +144,7 @@ __all__ = [
     "subsystem_disturbance",
 ]
 
-PRINTED_ULTIMATE_BOUND = 0.0010
-"""The paper's printed ultimate bound b (Section V.B, eq 32); it cannot be reproduced
-(docs/paper-notes.md, D10)."""
-
-PRINTED_BOUND_TIME = 2.046
-"""The paper's printed time to reach the bound, s (Section V.B, with γ = 1e-4)."""
-
-_MATCHED = np.array([[0.0], [1.0]])
+_MATCHED = DOUBLE_INTEGRATOR_INPUT
 """Input direction of a disturbance on a subsystem's acceleration row (error coordinates)."""
 
 
@@ -273,18 +255,16 @@ def subsystem_disturbance(
 def initial_errors(scenario: Scenario) -> dict[str, tuple[float, float]]:
     """Tracking errors ``(e1, e2)`` of each subsystem at t = 0 under an RC.
 
-    Computed by the closed-loop kernel itself (:func:`rotorsmc.kernel.initialise`), so the
-    virtual references φ_ref, θ_ref (eq 47-48) are exactly those of a run. Every RC starts with
-    ``u(0) = 0`` (eq 14), so ``ū_z(0) = 0`` and the errors do not depend on the RC's gains.
+    Read from the start-up of the reference model's closed loop
+    (:meth:`rotorsmc.reference_model.ClosedLoop.start_up`), so the virtual references φ_ref,
+    θ_ref (eq 47-48) are exactly those of a run (the compiled kernel is held to the reference
+    model by tests/test_differential.py). Every RC starts with ``u(0) = 0`` (eq 14), so
+    ``ū_z(0) = 0`` and the errors do not depend on the RC's gains.
     """
-    from .simulation import compile_run
-
-    run = compile_run(scenario.replace(controller=RobustController.paper()))
-    _, ws = kernel.initialise(run.x0, run.model)
-    return {
-        s: (float(ws[kernel.W_E0 + 2 * i]), float(ws[kernel.W_E0 + 2 * i + 1]))
-        for i, s in enumerate(SUBSYSTEMS)
-    }
+    loop = ClosedLoop(scenario.replace(controller=RobustController.paper()))
+    loop.start_up(initial_state(scenario))
+    errors = loop.initial_errors
+    return {s: (float(errors[s][0]), float(errors[s][1])) for s in SUBSYSTEMS}
 
 
 def reference_jumps(scenario: Scenario, subsystem: str) -> list[tuple[float, float]]:
@@ -465,138 +445,7 @@ class RcDesign:
 
     def report(self) -> dict:
         """The ``design.json`` content (see :func:`design_report`)."""
-        out: dict = {"scenario": self.scenario_name}
-        for s in SUBSYSTEMS:
-            out[s] = _subsystem_report(self.subsystems[s], self.controller)
-        out["options"] = self.options.as_dict()
-        out["notes"] = list(REPORT_NOTES)
-        return out
-
-
-REPORT_NOTES = (
-    "R, X, Y, P are matrices (lists of rows); surface_roots and closed_loop_eigenvalues are "
-    "[re, im] pairs in rad/s.",
-    "ultimate_bound bounds |z1| = |e1| (m for z, rad for the angles) after the reaching phase "
-    "and the surface filter's transient; it assumes the disturbance bound delta1 holds.",
-    "reach_time = |Phi(0)|/alpha1 (eq 20-25); every reference jump starts a new reaching "
-    "phase (reference_jumps).",
-    "The paper's random torques and sawtooth jump: Assumption 1 (eq 5) has no finite delta2; "
-    "the implemented RC (nominal phi_dot) does not need it (see rotorsmc.rc_design).",
-    "The paper's b = 0.0010 and T = 2.046 s cannot be reproduced from its data "
-    "(docs/paper-notes.md, D10, eq 32).",
-)
-
-
-def _mat(a) -> list:
-    return np.atleast_2d(np.asarray(a, dtype=float)).tolist()
-
-
-def _pairs(values) -> list:
-    return [[float(np.real(v)), float(np.imag(v))] for v in np.ravel(values)]
-
-
-def _or_none(v: float):
-    return v if math.isfinite(v) else None
-
-
-def _subsystem_report(d: SubsystemDesign, controller: RobustController) -> dict:
-    rc = d.rc
-    lmi = d.lmi
-    return {
-        # the contract keys
-        "R": _mat(lmi.R),
-        "X": _mat(lmi.X),
-        "alpha2": lmi.alpha2,
-        "epsilon": lmi.epsilon,
-        "lmi_max_eigenvalue": lmi.lmi_max_eigenvalue,
-        "surface_roots": _pairs(rc.surface_roots()),
-        "ultimate_bound": _or_none(d.ultimate_bound),
-        "reach_time": _or_none(d.reach_time),
-        "rho": d.rho,
-        # the rest of the design
-        "T": _mat(rc.T),
-        "input_gain": float(rc.B[1, 0]),
-        "Y": _mat(lmi.Y),
-        "P": _mat(lmi.P),
-        "lmi_status": lmi.status,
-        "lmi_objective": lmi.objective,
-        "lmi_solve_time_s": lmi.solve_time_s,
-        "pole_bound": d.pole_bound,
-        "z1_poles": _pairs(rc.z1_poles()),
-        "surface_natural_frequency": d.natural_frequency,
-        "surface_damping": d.damping,
-        "K1": float(rc.K1[0]),
-        "K2": float(rc.K2[0]),
-        "K3": float(rc.K3[0]),
-        "Q1": _mat(rc.Q1),
-        "Q2": _mat(rc.Q2),
-        "closed_loop_eigenvalues": _pairs(rc.closed_loop_eigenvalues()),
-        "initial_error": list(d.initial_error),
-        "Phi0": d.Phi0,
-        "reference_jumps": [
-            {"time": t, "size": s, "surface_jump": p, "reach_time": abs(p) / d.alpha1}
-            for t, s, p in d.jumps
-        ],
-        "delta1": d.disturbance.bound,
-        "delta1_contributions": dict(d.disturbance.contributions),
-        "delta2_smooth": d.disturbance.rate_bound_smooth,
-        "jump_terms": list(d.disturbance.jump_terms),
-        "delta3": d.delta3,
-        "delta4_smooth": d.delta4,
-        "alpha1": d.alpha1,
-        "chi_bound": d.chi_bound,
-        "rho_eq19_unstructured": d.rho_eq19,
-        "chattering_band": _or_none(d.chattering_band),
-        "delta6": _or_none(d.delta6),
-        "zeta_bar": _or_none(d.zeta_bar),
-        "zeta_bar_eq28": d.zeta_bar_eq28,
-        "ultimate_bound_eq28": d.ultimate_bound_eq28,
-        "paper": _paper_comparison(d, controller),
-    }
-
-
-def _paper_comparison(d: SubsystemDesign, controller: RobustController) -> dict:
-    """The paper's preset for this subsystem, checked against the same scenario."""
-    s = d.name
-    ts = d.rc.system
-    Y = PAPER_Y_Z if s == "z" else PAPER_Y_ANGLES
-    check = check_lmi(ts.A11, ts.A12, [[PAPER_X]], [[Y]], PAPER_ALPHA2, PAPER_EPSILON)
-    x_opt = optimal_X_for_fixed_R(ts.A11, ts.A12, [[PAPER_RC_R[s]]])
-    K1, K2, K3 = PAPER_RC_GAINS[s]
-    paper_rc = LinearRC.build(
-        DOUBLE_INTEGRATOR,
-        d.rc.B,
-        T=d.rc.T,
-        R=PAPER_RC_R[s],
-        K1=K1,
-        K2=K2,
-        K3=K3,
-        rho=PAPER_RC_RHO[s],
-    )
-    chi = float(paper_rc.chi_bound(_MATCHED, [d.disturbance.bound])[0])
-    _, Phi0, _, _ = paper_rc.law_terms(np.array(d.initial_error), [0.0], [0.0])
-    margin = PAPER_RC_RHO[s] - chi
-    return {
-        "R": PAPER_RC_R[s],
-        "X": PAPER_X,
-        "Y": Y,
-        "alpha2": PAPER_ALPHA2,
-        "epsilon": PAPER_EPSILON,
-        "lmi_eigenvalues": [float(v) for v in check.eigenvalues],
-        "lmi_feasible": check.feasible,
-        "optimal_X_for_paper_R": float(x_opt.X[0, 0]),
-        "z1_poles": _pairs(paper_rc.z1_poles()),
-        "K1": K1,
-        "K2": K2,
-        "K3": K3,
-        "surface_roots": _pairs(paper_rc.surface_roots()),
-        "rho": PAPER_RC_RHO[s],
-        "chi_bound": chi,
-        "reaching_guaranteed": bool(margin > 0.0),
-        "reach_time": float(abs(Phi0[0]) / margin) if margin > 0.0 else None,
-        "printed_ultimate_bound": PRINTED_ULTIMATE_BOUND,
-        "printed_bound_time": PRINTED_BOUND_TIME,
-    }
+        return report_dict(self)
 
 
 def _design_subsystem(
@@ -788,7 +637,7 @@ def design_report(scenario: Scenario, **kwargs) -> dict:
 
 
 # --------------------------------------------------------------------------------------------
-# Scenario input and the report as text
+# Scenario input
 # --------------------------------------------------------------------------------------------
 
 
@@ -804,47 +653,8 @@ def load_design_input(path: str | Path | None) -> tuple[Scenario, DesignOptions]
     return scenario, scenario.design if scenario.design is not None else DesignOptions()
 
 
-def _fmt(v, spec: str = ".4g") -> str:
-    if v is None:
-        return "-"
-    return format(v, spec)
-
-
-def format_report(report: dict) -> str:
-    """A readable table of a :func:`design_report`."""
-    head = (
-        f"{'':6} {'pole':>6} {'R':>10} {'X':>10} {'alpha2':>7} {'lmi_max_eig':>12} "
-        f"{'surface roots (rad/s)':>24} {'rho':>10} {'rho paper':>10} {'bound':>10} "
-        f"{'t_reach':>8}"
-    )
-    lines = [
-        f"RC design for scenario '{report['scenario']}' (attractive ellipsoid eq 30/38, "
-        "surface eq 36-37, reaching eq 17-20)",
-        head,
-    ]
-    for s in SUBSYSTEMS:
-        d = report[s]
-        roots = ", ".join(
-            f"{re:.3g}{im:+.3g}j" if im else f"{re:.3g}" for re, im in d["surface_roots"]
-        )
-        lines.append(
-            f"{s:6} {d['pole_bound']:>6.3g} {d['R'][0][0]:>10.4g} {d['X'][0][0]:>10.4g} "
-            f"{d['alpha2']:>7.3g} {d['lmi_max_eigenvalue']:>12.3g} {roots:>24} "
-            f"{d['rho']:>10.4g} {d['paper']['rho']:>10.4g} {_fmt(d['ultimate_bound']):>10} "
-            f"{_fmt(d['reach_time'], '.3g'):>8}"
-        )
-    lines.append(
-        "bound: ultimate bound on |e1| (m for z, rad for the angles); rho paper: eq 52's "
-        "value, below the disturbance term chi where 'reaching not guaranteed':"
-    )
-    for s in SUBSYSTEMS:
-        d = report[s]
-        p = d["paper"]
-        verdict = "guaranteed" if p["reaching_guaranteed"] else "not guaranteed"
-        jumps = f"; jump terms: {', '.join(d['jump_terms'])}" if d["jump_terms"] else ""
-        lines.append(
-            f"  {s}: delta1 = {d['delta1']:.4g}, chi = {d['chi_bound']:.4g}, "
-            f"alpha1 = {d['alpha1']:.4g}; paper rho {p['rho']:.4g} vs chi "
-            f"{p['chi_bound']:.4g}: reaching {verdict}{jumps}"
-        )
-    return "\n".join(lines)
+# The "rc-designed" preset: ``Scenario.with_controller("rc-designed")`` and a scenario file's
+# ``[controller] kind = "rc", preset = "designed"`` design the RC for that scenario. Registered
+# here, not in scenario.py, so that scenario.py does not import the design pipeline
+# (rotorsmc/__init__.py imports this module, so the preset is always there).
+register_controller_preset("rc-designed", designed_rc)

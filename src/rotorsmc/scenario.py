@@ -5,12 +5,20 @@ A scenario file has the sections ``[simulation]``, ``[vehicle]``, ``[uncertainty
 (and ``[rotors]``). Unknown keys are errors that list the valid keys; every error names the
 field and its value (:class:`rotorsmc.errors.ConfigError`). The paper's Section V scenario
 ships as ``scenarios/paper.toml`` and as :func:`paper_scenario`.
+
+Controllers are also named by preset (:func:`controller_from_name`,
+:meth:`Scenario.with_controller`): a small registry from name to a factory
+``Callable[[Scenario], Controller]`` (:func:`register_controller_preset`). This module
+registers ``pd``, ``ismc``, ``rc`` and ``rc-paper``; :mod:`rotorsmc.rc_design` registers
+``rc-designed`` when it is imported (``import rotorsmc`` does), so this module does not
+import the design pipeline.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable, KeysView
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -25,7 +33,16 @@ from .reference import REFERENCES, Reference
 from .validation import table_keys as _check_keys
 from .vehicle import Vehicle
 
-CONTROLLER_NAMES = ("pd", "ismc", "rc", "rc-paper", "rc-designed")
+ControllerFactory = Callable[["Scenario"], Controller]
+"""A controller preset: builds the controller that flies a given scenario (it may read the
+scenario, as ``rc-designed`` does to design its gains, or ignore it)."""
+
+_CONTROLLER_PRESETS: dict[str, ControllerFactory] = {}
+
+CONTROLLER_NAMES: KeysView[str] = _CONTROLLER_PRESETS.keys()
+"""The registered controller preset names in registration order, a live read-only view:
+``pd``, ``ismc``, ``rc`` (= ``rc-paper``), ``rc-paper``, ``rc-designed``, then any preset
+added with :func:`register_controller_preset`."""
 
 
 @dataclass(frozen=True)
@@ -143,19 +160,105 @@ class Scenario:
         return self.replace(controller=controller_from_name(name, self))
 
 
-def controller_from_name(name: str, scenario: Scenario | None = None) -> Controller:
-    """Controller preset by name: ``pd``, ``ismc``, ``rc`` (= ``rc-paper``), ``rc-designed``."""
-    if name == "pd":
-        return PD()
-    if name == "ismc":
-        return ISMC()
-    if name in ("rc", "rc-paper"):
-        return RobustController.paper()
-    if name == "rc-designed":
-        from .rc_design import designed_rc
+# ----------------------------------------------------------------------- controller presets
 
-        return designed_rc(scenario if scenario is not None else Scenario())
-    raise ConfigError("controller", name, f"unknown controller; valid: {list(CONTROLLER_NAMES)}")
+
+def _same_function(a: object, b: object) -> bool:
+    """``a`` is ``b``, or the same module-level function defined again (a module reloaded);
+    lambdas and nested functions are never taken for one another."""
+    if a is b:
+        return True
+    key_a = (getattr(a, "__module__", None), getattr(a, "__qualname__", None))
+    key_b = (getattr(b, "__module__", None), getattr(b, "__qualname__", None))
+    return None not in key_a and "<" not in key_a[1] and key_a == key_b
+
+
+def register_controller_preset(
+    name: str, factory: ControllerFactory, *, replace: bool = False
+) -> None:
+    """Register the controller preset ``name``: ``factory(scenario)`` builds its controller.
+
+    The name is then known to :func:`controller_from_name`, :meth:`Scenario.with_controller`
+    (so ``rotorsmc simulate --controller NAME``) and :data:`CONTROLLER_NAMES` (so a sweep's
+    ``controller`` axis). The factory is called every time the preset is asked for, with the
+    scenario it will fly (the default :class:`Scenario` when :func:`controller_from_name` is
+    given none), and must return a :class:`~rotorsmc.controllers.Controller` the simulators
+    know (PD, ISMC or RobustController; any other is refused when a run is laid out).
+
+    Parameters
+    ----------
+    name : str
+        Non-empty, without surrounding blanks, e.g. ``"rc-designed"``.
+    factory : callable
+        ``factory(scenario: Scenario) -> Controller``.
+    replace : bool
+        Allow replacing a preset already registered under ``name`` by another factory.
+        Registering the same function again (e.g. after a module reload) is always allowed.
+
+    Raises
+    ------
+    ConfigError
+        If the name is not a non-empty string, the factory is not callable, or the name is
+        taken and ``replace`` is false.
+
+    Examples
+    --------
+    A plug-in preset, then flown by name::
+
+        soft = {s: (1.0, 0.5) for s in ("z", "phi", "theta", "psi")}
+        register_controller_preset("pd-soft", lambda scenario: PD(soft))
+        rotorsmc.paper_scenario("pd-soft").controller  # PD(gains=soft)
+    """
+    if not isinstance(name, str) or not name or name != name.strip():
+        raise ConfigError("controller preset", name, "must be a non-empty name without blanks")
+    if not callable(factory):
+        raise ConfigError(f"controller preset {name!r}", factory, "must be a callable")
+    old = _CONTROLLER_PRESETS.get(name)
+    if old is not None and not replace and not _same_function(old, factory):
+        raise ConfigError(
+            "controller preset", name, "is already registered (pass replace=True to replace it)"
+        )
+    _CONTROLLER_PRESETS[name] = factory
+
+
+def controller_from_name(name: str, scenario: Scenario | None = None) -> Controller:
+    """The controller of the preset ``name`` for ``scenario`` (default: ``Scenario()``).
+
+    The presets are those of :data:`CONTROLLER_NAMES`: ``pd``, ``ismc``, ``rc`` (= ``rc-paper``,
+    the paper's gains), ``rc-designed`` (designed for ``scenario`` by
+    :func:`rotorsmc.rc_design.designed_rc`) and any added by :func:`register_controller_preset`.
+    """
+    factory = _CONTROLLER_PRESETS.get(name) if isinstance(name, str) else None
+    if factory is None:
+        raise ConfigError(
+            "controller", name, f"unknown controller; valid: {list(CONTROLLER_NAMES)}"
+        )
+    controller = factory(scenario if scenario is not None else Scenario())
+    if not isinstance(controller, Controller):
+        raise ConfigError(
+            "controller",
+            name,
+            f"the preset built a {type(controller).__name__}, not a rotorsmc Controller",
+        )
+    return controller
+
+
+def _pd_preset(scenario: Scenario) -> Controller:
+    return PD()
+
+
+def _ismc_preset(scenario: Scenario) -> Controller:
+    return ISMC()
+
+
+def _paper_rc_preset(scenario: Scenario) -> Controller:
+    return RobustController.paper()
+
+
+register_controller_preset("pd", _pd_preset)
+register_controller_preset("ismc", _ismc_preset)
+register_controller_preset("rc", _paper_rc_preset)
+register_controller_preset("rc-paper", _paper_rc_preset)
 
 
 # ----------------------------------------------------------------------------- TOML loading
@@ -265,7 +368,11 @@ def _controller(table: dict, partial: Scenario) -> Controller:
         if preset == "paper":
             base = RobustController.paper()
         elif preset == "designed":
-            base = controller_from_name("rc-designed", partial)
+            base = controller_from_name("rc-designed", partial)  # registered by rc_design
+            if not isinstance(base, RobustController):
+                raise ConfigError(
+                    "controller.preset", preset, "the 'rc-designed' preset must build an RC"
+                )
         else:
             raise ConfigError("controller.preset", preset, "must be 'paper' or 'designed'")
         new_subs = dict(base.subsystems)

@@ -276,7 +276,7 @@ def interpretation_items(scenario: Scenario, results: Mapping[str, SimulationRes
 
 
 def _rc_table(results: Mapping[str, SimulationResult], scenario: Scenario) -> list[tuple]:
-    from ..design import surface_roots
+    from ..surface_filter import surface_roots
 
     header = [
         "Controller",
