@@ -27,7 +27,15 @@ from .integrator import get_integrator
 from .metrics import N_ACC, high_pass_alpha, summarize
 from .rotor_config import RotorArrays
 from .scenario import Scenario
-from .simulation import BACKENDS, CompiledRun, compile_run, simulate, status_message
+from .simulation import (
+    BACKENDS,
+    DEFAULT_LOG_BUDGET,
+    CompiledRun,
+    compile_run,
+    log_bytes,
+    simulate,
+    status_message,
+)
 
 
 def spawn_seeds(seed: int | np.random.SeedSequence, n: int) -> list[np.random.SeedSequence]:
@@ -190,13 +198,16 @@ def simulate_batch(
     log_every: int = 0,
     threads: int | None = None,
     backend: str = "compiled",
+    log_budget: int = DEFAULT_LOG_BUDGET,
 ) -> BatchResult:
     """Run every scenario (same duration, step and integrator) in parallel.
 
     ``seed`` spawns one child seed per run; ``seeds`` gives them explicitly; neither keeps each
     scenario's own seed. ``log_every`` > 0 also returns decimated traces. ``threads`` caps the
     numba threads for this call (default: all cores). ``backend="reference"`` runs each
-    scenario in turn on the reference model (same results to rounding, slow).
+    scenario in turn on the reference model (same results to rounding, slow). A batch whose
+    logs would take more than ``log_budget`` bytes is refused (metrics-only batches take
+    constant memory per run).
     """
     scenarios = list(scenarios)
     if not scenarios:
@@ -231,11 +242,21 @@ def simulate_batch(
     h = first.step
     ta, tb, tc = get_integrator(first.integrator).arrays()
     n_log = (n // log_every + 2) if log_every > 0 else 1
+    if b * log_bytes(n, log_every) > log_budget:
+        raise ConfigError(
+            "log_every",
+            log_every,
+            f"{b} runs of {n} steps logged every {log_every} need "
+            f"{b * log_bytes(n, log_every) / 1e9:.3g} GB of log, over the "
+            f"{log_budget / 1e9:.3g} GB budget; log less often, run fewer at once or raise "
+            "log_budget",
+        )
     log_t = np.zeros((b, n_log))
     log_x = np.zeros((b, n_log, N_STATE))
     log_sig = np.zeros((b, n_log, N_SIGNALS))
+    log_env = tuple(np.zeros((b, n_log, N_SIGNALS)) for _ in range(3))
     acc = np.zeros((b, N_ACC))
-    out = np.zeros((b, 3), dtype=np.int64)
+    out = np.zeros((b, kernel.N_COUNTERS), dtype=np.int64)
     with _threads(threads):
         kernel.run_batch(
             x0,
@@ -245,18 +266,19 @@ def simulate_batch(
             models,
             log_every,
             high_pass_alpha(h),
-            (log_t, log_x, log_sig),
+            (log_t, log_x, log_sig, *log_env),
             acc,
             out,
         )
-    codes = out[:, 0].copy()
-    k_end = out[:, 1]
+    codes = out[:, kernel.O_STATUS].copy()
+    k_end = out[:, kernel.O_STEP]
     t_end = k_end * h
     metrics = tuple(summarize(acc[i], float(t_end[i]), _n_rotors(runs[i])) for i in range(b))
     messages = tuple(status_message(int(codes[i]), int(k_end[i]), h) for i in range(b))
     status = tuple(kernel.STATUS_NAMES[int(c)] for c in codes)
     if log_every > 0:
-        longest = int(np.argmax(out[:, 2]))
+        n_logged = out[:, kernel.O_LOGGED].copy()
+        longest = int(np.argmax(n_logged))
         return BatchResult(
             status,
             codes,
@@ -266,6 +288,6 @@ def simulate_batch(
             log_t[longest],
             log_x[:, :, :N_PLANT],
             log_sig,
-            out[:, 2].copy(),
+            n_logged,
         )
     return BatchResult(status, codes, t_end, messages, metrics)

@@ -18,6 +18,7 @@ from .errors import ConfigError, RotorsmcError
 
 EXIT_ERROR = 2
 EXIT_DIVERGED = 3
+EXIT_INTERRUPTED = 130
 
 
 def _positive_int(text: str) -> int:
@@ -28,6 +29,37 @@ def _positive_int(text: str) -> int:
     if v < 0:
         raise argparse.ArgumentTypeError(f"{text!r} must be >= 0")
     return v
+
+
+def _positive_float(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not v > 0:
+        raise argparse.ArgumentTypeError(f"{text!r} must be > 0")
+    return v
+
+
+class _SimulatedTime:
+    """Progress of a long run in simulated seconds on stderr (a terminal only)."""
+
+    def __init__(self, total_steps: int) -> None:
+        self.bar = None
+        if sys.stderr.isatty() and total_steps > 5_000_000:
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=0, unit=" s simulated", file=sys.stderr, leave=False)
+
+    def __call__(self, done: float, total: float) -> None:
+        if self.bar is not None:
+            self.bar.total = round(total)
+            self.bar.n = round(done)
+            self.bar.refresh()
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -52,6 +84,12 @@ def _parser() -> argparse.ArgumentParser:
         choices=["compiled", "reference"],
         default="compiled",
         help="compiled kernel (default) or the readable reference model (same numbers, slow)",
+    )
+    s.add_argument(
+        "--log-budget",
+        type=_positive_float,
+        default=1.0,
+        help="GB the in-memory log may take (default 1); a longer log streams to the file",
     )
 
     d = sub.add_parser("design", help="attractive-ellipsoid design of the RC for a scenario")
@@ -97,7 +135,7 @@ def _simulate(args: argparse.Namespace) -> int:
     from .io import write_json
     from .plots import quicklook
     from .scenario import load_scenario
-    from .simulation import simulate
+    from .simulation import log_bytes, simulate
 
     scenario = load_scenario(args.scenario)
     if args.duration is not None:
@@ -108,13 +146,50 @@ def _simulate(args: argparse.Namespace) -> int:
         label = args.controller
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    result = simulate(scenario, seed=args.seed, log_every=args.log_every, backend=args.backend)
+    log_every = scenario.log_every if args.log_every is None else args.log_every
+    budget = int(args.log_budget * 1e9)
+    need = log_bytes(scenario.n_steps, log_every)
+    # The compiled backend streams the log to its file as the run advances: memory stays
+    # bounded, and an interrupted run has its file written up to the interruption.
+    stream = args.backend == "compiled" and log_every > 0
+    if stream:
+        import shutil
+
+        free = shutil.disk_usage(out).free
+        if need > free:
+            raise ConfigError(
+                "simulation.log_every",
+                log_every,
+                f"a {scenario.duration:g} s run logged every {log_every} steps writes up to "
+                f"{need / 1e9:.3g} GB, more than the {free / 1e9:.3g} GB free under --out; "
+                "log less often (--log-every) or shorten the run (--duration)",
+            )
+    progress = _SimulatedTime(scenario.n_steps)
+    try:
+        result = simulate(
+            scenario,
+            seed=args.seed,
+            log_every=args.log_every,
+            backend=args.backend,
+            log_budget=budget,
+            stream_to=out / "timeseries.parquet" if stream else None,
+            progress=progress,
+        )
+    finally:
+        progress.close()
     summary = result.summary()
     summary["controller"] = label
     write_json(out / "metrics.json", summary)
+    written = [out / "metrics.json"]
     if result.time.size:
-        result.save(out / "timeseries.parquet")
-        quicklook(result, out / "quicklook.png", label=label)
+        if result.log_file is None:
+            result.save(out / "timeseries.parquet")
+        written.append(out / "timeseries.parquet")
+        if result.status != "interrupted":  # an interrupted command returns at once
+            quicklook(result, out / "quicklook.png", label=label)
+            written.append(out / "quicklook.png")
+    elif log_every == 0:
+        print("  metrics only (log_every = 0): no time series or quick look written")
     m = result.metrics
     print(f"{scenario.name} / {label}: {result.message}")
     print(f"  IAE {m['iae']:.4f}  ITAE {m['itae']:.4f}  ISE {m['ise']:.4f}  ITSE {m['itse']:.4f}")
@@ -122,12 +197,9 @@ def _simulate(args: argparse.Namespace) -> int:
         f"  energy (applied inputs) {m['energy_inputs']:.4f}  "
         f"energy (control actions) {m['energy_actions']:.4f}"
     )
-    written = [out / "metrics.json"]
-    if result.time.size:
-        written += [out / "timeseries.parquet", out / "quicklook.png"]
-    else:
-        print("  metrics only (log_every = 0): no time series or quick look written")
     print(f"  wrote {', '.join(str(w) for w in written)}")
+    if result.status == "interrupted":
+        return EXIT_INTERRUPTED
     return EXIT_DIVERGED if result.status != "completed" else 0
 
 
@@ -248,7 +320,7 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_ERROR
     except KeyboardInterrupt:
         print("rotorsmc: interrupted", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
     except OSError as exc:
         print(f"rotorsmc: error: {_os_error_text(exc, args)}", file=sys.stderr)
         return EXIT_ERROR

@@ -156,3 +156,32 @@ def wrap_angle(angle: float) -> float:
 
 N_SIGNALS = int(Sig.N)
 """Length of the output signal vector (Sig)."""
+
+
+ENVELOPE_SUFFIXES = ("_min", "_max", "_mean")
+ENVELOPE_SIGNALS = (
+    *range(Sig.UZ_BAR, Sig.TAU_PSI + 1),  # control actions and applied inputs
+    *range(Sig.SURF0, Sig.SAT),  # sliding and adjoint variables
+    *range(Sig.F0, Sig.N),  # rotor thrusts
+)
+"""Signals whose interval envelope a saved time series keeps (the ones that switch fast; in
+memory a result keeps every signal's)."""
+
+
+def log_columns(time, states, controller_states, signals, envelope=None) -> dict[str, np.ndarray]:
+    """The columns of a run's time series (one layout for results and streamed logs):
+    ``time``, the plant states, ``controller_state_<subsystem>_<i>``, the signals and, given
+    ``envelope = (min, max, mean)``, ``<signal>_min``, ``<signal>_max``, ``<signal>_mean`` for
+    the signals of :data:`ENVELOPE_SIGNALS`."""
+    cols = {"time": time}
+    for i, n in enumerate(STATE_NAMES):
+        cols[n] = states[:, i]
+    for i in range(N_CONTROLLER):
+        cols[f"controller_state_{SUBSYSTEMS[i // 2]}_{i % 2}"] = controller_states[:, i]
+    for i, n in enumerate(SIGNAL_NAMES):
+        cols[n] = signals[:, i]
+    if envelope is not None:
+        for suffix, values in zip(ENVELOPE_SUFFIXES, envelope, strict=True):
+            for i in ENVELOPE_SIGNALS:
+                cols[SIGNAL_NAMES[i] + suffix] = values[:, i]
+    return cols

@@ -18,12 +18,16 @@ import numpy as np
 from .conventions import (
     CHANNELS,
     CONTROL_UNITS,
+    CONTROLLER_OFFSET,
     INPUT_UNITS,
+    N_CONTROLLER,
+    N_PLANT,
     N_ROTORS_MAX,
     SIGNAL_NAMES,
     STATE_NAMES,
     STATE_UNITS,
     SUBSYSTEMS,
+    log_columns,
 )
 from .errors import ConfigError
 
@@ -115,7 +119,77 @@ def signal_units() -> dict[str, str]:
     missing = [n for n in SIGNAL_NAMES if n not in units]
     for n in missing:  # pragma: no cover - kept in step with conventions by a test
         units[n] = ""
+    for n in SIGNAL_NAMES:
+        for suffix in ("_min", "_max", "_mean"):
+            units[n + suffix] = units[n]
     return units
+
+
+def _arrow_table(cols: dict, units: dict):
+    import pyarrow as pa
+
+    fields = [pa.field(n, pa.float64(), metadata={"unit": units.get(n, "")}) for n in cols]
+    return pa.Table.from_arrays(
+        [pa.array(np.asarray(v, dtype=float)) for v in cols.values()], schema=pa.schema(fields)
+    )
+
+
+class TimeseriesWriter:
+    """A run's time series written to Parquet chunk by chunk as the run advances (bounded
+    memory), into a temporary file renamed into place by :meth:`close`; :meth:`abandon`
+    removes it. Same columns, units and metadata as :func:`write_timeseries`."""
+
+    def __init__(self, path: Path, scenario) -> None:
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", dir=self.path.parent)
+        os.close(fd)
+        self._tmp = Path(tmp)
+        self._writer = None
+        self._units = signal_units()
+
+    def write(self, chunk: tuple[np.ndarray, ...]) -> None:
+        """Append logged samples ``(time, state, signals, min, max, mean)``."""
+        import pyarrow.parquet as pq
+
+        t, x, sig, lo, hi, mean = chunk
+        envelope = (lo, hi, mean) if len(lo) == len(t) else None  # none at log_every = 1
+        cols = log_columns(
+            t, x[:, :N_PLANT], x[:, CONTROLLER_OFFSET : CONTROLLER_OFFSET + N_CONTROLLER], sig,
+            envelope,
+        )  # fmt: skip
+        table = _arrow_table(cols, self._units)
+        if self._writer is None:
+            self._writer = pq.ParquetWriter(self._tmp, table.schema, compression="zstd")
+        self._writer.write_table(table)
+
+    def close(self, result, extra: dict | None = None) -> Path:
+        """Finish the file with the run's summary in its metadata and move it into place."""
+        if self._writer is None:
+            self.write(tuple(np.zeros((0,) + a.shape[1:]) for a in _empty_chunk()))
+        meta = {"rotorsmc": json.dumps(_jsonable({**result.summary(), **(extra or {})}))}
+        self._writer.add_key_value_metadata(meta)
+        self._writer.close()
+        self._writer = None
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(self._tmp, 0o666 & ~umask)
+        os.replace(self._tmp, self.path)
+        return self.path
+
+    def abandon(self) -> None:
+        """Close and remove the temporary file (a run that did not finish writing)."""
+        if self._writer is not None:
+            self._writer.close()
+            self._writer = None
+        if self._tmp.exists():
+            self._tmp.unlink()
+
+
+def _empty_chunk():
+    from .conventions import N_STATE, Sig
+
+    return (np.zeros(0), np.zeros((0, N_STATE))) + tuple(np.zeros((0, Sig.N)) for _ in range(4))
 
 
 def write_timeseries(result: SimulationResult, path: Path, extra: dict | None = None) -> Path:
@@ -123,12 +197,7 @@ def write_timeseries(result: SimulationResult, path: Path, extra: dict | None = 
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    cols = result.columns()
-    units = signal_units()
-    fields = [pa.field(n, pa.float64(), metadata={"unit": units.get(n, "")}) for n in cols]
-    table = pa.Table.from_arrays(
-        [pa.array(np.asarray(v, dtype=float)) for v in cols.values()], schema=pa.schema(fields)
-    )
+    table = _arrow_table(result.columns(), signal_units())
     meta = {"rotorsmc": json.dumps(_jsonable({**result.summary(), **(extra or {})}))}
     table = table.replace_schema_metadata(meta)
     sink = pa.BufferOutputStream()
@@ -141,5 +210,9 @@ def read_timeseries(path: Path) -> tuple[dict[str, np.ndarray], dict]:
     import pyarrow.parquet as pq
 
     table = pq.read_table(path)
-    meta = json.loads(table.schema.metadata[b"rotorsmc"])
+    # a file written at once keeps the summary in its schema, a streamed one in its footer
+    meta = (table.schema.metadata or {}).get(b"rotorsmc")
+    if meta is None:
+        meta = pq.read_metadata(path).metadata[b"rotorsmc"]
+    meta = json.loads(meta)
     return {n: table.column(n).to_numpy() for n in table.column_names}, meta

@@ -404,12 +404,41 @@ def _integrands(acc, weight, t, x, sig):
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False)
-def _log(log_t, log_x, log_sig, j, t, x, sig):
+def _log(logs, j, t, x, sig, env, count):
+    """Logged sample ``j``: time, state, signals, and (``count`` > 0) the min, max and mean of
+    every signal over the ``count`` samples since the previous logged one (this one
+    included); with ``count`` = 0 (log_every = 1) the envelope is the sample and not stored."""
+    log_t, log_x, log_sig, log_min, log_max, log_mean = logs
     log_t[j] = t
     for i in range(x.size):
         log_x[j, i] = x[i]
     for i in range(sig.size):
         log_sig[j, i] = sig[i]
+    if count > 0:
+        env_min, env_max, env_sum = env
+        inv = 1.0 / count
+        for i in range(sig.size):
+            log_min[j, i] = env_min[i]
+            log_max[j, i] = env_max[i]
+            log_mean[j, i] = env_sum[i] * inv
+
+
+@njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False, inline="always")
+def _envelope(env, sig, fresh):
+    """Running min, max and sum of every signal between logged samples."""
+    env_min, env_max, env_sum = env
+    if fresh:
+        for i in range(sig.size):
+            v = sig[i]
+            env_min[i] = v
+            env_max[i] = v
+            env_sum[i] = v
+    else:
+        for i in range(sig.size):
+            v = sig[i]
+            env_min[i] = min(env_min[i], v)
+            env_max[i] = max(env_max[i], v)
+            env_sum[i] += v
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False)
@@ -419,19 +448,33 @@ def _time_signals(t, model, ws):
     disturbance_eval(model.disturbance_rows, model.disturbance_table, t, ws, W_TIME + T_DISTURBANCE)
 
 
+# Counters of a run that advances in chunks (``out`` of run_one, int64).
+O_STATUS = 0  # STATUS_* (STATUS_COMPLETED while running)
+O_STEP = 1  # the step k whose sample comes next (the last valid step once finished)
+O_LOGGED = 2  # samples logged by the last call (the log buffers restart at 0 each call)
+O_UNTIL_LOG = 3  # steps until the next logged sample
+O_UNTIL_ANCHOR = 4  # steps until the carried phases are evaluated afresh
+O_STARTED = 5  # 1 once the start-up pass has run
+O_FINISHED = 6  # 1 once the run has ended (completed or diverged)
+O_ENV_COUNT = 7  # samples in the current envelope interval
+N_COUNTERS = 8
+
+
 @njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False)
-def run_one(x0, h, n, tableau, model, log_every, hp_alpha, logs, acc, out, scratch):
-    """Integrate one closed loop for ``n`` fixed steps of ``h`` s with ``tableau = (a, b, c)``.
+def run_one(x0, h, n, k_stop, tableau, model, log_every, hp_alpha, logs, acc, out, scratch):
+    """Integrate one closed loop for ``n`` fixed steps of ``h`` s with ``tableau = (a, b, c)``,
+    in chunks: a call advances from step ``out[O_STEP]`` and returns before the sample of step
+    ``k_stop`` (or at the end of the run), so the caller regains control between chunks.
 
     Metrics accumulate into ``acc`` (metrics.N_ACC) at every step; every ``log_every``-th
-    sample (0: none) and the last one go to ``logs = (log_t, log_x, log_sig)``. Writes
-    ``out = [status, last valid step, logged samples]``. ``scratch`` comes from
-    :func:`_scratch`; this function allocates nothing, so it runs without numba's reference
-    counting.
+    sample (0: none) and the last one go to ``logs = (log_t, log_x, log_sig, log_min,
+    log_max, log_mean)``, from index 0 in each call, with the min, max and mean of every
+    signal since the previous logged sample. ``out`` holds the run's counters (``O_*``; all
+    zero before the first call); ``scratch`` (:func:`make_scratch`) carries the state between
+    calls. This function allocates nothing, so it runs without numba's reference counting.
     """
     ta, tb, tc = tableau
-    log_t, log_x, log_sig = logs
-    kst, x, y, sig, stage_sig, ws, offsets, ref_trig, dist_trig, hta, phase = scratch
+    kst, x, y, sig, stage_sig, ws, offsets, ref_trig, dist_trig, hta, phase, env = scratch
     ref_kind, rp = model.reference_kind, model.reference
     drows, dtable, rot, arch = (
         model.disturbance_rows,
@@ -440,10 +483,6 @@ def run_one(x0, h, n, tableau, model, log_every, hp_alpha, logs, acc, out, scrat
         model.outer_loop,
     )
     ns = tb.size
-    for i in range(N_STATE):
-        x[i] = x0[i]
-    for i in range(N_WORK):
-        ws[i] = 0.0
     for s in range(ns):
         offsets[s] = tc[s] * h
         for q in range(ns):
@@ -454,15 +493,33 @@ def run_one(x0, h, n, tableau, model, log_every, hp_alpha, logs, acc, out, scrat
     # Rotor states are integrated only when the rotor model is on.
     nx = N_STATE if n_rot > 0 else ROTOR_OFFSET
     pos_bound = arch[A_POS_BOUND]
-    for i in range(N_ACC):
-        acc[i] = 0.0
-    ws[W_INIT] = 1.0  # the start-up pass at k = 0 (below) clears it
-    status = STATUS_COMPLETED
     j = 0
-    k = 0
-    until_log = 0  # steps until the next logged sample (a counter, not k % log_every)
-    until_anchor = 0  # steps until the carried phases of the time signals are recomputed
+    out[O_LOGGED] = 0
+    if out[O_FINISHED] != 0:
+        return
+    if out[O_STARTED] == 0:
+        for i in range(N_STATE):
+            x[i] = x0[i]
+        for i in range(N_WORK):
+            ws[i] = 0.0
+        for i in range(N_ACC):
+            acc[i] = 0.0
+        ws[W_INIT] = 1.0  # the start-up pass at k = 0 (below) clears it
+        out[O_STEP] = 0
+        out[O_UNTIL_LOG] = 0
+        out[O_UNTIL_ANCHOR] = 0
+        out[O_ENV_COUNT] = 0
+        out[O_STARTED] = 1
+    status = STATUS_COMPLETED
+    k = out[O_STEP]
+    until_log = out[O_UNTIL_LOG]  # steps until the next logged sample (not k % log_every)
+    until_anchor = out[O_UNTIL_ANCHOR]  # steps until the carried phases are recomputed
+    count = out[O_ENV_COUNT]
+    finished = True
     while True:
+        if k == k_stop and k < n:
+            finished = False
+            break
         t = k * h
         # The time-only signals of every stage of this step, sharing their trigonometry.
         anchor = until_anchor == 0
@@ -500,9 +557,13 @@ def run_one(x0, h, n, tableau, model, log_every, hp_alpha, logs, acc, out, scrat
                 _sample(acc, k, t, x, sig, hp_alpha, n_rot, 0.5 * h if k == 0 else h)
                 logged = False
                 if log_every > 0:
+                    if log_every > 1:
+                        _envelope(env, sig, count == 0)
+                    count += 1
                     if until_log == 0 or k == n:
-                        _log(log_t, log_x, log_sig, j, t, x, sig)
+                        _log(logs, j, t, x, sig, env, count if log_every > 1 else 0)
                         j += 1
+                        count = 0
                         logged = True
                     if until_log == 0:
                         until_log = log_every
@@ -515,21 +576,28 @@ def run_one(x0, h, n, tableau, model, log_every, hp_alpha, logs, acc, out, scrat
         status = _diverged(y, nx, pos_bound)
         if status != STATUS_COMPLETED:
             if log_every > 0 and not logged:
-                _log(log_t, log_x, log_sig, j, t, x, sig)
+                _log(logs, j, t, x, sig, env, count if log_every > 1 else 0)
                 j += 1
             break
         for i in range(nx):
             x[i] = y[i]
         k += 1
-    # Trapezoid: the last sample carries half a step.
-    _integrands(acc, -0.5 * h, k * h, x, sig)
-    out[0] = status
-    out[1] = k
-    out[2] = j
+    out[O_STEP] = k
+    out[O_LOGGED] = j
+    out[O_UNTIL_LOG] = until_log
+    out[O_UNTIL_ANCHOR] = until_anchor
+    out[O_ENV_COUNT] = count
+    if finished:
+        # Trapezoid: the last sample carries half a step.
+        _integrands(acc, -0.5 * h, k * h, x, sig)
+        out[O_STATUS] = status
+        out[O_FINISHED] = 1
 
 
 @njit(cache=True)
-def _scratch(stages, rows):
+def make_scratch(stages, rows):
+    """What :func:`run_one` carries between calls: stage slopes, state, signals, workspace,
+    stage offsets and rotations, carried phases, and the signal envelope (min, max, sum)."""
     # Carried phases: the disturbances' slots (disturbance.carried_slots), then the reference's.
     slots = carried_slots(rows)
     return (
@@ -544,14 +612,14 @@ def _scratch(stages, rows):
         np.zeros((slots, stages + 1, 2)),
         np.zeros((stages, stages)),
         np.zeros((slots + 1, 2)),
+        (np.zeros(N_SIGNALS), np.zeros(N_SIGNALS), np.zeros(N_SIGNALS)),
     )
 
 
 @njit(cache=True)
-def run_single(x0, h, n, tableau, model, log_every, hp_alpha, logs, acc, out):
-    """One run (serial entry point; the same :func:`run_one` as a batch)."""
-    scratch = _scratch(tableau[1].size, model.disturbance_rows)
-    run_one(x0, h, n, tableau, model, log_every, hp_alpha, logs, acc, out, scratch)
+def run_single(x0, h, n, k_stop, tableau, model, log_every, hp_alpha, logs, acc, out, scratch):
+    """One chunk of one run (serial entry point; the same :func:`run_one` as a batch)."""
+    run_one(x0, h, n, k_stop, tableau, model, log_every, hp_alpha, logs, acc, out, scratch)
 
 
 @njit(cache=True, error_model="numpy", _nrt=False, inline="always")
@@ -580,20 +648,22 @@ def _model_at(models, b):
 
 @njit(cache=True, parallel=True)
 def run_batch(x0, h, n, tableau, models, log_every, hp_alpha, logs, acc, out):
-    """Many runs in parallel over the leading axis of every per-run array in ``models``."""
-    log_t, log_x, log_sig = logs
+    """Many whole runs in parallel over the leading axis of every per-run array in ``models``
+    (and of ``x0``, each log array, ``acc`` and ``out``)."""
+    log_t, log_x, log_sig, log_min, log_max, log_mean = logs
     for b in prange(x0.shape[0]):
         model = _model_at(models, b)
-        scratch = _scratch(tableau[1].size, models.disturbance_rows[b])
+        scratch = make_scratch(tableau[1].size, models.disturbance_rows[b])
         run_one(
             x0[b],
             h,
+            n,
             n,
             tableau,
             model,
             log_every,
             hp_alpha,
-            (log_t[b], log_x[b], log_sig[b]),
+            (log_t[b], log_x[b], log_sig[b], log_min[b], log_max[b], log_mean[b]),
             acc[b],
             out[b],
             scratch,
@@ -605,13 +675,20 @@ def initialise(x0, model):
     """(x, ws): the initial closed-loop state with its filter states set, and the workspace
     holding the initial errors: :func:`run_one`'s own start-up, a run of zero steps."""
     tableau = (np.zeros((1, 1)), np.ones(1), np.zeros(1))  # one stage at t = 0
-    scratch = _scratch(1, model.disturbance_rows)
-    logs = (np.zeros(1), np.zeros((1, N_STATE)), np.zeros((1, N_SIGNALS)))
-    acc, out = np.zeros(N_ACC), np.zeros(3, dtype=np.int64)
+    scratch = make_scratch(1, model.disturbance_rows)
+    logs = (
+        np.zeros(1),
+        np.zeros((1, N_STATE)),
+        np.zeros((1, N_SIGNALS)),
+        np.zeros((1, N_SIGNALS)),
+        np.zeros((1, N_SIGNALS)),
+        np.zeros((1, N_SIGNALS)),
+    )
+    acc, out = np.zeros(N_ACC), np.zeros(N_COUNTERS, dtype=np.int64)
     # Zero steps and no logging as int64 variables: integer literals would make numba compile
     # a second specialisation of run_one (~17 s) instead of reusing the one of the runs.
     zero = out[0]
-    run_one(x0, 1.0, zero, tableau, model, zero, 0.0, logs, acc, out, scratch)
+    run_one(x0, 1.0, zero, zero, tableau, model, zero, 0.0, logs, acc, out, scratch)
     return scratch[1].copy(), scratch[5].copy()
 
 

@@ -12,20 +12,22 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .conventions import N_CHANNELS, N_CONTROLLER, SIGNAL_NAMES, STATE_NAMES, SUBSYSTEMS, Sig
+from .conventions import N_CHANNELS, SUBSYSTEMS, Sig, log_columns
 
 if TYPE_CHECKING:  # pragma: no cover
     from .scenario import Scenario
 
 STATUS_COMPLETED, STATUS_NONFINITE, STATUS_ATTITUDE, STATUS_POSITION = 0, 1, 2, 3
-STATUS_CODES = {"completed": 0, "nonfinite": 1, "attitude": 2, "position": 3}
-"""Status code of each way a run ends (the kernel writes the code)."""
-STATUS_NAMES = ("completed", "diverged", "diverged", "diverged")
+STATUS_INTERRUPTED = 4
+STATUS_CODES = {"completed": 0, "nonfinite": 1, "attitude": 2, "position": 3, "interrupted": 4}
+"""Status code of each way a run ends (the kernel writes codes 0-3; 4 is Ctrl-C)."""
+STATUS_NAMES = ("completed", "diverged", "diverged", "diverged", "interrupted")
 STATUS_REASONS = (
     "",
     "non-finite state",
     "|phi| or |theta| reached pi/2 (outside the model's validity)",
     "position beyond the divergence bound",
+    "interrupted (Ctrl-C)",
 )
 
 
@@ -33,6 +35,8 @@ def status_message(status: int, k: int, step: float) -> str:
     """One line describing how a run ended."""
     if status == STATUS_COMPLETED:
         return f"completed at t = {k * step:.6g} s"
+    if status == STATUS_INTERRUPTED:
+        return f"interrupted at t = {k * step:.6g} s (the run up to there is kept)"
     return (
         f"diverged at t = {(k + 1) * step:.6g} s: {STATUS_REASONS[status]} "
         f"(last finite state kept at t = {k * step:.6g} s)"
@@ -54,11 +58,19 @@ class SimulationResult:
     rotor_states
         (n, 8) rotor thrusts, N (zeros when rotors are off).
     signals
-        (n, Sig.N) every output signal (conventions.SIGNAL_NAMES).
+        (n, Sig.N) every output signal (conventions.SIGNAL_NAMES) at the logged samples.
+    signal_min, signal_max, signal_mean
+        (n, Sig.N) each signal's min, max and mean over the steps since the previous logged
+        sample (this one included): what a decimated log would otherwise alias (a
+        sliding-mode control switching every step). Equal to ``signals`` at log_every = 1.
     status
-        ``"completed"`` or ``"diverged"``; ``t_end`` the last valid time, s; ``message``.
+        ``"completed"``, ``"diverged"`` or ``"interrupted"``; ``t_end`` the last valid time,
+        s; ``message``.
     metrics
         Metrics over [0, t_end] computed at every step (not from the decimated log).
+    log_file, log_stride
+        For a log streamed to a file: its path, and the stride of the in-memory preview
+        (every ``log_stride``-th logged sample); else None and 1.
     """
 
     scenario: Scenario
@@ -72,6 +84,16 @@ class SimulationResult:
     t_end: float
     message: str
     metrics: dict = field(default_factory=dict)
+    signal_min: np.ndarray | None = None
+    signal_max: np.ndarray | None = None
+    signal_mean: np.ndarray | None = None
+    log_file: Path | None = None
+    log_stride: int = 1
+
+    def __post_init__(self) -> None:
+        for name in ("signal_min", "signal_max", "signal_mean"):
+            if getattr(self, name) is None:
+                object.__setattr__(self, name, self.signals)
 
     @property
     def reference(self) -> np.ndarray:
@@ -108,15 +130,19 @@ class SimulationResult:
         return self.states[:, [0, 2, 4]] - self.signals[:, [Sig.X_REF, Sig.Y_REF, Sig.Z_REF]]
 
     def columns(self) -> dict[str, np.ndarray]:
-        """Every logged signal by name (time, states, controller states, signals)."""
-        cols = {"time": self.time}
-        for i, n in enumerate(STATE_NAMES):
-            cols[n] = self.states[:, i]
-        for i in range(N_CONTROLLER):
-            cols[f"controller_state_{SUBSYSTEMS[i // 2]}_{i % 2}"] = self.controller_states[:, i]
-        for i, n in enumerate(SIGNAL_NAMES):
-            cols[n] = self.signals[:, i]
-        return cols
+        """Every logged signal by name (time, states, controller states, signals, and each
+        signal's ``_min``, ``_max`` and ``_mean`` over its interval when the log is
+        decimated)."""
+        envelope = None
+        if not (self.signal_min is self.signals and self.signal_max is self.signals):
+            envelope = (self.signal_min, self.signal_max, self.signal_mean)
+        return log_columns(
+            self.time,
+            self.states,
+            self.controller_states,
+            self.signals,
+            envelope,
+        )
 
     def summary(self) -> dict:
         """Status, t_end, message and metrics (what ``metrics.json`` holds)."""

@@ -8,7 +8,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -28,7 +30,7 @@ from .integrator import get_integrator
 from .metrics import N_ACC, high_pass_alpha, summarize
 from .reference import REFERENCES
 from .reference_model.runner import simulate_reference
-from .results import STATUS_NAMES, SimulationResult, status_message
+from .results import STATUS_INTERRUPTED, STATUS_NAMES, SimulationResult, status_message
 from .rotor_config import RotorArrays
 from .scenario import Scenario
 from .vehicle import PLANT_MODELS
@@ -137,71 +139,238 @@ def compile_run(
     )
 
 
+CHUNK_STEPS = 1 << 19
+"""Steps per call of the compiled runner (~0.15-0.2 s of a paper run): between chunks Python
+regains control (Ctrl-C, progress, streaming the log)."""
+DEFAULT_LOG_BUDGET = 1 << 30
+"""Bytes a run's in-memory log may take (1 GiB): beyond it :func:`simulate` refuses, unless
+the log streams to a file (``stream_to``)."""
+PREVIEW_SAMPLES = 200_000
+"""Most logged samples a streamed run keeps in memory (every m-th one) for plots."""
+BYTES_PER_SAMPLE = 8 * (1 + N_STATE + 4 * Sig.N)
+"""One logged sample: time, closed-loop state, signals and their min, max and mean."""
+
+
+def log_bytes(n_steps: int, log_every: int) -> int:
+    """Memory (bytes) of the log of a run of ``n_steps`` steps logged every ``log_every``."""
+    return 0 if log_every == 0 else (n_steps // log_every + 2) * BYTES_PER_SAMPLE
+
+
+class _Interrupts:
+    """Ctrl-C sets a flag the runner reads between chunks (only in the main thread; elsewhere
+    the default handling stays)."""
+
+    def __init__(self) -> None:
+        self.requested = False
+        self._previous = None
+
+    def __enter__(self) -> _Interrupts:
+        import signal
+        import threading
+
+        if threading.current_thread() is threading.main_thread():
+            self._previous = signal.getsignal(signal.SIGINT)
+            if self._previous is signal.default_int_handler:
+                signal.signal(signal.SIGINT, self._handle)
+            else:
+                self._previous = None
+        return self
+
+    def _handle(self, signum, frame) -> None:
+        if self.requested:  # a second Ctrl-C while the first is being honoured
+            raise KeyboardInterrupt
+        self.requested = True
+
+    def __exit__(self, *exc) -> None:
+        if self._previous is not None:
+            import signal
+
+            signal.signal(signal.SIGINT, self._previous)
+
+
 def simulate(
     scenario: Scenario,
     *,
     seed: int | np.random.SeedSequence | None = None,
     log_every: int | None = None,
     backend: str = "compiled",
+    log_budget: int = DEFAULT_LOG_BUDGET,
+    stream_to: str | Path | None = None,
+    progress: Callable[[float, float], None] | None = None,
+    chunk_steps: int = CHUNK_STEPS,
 ) -> SimulationResult:
     """Run one closed loop and return its :class:`SimulationResult`.
 
-    ``seed`` overrides the scenario's disturbance seed; ``log_every`` its logging decimation;
-    ``backend`` is ``"compiled"`` (fast) or ``"reference"`` (the readable model, same
-    numbers to rounding, ~100 x slower). A run that diverges is not an error: its status
-    says when and why, and the data up to that point is kept.
+    Parameters
+    ----------
+    seed, log_every
+        Override the scenario's disturbance seed and logging decimation.
+    backend
+        ``"compiled"`` (fast) or ``"reference"`` (the readable model: the same numbers to
+        rounding, ~100 x slower).
+    log_budget
+        Bytes the in-memory log may take (default 1 GiB). A run whose log would not fit is
+        refused with one line giving the estimate, unless ``stream_to`` is given.
+    stream_to
+        A Parquet file: the log is written there chunk by chunk as the run advances (the
+        result then holds at most :data:`PREVIEW_SAMPLES` of it, evenly spaced).
+    progress
+        Called as ``progress(t_done, t_total)`` (s) after each chunk.
+    chunk_steps
+        Steps per call of the compiled runner.
+
+    A run that diverges is not an error: its status says when and why, and the data up to
+    that point is kept. Ctrl-C during a compiled run ends it at the next chunk (well under a
+    second): the result is the run up to there, with status ``"interrupted"``.
     """
     if not isinstance(scenario, Scenario):
         raise ConfigError("scenario", type(scenario).__name__, "must be a rotorsmc Scenario")
     if backend not in BACKENDS:
         raise ConfigError("backend", backend, f"must be one of {list(BACKENDS)}")
-    if log_every is not None and int(log_every) < 0:
-        raise ConfigError("log_every", log_every, "must be >= 0")
-    if backend == "reference":
-        return simulate_reference(scenario, seed=seed, log_every=log_every)
-    tab = get_integrator(scenario.integrator)
-    ta, tb, tc = tab.arrays()
+    if log_every is not None and (isinstance(log_every, bool) or int(log_every) < 0):
+        raise ConfigError("log_every", log_every, "must be an integer >= 0")
+    if int(chunk_steps) < 1:
+        raise ConfigError("chunk_steps", chunk_steps, "must be >= 1")
     le = scenario.log_every if log_every is None else int(log_every)
-    if le < 0:
-        raise ConfigError("log_every", le, "must be >= 0")
     n = scenario.n_steps
-    h = scenario.step
-    run = compile_run(scenario, seed)
-    n_log = (n // le + 2) if le > 0 else 1
-    log_t = np.zeros(n_log)
-    log_x = np.zeros((n_log, N_STATE))
-    log_sig = np.zeros((n_log, Sig.N))
-    acc = np.zeros(N_ACC)
-    out = np.zeros(3, dtype=np.int64)
-    kernel.run_single(
-        run.x0,
-        h,
-        n,
-        (ta, tb, tc),
-        run.model,
-        le,
-        high_pass_alpha(h),
-        (log_t, log_x, log_sig),
-        acc,
-        out,
-    )
-    status_code, k_end, j = int(out[0]), int(out[1]), int(out[2])
-    t_end = k_end * h
-    n_rot = int(run.rotors.rot[1]) if run.rotors.rot[0] else 0
-    metrics = summarize(acc, t_end, n_rot)
-    return SimulationResult(
-        scenario=scenario,
-        time=log_t[:j],
-        states=log_x[:j, :N_PLANT],
-        controller_states=log_x[:j, CONTROLLER_OFFSET : CONTROLLER_OFFSET + N_CONTROLLER],
-        rotor_states=log_x[:j, ROTOR_OFFSET:],
-        signals=log_sig[:j],
-        status=STATUS_NAMES[status_code],
-        status_code=status_code,
-        t_end=t_end,
-        message=status_message(status_code, k_end, h),
-        metrics=metrics,
-    )
+    if stream_to is None and log_bytes(n, le) > log_budget:
+        raise ConfigError(
+            "simulation.log_every",
+            le,
+            f"a {scenario.duration:g} s run logged every {le} steps needs "
+            f"{log_bytes(n, le) / 1e9:.3g} GB of log, over the {log_budget / 1e9:.3g} GB "
+            "budget; log less often, shorten the run, raise log_budget or stream the log to "
+            "a file (stream_to)",
+        )
+    if backend == "reference":
+        if stream_to is not None:
+            raise ConfigError("stream_to", str(stream_to), "needs the compiled backend")
+        return simulate_reference(scenario, seed=seed, log_every=log_every)
+    return _CompiledRunner(scenario, seed, le, stream_to, progress, int(chunk_steps)).run()
+
+
+class _CompiledRunner:
+    """One compiled run advanced chunk by chunk, its log gathered or streamed."""
+
+    def __init__(self, scenario, seed, log_every, stream_to, progress, chunk_steps) -> None:
+        self.scenario, self.le, self.progress = scenario, log_every, progress
+        self.n, self.h = scenario.n_steps, scenario.step
+        self.chunk = chunk_steps
+        self.run_arrays = compile_run(scenario, seed)
+        self.tableau = get_integrator(scenario.integrator).arrays()
+        n_buf = (min(self.chunk, self.n) // log_every + 2) if log_every > 0 else 1
+        n_env = n_buf if log_every > 1 else 1  # at log_every = 1 the envelope is the sample
+        self.logs = (
+            np.zeros(n_buf),
+            np.zeros((n_buf, N_STATE)),
+            np.zeros((n_buf, Sig.N)),
+            np.zeros((n_env, Sig.N)),
+            np.zeros((n_env, Sig.N)),
+            np.zeros((n_env, Sig.N)),
+        )
+        self.acc = np.zeros(N_ACC)
+        self.counters = np.zeros(kernel.N_COUNTERS, dtype=np.int64)
+        self.scratch = kernel.make_scratch(len(self.tableau[1]), self.run_arrays.drows)
+        self.parts: list[tuple[np.ndarray, ...]] = []
+        self.writer = None
+        self.stride = 1
+        if stream_to is not None:
+            from .io import TimeseriesWriter
+
+            n_total = self.n // log_every + 2 if log_every > 0 else 1
+            self.stride = max(1, -(-n_total // PREVIEW_SAMPLES))
+            self.writer = TimeseriesWriter(Path(stream_to), scenario)
+        self.kept = 0  # logged samples seen so far (for the preview stride)
+
+    def _call(self, n: int, k_stop: int) -> None:
+        kernel.run_single(
+            self.run_arrays.x0,
+            self.h,
+            n,
+            k_stop,
+            self.tableau,
+            self.run_arrays.model,
+            self.le,
+            high_pass_alpha(self.h),
+            self.logs,
+            self.acc,
+            self.counters,
+            self.scratch,
+        )
+        j = int(self.counters[kernel.O_LOGGED])
+        if j == 0:
+            return
+        j_env = j if self.le > 1 else 0
+        whole = self.counters[kernel.O_FINISHED] and not self.parts and self.writer is None
+        # The buffers are reused by the next chunk: keep a copy, unless this was the only one.
+        chunk = tuple(
+            a[:m] if whole else a[:m].copy()
+            for a, m in zip(self.logs, (j, j, j, j_env, j_env, j_env), strict=True)
+        )
+        if self.writer is not None:
+            self.writer.write(chunk)
+            first = (-self.kept) % self.stride
+            chunk = tuple(a[first :: self.stride] for a in chunk)
+        self.kept += j
+        self.parts.append(chunk)
+
+    def run(self) -> SimulationResult:
+        interrupted = False
+        try:
+            # The first step alone, outside the Ctrl-C flag: a cold first call compiles the
+            # kernels (Python code that a plain KeyboardInterrupt stops at once).
+            self._call(self.n, min(1, self.n))
+            with _Interrupts() as interrupts:
+                while not self.counters[kernel.O_FINISHED]:
+                    k = int(self.counters[kernel.O_STEP])
+                    self._call(self.n, min(k + self.chunk, self.n))
+                    if self.progress is not None:
+                        self.progress(int(self.counters[kernel.O_STEP]) * self.h, self.n * self.h)
+                    if interrupts.requested and not self.counters[kernel.O_FINISHED]:
+                        interrupted = True
+                        # End the run at the step reached: its sample closes the log and the
+                        # trapezoid (a run of that many steps).
+                        self._call(int(self.counters[kernel.O_STEP]), 0)
+            return self._result(interrupted)
+        finally:
+            if self.writer is not None:
+                self.writer.abandon()
+
+    def _result(self, interrupted: bool) -> SimulationResult:
+        code = STATUS_INTERRUPTED if interrupted else int(self.counters[kernel.O_STATUS])
+        k_end = int(self.counters[kernel.O_STEP])
+        rot = self.run_arrays.rotors.rot
+        metrics = summarize(self.acc, k_end * self.h, int(rot[1]) if rot[0] else 0)
+        if len(self.parts) == 1:
+            log_t, log_x, log_sig, log_min, log_max, log_mean = self.parts[0]
+        elif self.parts:
+            log_t, log_x, log_sig, log_min, log_max, log_mean = (
+                np.concatenate(arrays) for arrays in zip(*self.parts, strict=True)
+            )
+        else:
+            log_t, log_x, log_sig, log_min, log_max, log_mean = (a[:0] for a in self.logs)
+        result = SimulationResult(
+            scenario=self.scenario,
+            time=log_t,
+            states=log_x[:, :N_PLANT],
+            controller_states=log_x[:, CONTROLLER_OFFSET : CONTROLLER_OFFSET + N_CONTROLLER],
+            rotor_states=log_x[:, ROTOR_OFFSET:],
+            signals=log_sig,
+            status=STATUS_NAMES[code],
+            status_code=code,
+            t_end=k_end * self.h,
+            message=status_message(code, k_end, self.h),
+            metrics=metrics,
+            signal_min=log_min if self.le > 1 else None,
+            signal_max=log_max if self.le > 1 else None,
+            signal_mean=log_mean if self.le > 1 else None,
+            log_file=None if self.writer is None else self.writer.path,
+            log_stride=self.stride,
+        )
+        if self.writer is not None:
+            self.writer.close(result)
+            self.writer = None
+        return result
 
 
 def closed_loop_derivative(scenario: Scenario, seed: int | None = None):

@@ -79,7 +79,20 @@ def simulate_reference(
     nx = loop.integrated_states()
 
     times, errors, inputs, actions, saturated, thrusts = [], [], [], [], [], []
-    log_t, log_x, log_sig = [], [], []
+    log_t, log_x, log_sig, log_min, log_max, log_mean = [], [], [], [], [], []
+    envelope = []  # the signal vectors since the last logged sample (log_every > 1)
+
+    def log(t, x, sample):
+        signals = signal_vector(sample)
+        interval = np.array(envelope) if envelope else signals[None, :]
+        log_t.append(t)
+        log_x.append(x.copy())
+        log_sig.append(signals)
+        log_min.append(interval.min(axis=0))
+        log_max.append(interval.max(axis=0))
+        log_mean.append(interval.mean(axis=0))
+        envelope.clear()
+
     status = "completed"
     k = 0
     slopes = np.zeros((stages, N_STATE))
@@ -99,11 +112,11 @@ def simulate_reference(
         actions.append(sample.actions)
         saturated.append(sample.saturated)
         thrusts.append(sample.rotor_thrusts)
+        if le > 1:
+            envelope.append(signal_vector(sample))
         logged = le > 0 and (k % le == 0 or k == n)
         if logged:
-            log_t.append(t)
-            log_x.append(x.copy())
-            log_sig.append(signal_vector(sample))
+            log(t, x, sample)
         if k == n:
             break
         x_next = x.copy()
@@ -112,9 +125,7 @@ def simulate_reference(
         if reason:
             status = reason
             if le > 0 and not logged:
-                log_t.append(t)
-                log_x.append(x.copy())
-                log_sig.append(signal_vector(sample))
+                log(t, x, sample)
             break
         x = x_next
         k += 1
@@ -131,16 +142,24 @@ def simulate_reference(
         h,
     )
     states = np.array(log_x).reshape(len(log_t), N_STATE)
+    n_log = len(log_t)
+
+    def logged(values):
+        return np.array(values).reshape(n_log, Sig.N)
+
     return SimulationResult(
         scenario=scenario,
         time=np.array(log_t),
         states=states[:, :N_PLANT],
         controller_states=states[:, CONTROLLER_OFFSET : CONTROLLER_OFFSET + N_CONTROLLER],
         rotor_states=states[:, ROTOR_OFFSET:],
-        signals=np.array(log_sig).reshape(len(log_t), Sig.N),
+        signals=logged(log_sig),
         status="completed" if code == 0 else "diverged",
         status_code=code,
         t_end=t_end,
         message=status_message(code, k, h),
         metrics=metrics,
+        signal_min=logged(log_min) if le > 1 else None,
+        signal_max=logged(log_max) if le > 1 else None,
+        signal_mean=logged(log_mean) if le > 1 else None,
     )

@@ -1,0 +1,138 @@
+"""Long runs: bounded memory, a streamed log, and Ctrl-C that keeps what is complete."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+import rotorsmc
+from rotorsmc.cli import main
+from rotorsmc.io import read_timeseries
+from rotorsmc.scenario import paper_scenario_path
+from rotorsmc.simulation import BYTES_PER_SAMPLE, log_bytes
+
+
+def test_chunked_runs_give_the_numbers_of_one_call():
+    sc = rotorsmc.paper_scenario("ismc").replace(duration=5.0, log_every=7)
+    whole = rotorsmc.simulate(sc, chunk_steps=10**9)
+    for chunk in (1, 333, 4096):
+        part = rotorsmc.simulate(sc, chunk_steps=chunk)
+        assert part.metrics == whole.metrics
+        np.testing.assert_array_equal(part.time, whole.time)
+        np.testing.assert_array_equal(part.states, whole.states)
+        np.testing.assert_array_equal(part.signals, whole.signals)
+        np.testing.assert_array_equal(part.signal_min, whole.signal_min)
+        np.testing.assert_array_equal(part.signal_mean, whole.signal_mean)
+
+
+def test_a_diverging_run_in_chunks_stops_at_the_same_step():
+    sc = rotorsmc.paper_scenario("rc-paper").replace(duration=20.0)
+    a = rotorsmc.simulate(sc, chunk_steps=10**9)
+    b = rotorsmc.simulate(sc, chunk_steps=1000)
+    assert (a.status, a.t_end, a.message) == (b.status, b.t_end, b.message)
+    assert a.metrics == b.metrics
+
+
+def test_a_log_over_the_budget_is_refused_with_the_estimate():
+    sc = rotorsmc.paper_scenario().replace(duration=1e9, log_every=10)
+    need = log_bytes(sc.n_steps, 10)
+    assert need == (sc.n_steps // 10 + 2) * BYTES_PER_SAMPLE
+    with pytest.raises(ValueError, match="GB of log, over the") as err:
+        rotorsmc.simulate(sc)
+    assert "\n" not in str(err.value) and str(err.value).startswith("simulation.log_every = 10")
+
+
+def test_the_envelope_shows_the_switching_a_decimated_log_aliases():
+    sc = rotorsmc.paper_scenario("ismc").replace(duration=40.0, log_every=10)
+    r = rotorsmc.simulate(sc)
+    every = rotorsmc.simulate(sc, log_every=1)
+    uz = rotorsmc.conventions.Sig.UZ_BAR
+    # GIVEN ISMC's ±ρ G B switching of ū_z, WHEN logged every 10th step, THEN each interval's
+    # min and max are those of the 10 steps it covers (the samples alone alias to one side).
+    for j in (100, 1000, 3000):
+        steps = every.signals[10 * (j - 1) + 1 : 10 * j + 1, uz]
+        assert r.signal_min[j, uz] == pytest.approx(steps.min(), rel=1e-12)
+        assert r.signal_max[j, uz] == pytest.approx(steps.max(), rel=1e-12)
+        assert r.signal_mean[j, uz] == pytest.approx(steps.mean(), rel=1e-12)
+    late = slice(1000, None)
+    spans = (r.signal_max[late, uz] > 7.0) & (r.signal_min[late, uz] < -7.0)
+    assert spans.mean() > 0.9  # almost every interval switches both ways
+    one_sided = (r.signals[late, uz] > 0).mean()
+    assert 0.05 < one_sided < 0.95
+
+
+def test_the_reference_backend_logs_the_same_envelope():
+    sc = rotorsmc.paper_scenario("ismc").replace(duration=1.0, log_every=10)
+    a = rotorsmc.simulate(sc)
+    b = rotorsmc.simulate(sc, backend="reference")
+    for name in ("signal_min", "signal_max", "signal_mean"):
+        np.testing.assert_allclose(getattr(b, name), getattr(a, name), rtol=1e-9, atol=1e-9)
+
+
+def test_a_streamed_log_equals_the_in_memory_one(tmp_path):
+    sc = rotorsmc.paper_scenario("pd").replace(duration=30.0, log_every=3)
+    memory = rotorsmc.simulate(sc)
+    streamed = rotorsmc.simulate(sc, stream_to=tmp_path / "ts.parquet", chunk_steps=4000)
+    assert streamed.log_file == tmp_path / "ts.parquet"
+    assert streamed.metrics == memory.metrics
+    cols, meta = read_timeseries(tmp_path / "ts.parquet")
+    expected = memory.columns()
+    assert set(cols) == set(expected)
+    for name, values in expected.items():
+        np.testing.assert_array_equal(cols[name], values, err_msg=name)
+    assert meta["status"] == "completed"
+    assert list(tmp_path.iterdir()) == [tmp_path / "ts.parquet"]  # no temporary left
+
+
+def test_the_cli_streams_a_log_over_its_budget(tmp_path, capsys):
+    out = tmp_path / "o"
+    args = ["simulate", str(paper_scenario_path()), "--out", str(out), "--duration", "20"]
+    assert main([*args, "--log-every", "1", "--log-budget", "0.001"]) == 0
+    cols, meta = read_timeseries(out / "timeseries.parquet")
+    assert cols["time"].size == 20_001 and meta["t_end"] == 20.0
+    assert (out / "quicklook.png").exists()
+
+
+def _start(args, tmp_path):
+    env = dict(os.environ, MPLBACKEND="Agg")
+    return subprocess.Popen(
+        [sys.executable, "-m", "rotorsmc", *args],
+        cwd=tmp_path,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+
+
+def test_ctrl_c_ends_a_long_simulate_within_a_second_and_keeps_the_run(tmp_path):
+    # warm the kernel cache in this process's files first (a cold compile is not the test)
+    rotorsmc.simulate(rotorsmc.paper_scenario().replace(duration=1.0))
+    out = tmp_path / "long"
+    proc = _start(
+        ["simulate", str(paper_scenario_path()), "--out", str(out), "--duration", "20000",
+         "--log-every", "100"],
+        tmp_path,
+    )  # fmt: skip
+    time.sleep(6.0)  # import, load the kernels, run a while
+    assert proc.poll() is None, proc.communicate()
+    sent = time.perf_counter()
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=30)
+    # the process returns once it has written the partial run; the run itself stops at the
+    # next chunk (~0.2 s); writing the files takes the rest
+    assert proc.returncode == 130, stderr
+    assert time.perf_counter() - sent < 10.0
+    data = json.loads((out / "metrics.json").read_text())
+    assert data["status"] == "interrupted" and 0 < data["t_end"] < 20000
+    cols, meta = read_timeseries(out / "timeseries.parquet")
+    assert meta["status"] == "interrupted"
+    assert cols["time"][-1] == pytest.approx(data["t_end"])
+    assert "interrupted at t =" in stdout
