@@ -51,6 +51,119 @@ BAD = [
     ("duration = 2.0", 'duration = "long"', "simulation.duration = 'long'"),
     ('kind = "paper"', 'kind = "spiral"', "reference.kind = 'spiral'"),
     ('random_reading = "zoh"', 'random_reading = "pink"', "disturbances.random_reading = 'pink'"),
+    # At least one wrong type and one out-of-range value per section (docs/scenarios.md); the
+    # field is named by its path as written in the file.
+    ('name = "paper"', "name = 3", "name = 3: must be a string"),
+    ('name = "paper"', 'name = "paper"\ncolour = "red"', "colour = 'red': unknown key; valid keys"),
+    ('integrator = "bs3"', "integrator = 3", "simulation.integrator = 3: must be a string"),
+    ('integrator = "bs3"', 'integrator = "rk45"', "simulation.integrator = 'rk45': must be one of"),
+    ("log_every = 10", "log_every = 2.5", "simulation.log_every = 2.5: must be an integer"),
+    ("log_every = 10", "log_every = -1", "simulation.log_every = -1: must be >= 0"),
+    ("Izz = 0.7822", "Izz = [0.7822]", "vehicle.Izz = [0.7822]: must be a number"),
+    ("gravity = 9.81", "gravity = 0.0", "vehicle.gravity = 0.0: must be > 0 m/s^2"),
+    ('model = "paper"', 'model = "quadric"', "vehicle.model = 'quadric': must be one of"),
+    (
+        "[controller]",
+        "[uncertainty]\nmass = -1.0\n\n[controller]",
+        "uncertainty.mass = -1.0: must be > -1",
+    ),
+    (
+        "[controller]",
+        '[uncertainty]\ninertia = "big"\n\n[controller]',
+        "uncertainty.inertia = 'big'",
+    ),
+    ("\nz = 0.02\n", '\nz = "low"\n', "initial_state.z = 'low': must be a number"),
+    ("\nz = 0.02\n", "\nz = nan\n", "initial_state.z = nan: must be a finite number"),
+    (
+        "z_transition = 0.0",
+        'z_transition = "smooth"',
+        "reference.z_transition = 'smooth': must be a",
+    ),
+    ("z_transition = 0.0", "z_transition = -1.0", "reference.z_transition = -1.0: must be >= 0 s"),
+    (
+        "z_transition = 0.0",
+        "z_transition = 0.0\nradius = 2.0",
+        "reference.radius = 2.0: unknown key",
+    ),
+    (
+        'kind = "pd"',
+        'kind = "pd"\ngains = [2.0, 1.0]',
+        "controller.gains = [2.0, 1.0]: must be a table",
+    ),
+    (
+        'kind = "pd"',
+        'kind = "pd"\ngains = { z = [2.0, -1.0], phi = [2.5, 1.0], theta = [2.5, 1.0], '
+        "psi = [2.5, 1.0] }",
+        "controller.gains.z = [2.0, -1.0]: gains must be > 0",
+    ),
+    (
+        'kind = "pd"',
+        'kind = "ismc"\nswitching = "relay"',
+        "controller.switching = 'relay': must be one of",
+    ),
+    ('kind = "pd"', 'kind = "ismc"\nboundary_layer = "wide"', "controller.boundary_layer = 'wide'"),
+    (
+        'kind = "pd"',
+        'kind = "rc"\npreset = "tuned"',
+        "controller.preset = 'tuned': must be 'paper' or",
+    ),
+    (
+        'kind = "pd"',
+        'kind = "rc"\n\n[controller.subsystems.phi]\nK1 = -1.0',
+        "controller.subsystems.phi.K1 = -1.0: must be > 0",
+    ),
+    (
+        'kind = "pd"',
+        'kind = "rc"\n\n[controller.subsystems.phi]\nT = "diag"',
+        "controller.subsystems.phi.T = 'diag': must be a list of numbers",
+    ),
+    ("k1 = 0.64", "k1 = 0.0", "architecture.k1 = 0.0: must be > 0"),
+    ("k2 = 1.6", 'k2 = "fast"', "architecture.k2 = 'fast': must be a number"),
+    ("k1 = 0.64", 'k1 = 0.64\nvirtual_thrust = "raw"', "architecture.virtual_thrust = 'raw'"),
+    ("scale = 1.0", "scale = -1.0", "disturbances.scale = -1.0: must be >= 0"),
+    ("seed = 0", "seed = 1.5", "disturbances.seed = 1.5: must be an integer"),
+    (
+        "bipolar_sawtooth = true",
+        'bipolar_sawtooth = "yes"',
+        "disturbances.bipolar_sawtooth = 'yes'",
+    ),
+    (
+        "seed = 0",
+        'seed = 0\n\n[[disturbances.terms]]\ntype = "pulse"\nchannel = "accel_x"\nvalue = 1.0'
+        "\nstart = 5.0\nstop = 2.0",
+        "disturbances.terms[0].stop = 2.0: must be >= start",
+    ),
+    (
+        "seed = 0",
+        'seed = 0\n\n[[disturbances.terms]]\ntype = "constant"\nchannel = "accel_w"\nvalue = 1.0',
+        "disturbances.terms[0].channel = 'accel_w': must be one of",
+    ),
+    (
+        "seed = 0",
+        'seed = 0\n\n[[disturbances.terms]]\ntype = "cosine"\nchannel = "accel_z"'
+        '\namplitude = "big"\nangular_frequency = 1.0',
+        "disturbances.terms[0].amplitude = 'big': must be a number",
+    ),
+    (
+        "seed = 0",
+        'seed = 0\n\n[[disturbances.terms]]\ntype = "gusts"',
+        "disturbances.terms[0].type",
+    ),
+    ("seed = 0", "seed = 0\n\n[rotors]\nlayout = 6", "rotors.layout = 6: must be a string"),
+    ("seed = 0", "seed = 0\n\n[rotors]\nmax_thrust = -1.0", "rotors.max_thrust = -1.0: must be"),
+    ("seed = 0", "seed = 0\n\n[rotors.failure]\nrotor = 9", "rotors.failure.rotor = 9: must be an"),
+    ("seed = 0", 'seed = 0\n\n[rotors.failure]\nrotor = "first"', "rotors.failure.rotor = 'first'"),
+    (
+        "seed = 0",
+        "seed = 0\n\n[rotors.failure]\nrotor = 1\ntime = -1.0",
+        "rotors.failure.time = -1.0: must be finite and >= 0",
+    ),
+    ("seed = 0", "seed = 0\n\n[design]\ndamping = -0.5", "design.damping = -0.5: must be > 0"),
+    (
+        "seed = 0",
+        "seed = 0\n\n[design]\nreaching_bound = 19",
+        "design.reaching_bound = 19: must be a",
+    ),
 ]
 
 

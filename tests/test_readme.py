@@ -62,7 +62,15 @@ def test_readme_python_example_runs(tmp_path, monkeypatch):
 
 
 @pytest.mark.parametrize(
-    "doc", ["architecture.md", "conventions.md", "paper-notes.md", "performance.md", "sweeps.md"]
+    "doc",
+    [
+        "architecture.md",
+        "conventions.md",
+        "paper-notes.md",
+        "performance.md",
+        "scenarios.md",
+        "sweeps.md",
+    ],
 )
 def test_docs_exist(doc):
     assert (ROOT / "docs" / doc).stat().st_size > 1000

@@ -28,6 +28,7 @@ from .rotors import (
     hexa_x,
 )
 from .validation import number as _num
+from .validation import respelled
 
 # Layout of the flat rotor parameter array (kernel side: rotor_kernel.py).
 (
@@ -195,6 +196,18 @@ _ROTOR_KEYS = (
     "failure",
 )
 _FAILURE_KEYS = ("rotor", "time", "remaining_fraction", "allocator_informed")
+_GEOMETRY_FILE_KEYS = {"positions": "angles_deg", "axes": "tilt_deg"}
+"""The file key a derived RotorGeometry field comes from (with layout = "custom")."""
+
+
+def _in_file(exc: ConfigError, section: str, table: dict) -> ConfigError:
+    """A RotorGeometry or RotorFailure error (which names the bare field, ``max_thrust``)
+    named by its path in the file (``rotors.max_thrust``, ``rotors.failure.time``); a
+    derived field is named by the key it comes from, with that key's value."""
+    key = _GEOMETRY_FILE_KEYS.get(exc.field)
+    if key is not None and key in table:
+        return ConfigError(f"{section}.{key}", table[key], exc.reason)
+    return respelled(exc, section)
 
 
 def rotor_config_from_dict(table: dict) -> RotorConfig | None:
@@ -231,21 +244,24 @@ def rotor_config_from_dict(table: dict) -> RotorConfig | None:
     if "max_thrust_rate" in table:
         kw["max_thrust_rate"] = _num("rotors.max_thrust_rate", table["max_thrust_rate"])
     arm = _num("rotors.arm_length", table.get("arm_length", DEFAULT_ARM_LENGTH))
-    if layout == "hexa_x":
-        geometry = hexa_x(arm, **kw)
-    elif layout == "hexa_plus":
-        geometry = hexa_plus(arm, **kw)
-    else:
-        if "angles_deg" not in table:
-            raise ConfigError("rotors.angles_deg", None, "is required for layout = 'custom'")
-        spins = table.get("spins", list(HEXA_SPINS))
-        geometry = from_arms(
-            table["angles_deg"],
-            arm,
-            spins,
-            tilt_deg=_num("rotors.tilt_deg", table.get("tilt_deg", 0.0)),
-            **kw,
-        )
+    try:
+        if layout == "hexa_x":
+            geometry = hexa_x(arm, **kw)
+        elif layout == "hexa_plus":
+            geometry = hexa_plus(arm, **kw)
+        else:
+            if "angles_deg" not in table:
+                raise ConfigError("rotors.angles_deg", None, "is required for layout = 'custom'")
+            spins = table.get("spins", list(HEXA_SPINS))
+            geometry = from_arms(
+                table["angles_deg"],
+                arm,
+                spins,
+                tilt_deg=_num("rotors.tilt_deg", table.get("tilt_deg", 0.0)),
+                **kw,
+            )
+    except ConfigError as exc:
+        raise _in_file(exc, "rotors", table) from None
     failure = None
     if "failure" in table:
         f = table["failure"]
@@ -272,12 +288,15 @@ def rotor_config_from_dict(table: dict) -> RotorConfig | None:
             raise ConfigError(
                 "rotors.failure.allocator_informed", informed, "must be true or false"
             )
-        failure = RotorFailure(
-            rotor - 1,
-            _num("rotors.failure.time", f.get("time", 0.0)),
-            _num("rotors.failure.remaining_fraction", f.get("remaining_fraction", 0.0)),
-            informed,
-        )
+        try:
+            failure = RotorFailure(
+                rotor - 1,
+                _num("rotors.failure.time", f.get("time", 0.0)),
+                _num("rotors.failure.remaining_fraction", f.get("remaining_fraction", 0.0)),
+                informed,
+            )
+        except ConfigError as exc:
+            raise _in_file(exc, "rotors.failure", f) from None
     ideal = table.get("ideal", False)
     if not isinstance(ideal, bool):
         raise ConfigError("rotors.ideal", ideal, "must be true or false")

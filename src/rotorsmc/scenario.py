@@ -1,10 +1,12 @@
 """Scenarios: one closed-loop experiment, loaded from TOML and validated on load.
 
 A scenario file has the sections ``[simulation]``, ``[vehicle]``, ``[uncertainty]``,
-``[initial_state]``, ``[reference]``, ``[controller]``, ``[architecture]``, ``[disturbances]``
-(and ``[rotors]``). Unknown keys are errors that list the valid keys; every error names the
-field and its value (:class:`rotorsmc.errors.ConfigError`). The paper's Section V scenario
-ships as ``scenarios/paper.toml`` and as :func:`paper_scenario`.
+``[initial_state]``, ``[reference]``, ``[controller]``, ``[architecture]``, ``[disturbances]``,
+``[rotors]`` and ``[design]``; every key, with its type, unit, default and valid values, is the
+data of :func:`rotorsmc.schema.scenario_schema`, from which ``docs/scenarios.md`` is generated.
+Unknown keys are errors that list the valid keys; every error names the field by its path as
+written in the file, and its value (:class:`rotorsmc.errors.ConfigError`). The paper's
+Section V scenario ships as ``scenarios/paper.toml`` and as :func:`paper_scenario`.
 
 Controllers are also named by preset (:func:`controller_from_name`,
 :meth:`Scenario.with_controller`): a small registry from name to a factory
@@ -26,11 +28,11 @@ from pathlib import Path
 from .architecture import OuterLoop
 from .controllers import ISMC, PD, Controller, RobustController
 from .conventions import N_PLANT, STATE_NAMES
-from .disturbance import TERM_TYPES, Disturbances, paper_disturbances
+from .disturbance import RANDOM_READINGS, TERM_TYPES, Disturbances, paper_disturbances
 from .errors import ConfigError
 from .integrator import get_integrator
 from .reference import REFERENCES, Reference
-from .validation import table_keys as _check_keys
+from .validation import under as _under
 from .vehicle import Vehicle
 
 ControllerFactory = Callable[["Scenario"], Controller]
@@ -262,177 +264,135 @@ register_controller_preset("rc-paper", _paper_rc_preset)
 
 
 # ----------------------------------------------------------------------------- TOML loading
-
-_SECTIONS = (
-    "name",
-    "description",
-    "simulation",
-    "vehicle",
-    "uncertainty",
-    "initial_state",
-    "reference",
-    "controller",
-    "architecture",
-    "disturbances",
-    "rotors",
-    "design",
-)
+#
+# The file format is the data of rotorsmc.schema (docs/scenarios.md is generated from it): each
+# table is checked against it (a table, no unknown keys, required keys, value types), then the
+# parameter dataclasses check ranges. Errors name the field as written in the file.
 
 
-def _typed(field_name: str, value: object, kind: type | tuple[type, ...], what: str) -> object:
-    if isinstance(value, bool) and kind is not bool:
-        raise ConfigError(field_name, value, f"must be {what}")
-    if not isinstance(value, kind):
-        raise ConfigError(field_name, value, f"must be {what}")
-    return value
+def _schema():
+    import sys
+
+    from .schema import scenario_schema  # on first use: it describes this module's classes
+
+    return scenario_schema(sys.modules[__name__])
 
 
-def _dataclass_kwargs(section: str, table: dict, cls: type) -> dict:
-    names = tuple(f.name for f in dataclasses.fields(cls) if f.init and not f.name.startswith("_"))
-    _check_keys(section, table, names)
-    return dict(table)
+def _checked(path: str, table: object, variant: str = "", *, at: str | None = None) -> dict:
+    """``table`` checked against section ``path`` (and ``variant``) of the scenario schema."""
+    return _schema().check(path, table, variant, at=at)
 
 
-def _vehicle(table: dict) -> Vehicle:
-    return Vehicle(**_dataclass_kwargs("vehicle", table, Vehicle))
+def _without(table: dict, key: str) -> dict:
+    return {k: v for k, v in table.items() if k != key}
 
 
 def _initial_state(table: dict) -> tuple[float, ...]:
-    _check_keys("initial_state", table, STATE_NAMES)
+    _checked("initial_state", table)
     return tuple(table.get(n, 0.0) for n in STATE_NAMES)
 
 
 def _reference(table: dict) -> Reference:
-    table = dict(table)
-    kind = table.pop("kind", "paper")
-    if kind not in REFERENCES:
-        raise ConfigError("reference.kind", kind, f"unknown reference; valid: {list(REFERENCES)}")
-    cls = REFERENCES[kind]
-    return cls(**_dataclass_kwargs("reference", table, cls))
+    kind = _schema().variant("reference", table)
+    kw = _without(_checked("reference", table, kind), "kind")
+    return REFERENCES[kind](**kw)
 
 
 def _disturbances(table: dict) -> Disturbances:
-    valid = ("preset", "random_reading", "bipolar_sawtooth", "scale", "seed", "terms")
-    _check_keys("disturbances", table, valid)
+    _checked("disturbances", table)
     preset = table.get("preset", "none")
     scale = table.get("scale", 1.0)
     seed = table.get("seed", 0)
+    reading = table.get("random_reading", RANDOM_READINGS[0])
+    if reading not in RANDOM_READINGS:
+        raise ConfigError(
+            "disturbances.random_reading", reading, f"must be one of {list(RANDOM_READINGS)}"
+        )
     if preset == "paper":
         base = paper_disturbances(
-            table.get("random_reading", "zoh"),
-            bipolar_sawtooth=_typed(
-                "disturbances.bipolar_sawtooth",
-                table.get("bipolar_sawtooth", True),
-                bool,
-                "true or false",
-            ),
-            scale=scale,
-            seed=seed,
+            reading, bipolar_sawtooth=table.get("bipolar_sawtooth", True), scale=scale, seed=seed
         )
         terms = list(base.terms)
     elif preset == "none":
         terms = []
     else:
         raise ConfigError("disturbances.preset", preset, "must be 'paper' or 'none'")
-    extra = table.get("terms", [])
-    _typed("disturbances.terms", extra, list, "an array of tables")
-    for i, term in enumerate(extra):
+    for i, term in enumerate(table.get("terms", [])):
         f = f"disturbances.terms[{i}]"
-        _typed(f, term, dict, "a table")
-        term = dict(term)
-        ttype = term.pop("type", None)
-        if ttype not in TERM_TYPES:
-            raise ConfigError(f"{f}.type", ttype, f"unknown disturbance; valid: {list(TERM_TYPES)}")
-        cls = TERM_TYPES[ttype]
-        terms.append(cls(**_dataclass_kwargs(f, term, cls)))
-    label = f"paper-{table.get('random_reading', 'zoh')}" if preset == "paper" else "custom"
+        ttype = _schema().variant("disturbances.terms", term, at=f)
+        kw = _without(_checked("disturbances.terms", term, ttype, at=f), "type")
+        with _under(f, "disturbance"):  # a term names its fields disturbance.<key>
+            terms.append(TERM_TYPES[ttype](**kw))
+    label = f"paper-{reading}" if preset == "paper" else "custom"
     return Disturbances(tuple(terms), scale=scale, seed=seed, label=label)
 
 
+def _rc_subsystems(base: RobustController, subs: dict | None) -> dict:
+    new_subs = dict(base.subsystems)
+    for s, v in (subs or {}).items():
+        f = f"controller.subsystems.{s}"
+        if s not in new_subs:
+            raise ConfigError(f, v, f"unknown subsystem; valid keys: {list(new_subs)}")
+        _checked("controller.subsystems.<s>", v, at=f)
+        with _under(f, "controller"):  # RCSubsystem names its fields controller.<key>
+            new_subs[s] = dataclasses.replace(new_subs[s], **v)
+    return new_subs
+
+
 def _controller(table: dict, partial: Scenario) -> Controller:
-    table = dict(table)
-    kind = table.pop("kind", "pd")
+    kind = _schema().variant("controller", table)
+    kw = _without(_checked("controller", table, kind), "kind")
     if kind == "pd":
-        _check_keys("controller", table, ("gains",))
-        return PD(**table) if table else PD()
+        return PD(**kw)
     if kind == "ismc":
-        _check_keys("controller", table, ("gains", "G", "rho", "switching", "boundary_layer"))
-        gains = table.pop("gains", None)
-        pd = PD(gains) if gains is not None else PD()
-        return ISMC(pd=pd, **table)
-    if kind == "rc":
-        valid = ("preset", "law", "switching", "boundary_layer", "subsystems")
-        _check_keys("controller", table, valid)
-        preset = table.pop("preset", "paper")
-        subs = table.pop("subsystems", None)
-        if preset == "paper":
-            base = RobustController.paper()
-        elif preset == "designed":
-            base = controller_from_name("rc-designed", partial)  # registered by rc_design
-            if not isinstance(base, RobustController):
-                raise ConfigError(
-                    "controller.preset", preset, "the 'rc-designed' preset must build an RC"
-                )
-        else:
-            raise ConfigError("controller.preset", preset, "must be 'paper' or 'designed'")
-        new_subs = dict(base.subsystems)
-        if subs is not None:
-            _typed("controller.subsystems", subs, dict, "a table")
-            for s, v in subs.items():
-                if s not in new_subs:
-                    raise ConfigError(
-                        f"controller.subsystems.{s}",
-                        v,
-                        f"unknown subsystem; valid keys: {list(new_subs)}",
-                    )
-                fields = ("T", "R", "K1", "K2", "K3", "rho")
-                _check_keys(f"controller.subsystems.{s}", v, fields)
-                new_subs[s] = dataclasses.replace(new_subs[s], **v)
-        opts = {k: table[k] for k in ("law", "switching", "boundary_layer") if k in table}
-        kw = dict(law=base.law, switching=base.switching, boundary_layer=base.boundary_layer)
-        kw.update(opts)
-        return RobustController(subsystems=new_subs, preset=preset, **kw)
-    raise ConfigError("controller.kind", kind, "unknown controller; valid: ['pd', 'ismc', 'rc']")
+        gains = kw.pop("gains", None)
+        return ISMC(pd=PD(gains) if gains is not None else PD(), **kw)
+    preset = kw.pop("preset", "paper")
+    if preset == "paper":
+        base = RobustController.paper()
+    elif preset == "designed":
+        base = controller_from_name("rc-designed", partial)  # registered by rc_design
+        if not isinstance(base, RobustController):
+            raise ConfigError(
+                "controller.preset", preset, "the 'rc-designed' preset must build an RC"
+            )
+    else:
+        raise ConfigError("controller.preset", preset, "must be 'paper' or 'designed'")
+    subsystems = _rc_subsystems(base, kw.pop("subsystems", None))
+    opts = dict(law=base.law, switching=base.switching, boundary_layer=base.boundary_layer)
+    opts.update(kw)
+    return RobustController(subsystems=subsystems, preset=preset, **opts)
 
 
 def scenario_from_dict(data: dict, *, source: str = "<dict>") -> Scenario:
-    """Build and validate a scenario from a parsed TOML document."""
-    _check_keys("", data, _SECTIONS)
-    sim = _check_keys(
-        "simulation", data.get("simulation", {}), ("duration", "step", "integrator", "log_every")
-    )
-    kw: dict = {"name": _typed("name", data.get("name", Path(source).stem), str, "a string")}
-    for k in ("duration", "step"):
-        if k in sim:
-            kw[k] = sim[k]
-    if "integrator" in sim:
-        kw["integrator"] = _typed("simulation.integrator", sim["integrator"], str, "a string")
-    if "log_every" in sim:
-        kw["log_every"] = sim["log_every"]
+    """Build and validate a scenario from a parsed TOML document (format: docs/scenarios.md)."""
+    _checked("", data)
+    sim = _checked("simulation", data.get("simulation", {}))
+    kw: dict = {"name": data.get("name", Path(source).stem)}
+    kw.update(sim)
     if "vehicle" in data:
-        kw["vehicle"] = _vehicle(data["vehicle"])
+        kw["vehicle"] = Vehicle(**_checked("vehicle", data["vehicle"]))
     if "uncertainty" in data:
-        kw["uncertainty"] = Uncertainty(
-            **_dataclass_kwargs("uncertainty", data["uncertainty"], Uncertainty)
-        )
+        kw["uncertainty"] = Uncertainty(**_checked("uncertainty", data["uncertainty"]))
     if "initial_state" in data:
         kw["initial_state"] = _initial_state(data["initial_state"])
     if "reference" in data:
         kw["reference"] = _reference(data["reference"])
     if "architecture" in data:
-        kw["architecture"] = OuterLoop(
-            **_dataclass_kwargs("architecture", data["architecture"], OuterLoop)
-        )
+        kw["architecture"] = OuterLoop(**_checked("architecture", data["architecture"]))
     if "disturbances" in data:
         kw["disturbances"] = _disturbances(data["disturbances"])
     if "rotors" in data:
         from .rotor_config import rotor_config_from_dict
 
-        kw["rotors"] = rotor_config_from_dict(data["rotors"])
+        rotors = _checked("rotors", data["rotors"])
+        if isinstance(rotors.get("failure"), dict):
+            _checked("rotors.failure", rotors["failure"])
+        kw["rotors"] = rotor_config_from_dict(rotors)
     if "design" in data:
         from .rc_design_options import DesignOptions
 
-        kw["design"] = DesignOptions.from_dict(data["design"])
+        kw["design"] = DesignOptions.from_dict(_checked("design", data["design"]))
     partial = Scenario(**kw)
     if "controller" in data:
         return partial.replace(controller=_controller(data["controller"], partial))

@@ -1,11 +1,17 @@
 """Boundary validation shared by every parameter dataclass: one check, one message style.
 
-Each check raises :class:`rotorsmc.errors.ConfigError` naming the field and its value.
+Each check raises :class:`rotorsmc.errors.ConfigError` naming the field and its value. A field
+is named by its path as written in the file (``disturbances.terms[2].channel``,
+``controller.subsystems.phi.K1``); a part built in Python that does not know where in a file it
+sits names itself (``disturbance.channel``) and the loader respells the path with
+:func:`under` / :func:`respelled`.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
+from contextlib import contextmanager
 
 import numpy as np
 
@@ -38,3 +44,34 @@ def table_keys(section: str, table: object, valid) -> dict:
                 f"unknown key; valid keys: {', '.join(valid)}",
             )
     return table
+
+
+def respelled(exc: ConfigError, path: str, old: str = "") -> ConfigError:
+    """``exc`` with its field named by its path in the file.
+
+    A field ``old``, ``old.key`` or ``old[i]`` becomes ``path``, ``path.key`` or ``path[i]``;
+    with ``old`` empty, a bare name ``key`` (no dot) becomes ``path.key``. Any other field is
+    already a file path: ``exc`` itself is returned.
+    """
+    f = exc.field
+    if old:
+        if f != old and not f.startswith((f"{old}.", f"{old}[")):
+            return exc
+        new = path + f[len(old) :]
+    else:
+        if "." in f or f == path:
+            return exc
+        new = f"{path}.{f}"
+    return ConfigError(new, exc.value, exc.reason)
+
+
+@contextmanager
+def under(path: str, old: str = "") -> Iterator[None]:
+    """Re-raise a :class:`ConfigError` raised inside with its field :func:`respelled`."""
+    try:
+        yield
+    except ConfigError as exc:
+        new = respelled(exc, path, old)
+        if new is exc:
+            raise
+        raise new from None

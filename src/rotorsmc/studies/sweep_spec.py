@@ -2,8 +2,9 @@
 
 A sweep file (TOML) names a base scenario and the axes to vary; :func:`load_sweep` validates it
 as strictly as a scenario (unknown key or axis, empty list, wrong type, bad range: one
-:class:`~rotorsmc.errors.ConfigError` naming the field). The file format is described in
-``docs/sweeps.md``; :mod:`rotorsmc.studies.sweep_expand` turns a spec into runs.
+:class:`~rotorsmc.errors.ConfigError` naming the field). Its sections and keys are the data of
+:func:`rotorsmc.scenario_docs.sweep_schema` (listed in ``docs/scenarios.md``); ``docs/sweeps.md``
+explains the runs; :mod:`rotorsmc.studies.sweep_expand` turns a spec into runs.
 """
 
 from __future__ import annotations
@@ -23,7 +24,6 @@ from ..disturbance import RANDOM_READINGS
 from ..errors import ConfigError
 from ..metrics import N_ACC, summarize
 from ..scenario import CONTROLLER_NAMES, Scenario, load_scenario
-from ..validation import table_keys as _check_keys
 
 SWEEP_KEYS = (
     "name",
@@ -305,7 +305,13 @@ def sweep_from_dict(data: dict, *, source: str | None = None) -> SweepSpec:
 
     ``source`` is the sweep file's path; a relative ``base`` is read relative to its folder.
     """
-    _check_keys("", data, SWEEP_KEYS)
+    import sys
+
+    from .. import scenario
+    from ..schema import sweep_schema  # it describes this module's constants
+
+    schema = sweep_schema(sys.modules[__name__], scenario)
+    schema.check("", data)  # keys, required base, types of the top-level values
     name = data.get("name", Path(source).stem if source else "sweep")
     if not isinstance(name, str) or not name:
         raise ConfigError("name", name, "must be a non-empty string")
@@ -321,7 +327,7 @@ def sweep_from_dict(data: dict, *, source: str | None = None) -> SweepSpec:
     chunk_size = data.get("chunk_size", DEFAULT_CHUNK_SIZE)
     if not is_int(chunk_size) or chunk_size < 1:
         raise ConfigError("chunk_size", chunk_size, "must be an integer >= 1")
-    sim = _check_keys("simulation", data.get("simulation", {}), SIMULATION_KEYS)
+    sim = schema.check("simulation", data.get("simulation", {}))
     for k in ("duration", "step"):
         if k in sim and not is_number(sim[k]):
             raise ConfigError(f"simulation.{k}", sim[k], "must be a finite number of seconds")
@@ -363,7 +369,7 @@ def sweep_from_dict(data: dict, *, source: str | None = None) -> SweepSpec:
                 raise ConfigError(n, f"{t[1]} of {t[2]}", f"sets the same gain as {targets[t]}")
             targets[t] = n
 
-    summary = _check_keys("summary", data.get("summary", {}), ("metrics",))
+    summary = schema.check("summary", data.get("summary", {}))
     metrics = summary.get("metrics", list(DEFAULT_SUMMARY_METRICS))
     if not isinstance(metrics, list) or not metrics:
         raise ConfigError("summary.metrics", metrics, "must be a non-empty list of metric names")
