@@ -132,7 +132,12 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _simulate(args: argparse.Namespace) -> int:
-    from .io import write_json
+    """``rotorsmc simulate SCENARIO.toml --out DIR``: ``metrics.json``, ``timeseries.parquet``
+    and ``quicklook.png``, built beside DIR and swapped into place when written
+    (:func:`rotorsmc.io.atomic_directory`; other files already in DIR are kept). An
+    interrupted run (Ctrl-C) is a result: the run up to there, marked interrupted (exit 130),
+    without quick look; anything else that stops the command leaves DIR as it was."""
+    from .io import atomic_directory, write_json
     from .plots import quicklook
     from .scenario import load_scenario
     from .simulation import log_bytes, simulate
@@ -145,50 +150,52 @@ def _simulate(args: argparse.Namespace) -> int:
         scenario = scenario.with_controller(args.controller)
         label = args.controller
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     log_every = scenario.log_every if args.log_every is None else args.log_every
     budget = int(args.log_budget * 1e9)
     need = log_bytes(scenario.n_steps, log_every)
     # The compiled backend streams the log to its file as the run advances: memory stays
     # bounded, and an interrupted run has its file written up to the interruption.
     stream = args.backend == "compiled" and log_every > 0
-    if stream:
-        import shutil
+    files = ("metrics.json", "timeseries.parquet", "quicklook.png")
+    with atomic_directory(out, owned=files) as work:
+        if stream:
+            import shutil
 
-        free = shutil.disk_usage(out).free
-        if need > free:
-            raise ConfigError(
-                "simulation.log_every",
-                log_every,
-                f"a {scenario.duration:g} s run logged every {log_every} steps writes up to "
-                f"{need / 1e9:.3g} GB, more than the {free / 1e9:.3g} GB free under --out; "
-                "log less often (--log-every) or shorten the run (--duration)",
+            free = shutil.disk_usage(work).free
+            if need > free:
+                raise ConfigError(
+                    "simulation.log_every",
+                    log_every,
+                    f"a {scenario.duration:g} s run logged every {log_every} steps writes up "
+                    f"to {need / 1e9:.3g} GB, more than the {free / 1e9:.3g} GB free under "
+                    "--out; log less often (--log-every) or shorten the run (--duration)",
+                )
+        progress = _SimulatedTime(scenario.n_steps)
+        try:
+            result = simulate(
+                scenario,
+                seed=args.seed,
+                log_every=args.log_every,
+                backend=args.backend,
+                log_budget=budget,
+                stream_to=work / "timeseries.parquet" if stream else None,
+                progress=progress,
             )
-    progress = _SimulatedTime(scenario.n_steps)
-    try:
-        result = simulate(
-            scenario,
-            seed=args.seed,
-            log_every=args.log_every,
-            backend=args.backend,
-            log_budget=budget,
-            stream_to=out / "timeseries.parquet" if stream else None,
-            progress=progress,
-        )
-    finally:
-        progress.close()
-    summary = result.summary()
-    summary["controller"] = label
-    write_json(out / "metrics.json", summary)
-    written = [out / "metrics.json"]
-    if result.time.size:
-        if result.log_file is None:
-            result.save(out / "timeseries.parquet")
-        written.append(out / "timeseries.parquet")
-        if result.status != "interrupted":  # an interrupted command returns at once
-            quicklook(result, out / "quicklook.png", label=label)
-            written.append(out / "quicklook.png")
-    elif log_every == 0:
+        finally:
+            progress.close()
+        summary = result.summary()
+        summary["controller"] = label
+        write_json(work / "metrics.json", summary)
+        written = [files[0]]
+        if result.time.size:
+            if result.log_file is None:
+                result.save(work / "timeseries.parquet")
+            written.append(files[1])
+            if result.status != "interrupted":  # an interrupted command returns at once
+                quicklook(result, work / "quicklook.png", label=label)
+                written.append(files[2])
+    written = [out / name for name in written]
+    if not result.time.size and log_every == 0:
         print("  metrics only (log_every = 0): no time series or quick look written")
     m = result.metrics
     print(f"{scenario.name} / {label}: {result.message}")
@@ -208,13 +215,18 @@ def _design(args: argparse.Namespace) -> int:
 
     Returns 0. Bad input raises :class:`~rotorsmc.errors.ConfigError`; an infeasible LMI
     raises :class:`~rotorsmc.errors.DesignError` with the solver status (one line, exit 2).
+    DIR is built beside it and swapped into place once written
+    (:func:`rotorsmc.io.atomic_directory`; other files already in DIR are kept): a design
+    that fails or is interrupted leaves DIR as it was.
     """
-    from .io import write_json
+    from .io import atomic_directory, write_json
     from .rc_design import design_rc, format_report, load_design_input
 
     scenario, options = load_design_input(args.scenario)
-    report = design_rc(scenario, options).report()
-    path = write_json(Path(args.out) / "design.json", report)
+    with atomic_directory(Path(args.out), owned=("design.json",)) as work:
+        report = design_rc(scenario, options).report()
+        write_json(work / "design.json", report)
+    path = Path(args.out) / "design.json"
     print(format_report(report))
     print(f"wrote {path}")
     return 0
@@ -224,7 +236,9 @@ def _study(args: argparse.Namespace) -> int:
     """``rotorsmc study NAME --out DIR [...]``: run the study, print its runs and claims.
 
     Returns 0 once every file is written; a diverged controller is a result, reported in the
-    files and on stdout, not a failure of the study.
+    files and on stdout, not a failure of the study. DIR is built beside it and swapped into
+    place when complete (:func:`~rotorsmc.studies.paper_study.run_study`): a study that
+    fails or is interrupted leaves DIR as it was.
     """
     from .studies.paper_report import status_text
     from .studies.paper_study import run_study
@@ -264,7 +278,12 @@ def _study(args: argparse.Namespace) -> int:
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    """``rotorsmc sweep SWEEP.toml --out DIR [--workers N] [--scheduler ADDRESS]``."""
+    """``rotorsmc sweep SWEEP.toml --out DIR [--workers N] [--scheduler ADDRESS]``.
+
+    The finished chunks go to ``DIR/parts`` as they come (a rerun skips them); the results,
+    summary and plots are built beside DIR and swapped into place
+    (:func:`~rotorsmc.studies.sweep_run.run_sweep`).
+    """
     from .studies.sweep_run import run_sweep
     from .studies.sweep_summary import format_stat, summary_rows
 

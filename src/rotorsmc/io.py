@@ -1,15 +1,25 @@
-"""Files: self-describing time series (Parquet), JSON, atomic writes.
+"""Files: self-describing time series (Parquet), JSON, atomic writes and atomic folders.
 
 Every file is written to a temporary name in the same folder and renamed into place, so a
 reader never sees a half-written file and an interrupted run loses only what it was writing.
+A command's whole output folder is built beside it and swapped into place when complete
+(:func:`atomic_directory`), so a folder never mixes two runs.
 """
 
 from __future__ import annotations
 
+import contextlib
+import errno
+import fnmatch
 import json
 import math
 import os
+import shutil
+import signal
+import stat
 import tempfile
+import threading
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -52,6 +62,153 @@ def atomic_write_bytes(path: Path, data: bytes) -> Path:
             os.unlink(tmp)
         raise
     return path
+
+
+def _umask() -> int:
+    umask = os.umask(0)
+    os.umask(umask)
+    return umask
+
+
+def _owned(rel: str, owned: Iterable[str]) -> bool:
+    return any(fnmatch.fnmatchcase(rel, pattern) for pattern in owned)
+
+
+def _carry_over(old: Path, new: Path, owned: tuple[str, ...], moves: list, rel: str = "") -> None:
+    """Move into ``new`` every entry of ``old`` that ``new`` lacks and that is not ``owned``;
+    folders present in both are merged entry by entry. ``moves`` records (to, from)."""
+    for entry in sorted(os.scandir(old), key=lambda e: e.name):
+        name = rel + entry.name
+        if _owned(name, owned):
+            continue  # the command's own file, not written this time: stale, dropped
+        target = new / entry.name
+        if os.path.lexists(target):
+            if entry.is_dir(follow_symlinks=False) and target.is_dir() and not target.is_symlink():
+                _carry_over(Path(entry.path), target, owned, moves, name + "/")
+            continue  # written by the command: the new one wins
+        os.rename(entry.path, target)
+        moves.append((target, Path(entry.path)))
+
+
+def _undo(moves: list) -> None:
+    for to, frm in reversed(moves):
+        with contextlib.suppress(OSError):
+            os.rename(to, frm)
+
+
+@contextlib.contextmanager
+def _sigint_deferred() -> Iterator[None]:
+    """Hold Ctrl-C back for the few renames of a commit; honour it right after."""
+    if (
+        threading.current_thread() is not threading.main_thread()
+        or signal.getsignal(signal.SIGINT) is None  # a handler not set from Python: kept
+    ):
+        yield
+        return
+    caught: list[int] = []
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: caught.append(signum))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    if caught:
+        signal.raise_signal(signal.SIGINT)
+
+
+def _name_final(exc: OSError, tmp: Path, out: Path) -> None:
+    """Give ``exc`` the final path of a file it names inside ``tmp`` (messages name --out)."""
+    for attr in ("filename", "filename2"):
+        name = getattr(exc, attr, None)
+        if isinstance(name, (str, os.PathLike)):
+            with contextlib.suppress(ValueError):
+                setattr(exc, attr, str(out / Path(os.path.abspath(name)).relative_to(tmp)))
+
+
+@contextlib.contextmanager
+def atomic_directory(out: str | Path, owned: Iterable[str] = ()) -> Iterator[Path]:
+    """Build a command's output folder ``out`` in a temporary folder and swap it into place.
+
+    Yields a fresh empty folder ``.{name}.tmp-<random>`` beside ``out`` (same parent, so the
+    final moves are renames on one file system). When the block ends normally, ``out`` is
+    replaced by it: the entries of the old ``out`` that the command did not write and that
+    are not ``owned`` (the user's own files and folders, at any depth of a folder the command
+    also writes) are moved over first; then the old ``out`` is renamed aside to
+    ``.{name}.old-<random>``, the new one renamed to ``out`` and the old one removed, with
+    everything left in it: the command's previous files, including ``owned`` ones it did not
+    write this time (``owned``: ``fnmatch`` patterns of paths relative to ``out``, ``/``
+    separated, e.g. ``"runs/pd.parquet"``, ``"vs_*.png"``). Ctrl-C is held back during these
+    renames and raised once they are done.
+
+    When the block raises (KeyboardInterrupt included), the temporary folder is removed and
+    ``out`` is left as it was (or absent); an :class:`OSError` naming a file in the
+    temporary folder is made to name its final path under ``out``. A process killed outright
+    (SIGKILL, power loss) leaves ``out`` as it was and the temporary folder beside it (safe to
+    delete). The only window is between the moves of the commit: a kill there can leave the
+    user's carried entries in the temporary folder, or, between the two final renames,
+    ``out`` absent with both ``.{name}.old-*`` (the previous result) and the complete new
+    ``.{name}.tmp-*`` beside it.
+
+    ``out`` itself being a symbolic link, its target is replaced. The new folder gets the
+    permissions of the old one (else the umask's). A process whose working directory is in
+    ``out`` is moved to the same path in the new folder.
+    """
+    out = Path(os.path.abspath(out))
+    if out.is_symlink():
+        out = Path(os.path.realpath(out))
+    if not out.name:
+        raise ConfigError("--out", str(out), "must be a folder inside another one")
+    owned = tuple(owned)
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        if out.exists() and not out.is_dir():
+            raise FileExistsError(errno.EEXIST, "it is a file, not a folder", str(out))
+        mode = stat.S_IMODE(out.stat().st_mode) if out.is_dir() else 0o777 & ~_umask()
+        tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
+    except OSError as exc:
+        name = exc.filename
+        if name is None or not out.is_relative_to(Path(os.path.abspath(name))):
+            exc.filename, exc.filename2 = str(out), None
+        raise
+    try:
+        os.chmod(tmp, mode)
+        yield tmp
+    except BaseException as exc:
+        shutil.rmtree(tmp, ignore_errors=True)
+        if isinstance(exc, OSError):
+            _name_final(exc, tmp, out)
+        raise
+    try:
+        cwd = os.getcwd()
+    except OSError:
+        cwd = None
+    with _sigint_deferred():
+        moves: list = []
+        spare = aside = None  # an empty folder with a free name; the old out once moved there
+        try:
+            if out.is_dir():
+                _carry_over(out, tmp, owned, moves)
+                spare = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=out.parent))
+                os.rename(out, spare)  # rename(2) replaces an empty folder
+                aside, spare = spare, None
+            os.rename(tmp, out)
+        except BaseException:
+            if aside is not None:
+                with contextlib.suppress(OSError):
+                    os.rename(aside, out)
+                    aside = None
+            if aside is None:  # out is back as it was: undo the rest
+                _undo(moves)
+                shutil.rmtree(tmp, ignore_errors=True)
+            # else both stay beside out: the previous result (aside) and the new one (tmp)
+            if spare is not None:
+                with contextlib.suppress(OSError):
+                    os.rmdir(spare)
+            raise
+        if aside is not None:
+            shutil.rmtree(aside, ignore_errors=True)
+        if cwd is not None and Path(cwd).is_relative_to(out):
+            with contextlib.suppress(OSError):
+                os.chdir(cwd)
 
 
 def _jsonable(obj):

@@ -22,6 +22,11 @@ Files written under ``DIR``::
                            interpretations and the RC parameters flown, machine-readable
     report.md, report.html the report (the HTML is self-contained: figures embedded as base64)
 
+The files are written into a fresh folder beside ``DIR`` and swapped into place once all are
+written (:func:`rotorsmc.io.atomic_directory`): a study that fails or is interrupted (Ctrl-C,
+also during a run) leaves ``DIR`` as it was, or absent, never a mix of two studies. Entries of
+an existing ``DIR`` that are not the study's (:data:`STUDY_FILES`) are moved into the new one.
+
 Only this module loops over the study's runs and writes its files; the runs themselves are
 :func:`rotorsmc.simulate` (logged) and :func:`rotorsmc.batch.simulate_batch` (metrics only, for
 the sensitivity table, :mod:`rotorsmc.studies.sensitivity`). The setup is
@@ -31,6 +36,7 @@ content :mod:`rotorsmc.studies.paper_report`.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import sys
 import time
@@ -60,6 +66,18 @@ from .study_setup import (
     resolve_controllers,
     study_scenario,
 )
+
+STUDY_FILES = (
+    "metrics.csv",
+    "table3.md",
+    "design.json",
+    "study.json",
+    "report.md",
+    "report.html",
+    *(f"figures/{stem}.png" for stem in FIGURE_FILES),
+    *(f"runs/{label}.parquet" for label in DEFAULT_CONTROLLERS),
+)
+"""The study's own files (paths under DIR): a rerun drops those it does not write."""
 
 
 @dataclass(frozen=True)
@@ -132,7 +150,9 @@ def run_study(
     Parameters
     ----------
     out
-        Output folder (created).
+        Output folder: built beside it and swapped into place when complete (module
+        docstring); Ctrl-C, also during one of the runs, raises KeyboardInterrupt and
+        leaves it as it was.
     controllers
         Labels among :data:`DEFAULT_CONTROLLERS` (``rc`` is an alias of ``rc-paper``).
     duration, disturbance_reading, seed, actuators
@@ -149,7 +169,7 @@ def run_study(
         The runs, claims, sensitivity rows and the paths written. A controller that diverges
         is a result (its status and t_end are reported), not an error.
     """
-    from ..io import atomic_write_bytes, write_json, write_timeseries
+    from ..io import atomic_directory, atomic_write_bytes, write_json, write_timeseries
     from ..plots import PAPER_FIGURES
     from ..rc_design import design_report
 
@@ -160,15 +180,18 @@ def run_study(
     )
     reading = random_torque_reading(scenario.disturbances)
     out = Path(out)
-    (out / "figures").mkdir(parents=True, exist_ok=True)
-    (out / "runs").mkdir(parents=True, exist_ok=True)
     files: dict[str, Path] = {}
     bar = _progress(len(labels) + 4, progress)
-    try:
+    # Everything is written into a fresh folder beside out, swapped into place at the end.
+    with atomic_directory(out, owned=STUDY_FILES) as work, contextlib.closing(bar):
+        (work / "figures").mkdir()
+        (work / "runs").mkdir()
         results: dict[str, SimulationResult] = {}
         for label in labels:
             bar.set_description(f"simulating {label}")
             results[label] = simulate(scenario.with_controller(label), backend=backend)
+            if results[label].status == "interrupted":  # Ctrl-C stops the study, not a run
+                raise KeyboardInterrupt
             bar.update()
 
         bar.set_description("sensitivity (batch)")
@@ -177,13 +200,13 @@ def run_study(
         bar.update()
 
         bar.set_description("design report")
-        files["design_json"] = write_json(out / "design.json", design_report(scenario))
+        files["design_json"] = write_json(work / "design.json", design_report(scenario))
         bar.update()
 
         bar.set_description("figures")
         images: dict[str, bytes] = {}
         for stem in FIGURE_FILES:
-            path = out / "figures" / f"{stem}.png"
+            path = work / "figures" / f"{stem}.png"
             PAPER_FIGURES[stem](results, path)
             files[stem] = path
             images[f"figures/{stem}.png"] = path.read_bytes()
@@ -202,26 +225,20 @@ def run_study(
         }
         for label, r in results.items():
             files[f"run_{label}"] = write_timeseries(
-                r, out / "runs" / f"{label}.parquet", extra={**settings, "controller": label}
+                r, work / "runs" / f"{label}.parquet", extra={**settings, "controller": label}
             )
-        # A rerun with fewer controllers into the same DIR must not leave an earlier run's
-        # data beside the new report (only the study's own file names are touched).
-        for label in DEFAULT_CONTROLLERS:
-            stale = out / "runs" / f"{label}.parquet"
-            if label not in results and stale.exists():
-                stale.unlink()
         files["metrics_csv"] = atomic_write_bytes(
-            out / "metrics.csv", metrics_csv_text(results).encode()
+            work / "metrics.csv", metrics_csv_text(results).encode()
         )
         files["table3_md"] = atomic_write_bytes(
-            out / "table3.md", render_markdown(table3_blocks(results, scenario)).encode()
+            work / "table3.md", render_markdown(table3_blocks(results, scenario)).encode()
         )
         claims = evaluate_claims({k: Outcome.of(r) for k, r in results.items()})
         wall = time.perf_counter() - t0
-        files["study_json"] = out / "study.json"
-        files["report_md"] = out / "report.md"
-        files["report_html"] = out / "report.html"
-        blocks = report_blocks(scenario, results, claims, sensitivity, files, out, labels)
+        files["study_json"] = work / "study.json"
+        files["report_md"] = work / "report.md"
+        files["report_html"] = work / "report.html"
+        blocks = report_blocks(scenario, results, claims, sensitivity, files, work, labels)
         write_json(
             files["study_json"],
             {
@@ -243,7 +260,7 @@ def run_study(
                 "sensitivity": [dataclasses.asdict(s) for s in sensitivity],
                 "interpretations": interpretation_items(scenario, results),
                 "rc_parameters": rc_parameters(results),
-                "files": {k: str(p.relative_to(out)) for k, p in files.items()},
+                "files": {k: str(p.relative_to(work)) for k, p in files.items()},
                 "wall_time_s_before_report": wall,
             },
         )
@@ -253,8 +270,8 @@ def run_study(
             render_html(blocks, "rotorsmc: the paper's study", images).encode(),
         )
         bar.update()
-    finally:
-        bar.close()
+    # the paths where the files now are
+    files = {k: out / p.relative_to(work) for k, p in files.items()}
     return StudyResult(
         out=out,
         scenario=scenario,

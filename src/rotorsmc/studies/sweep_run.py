@@ -5,6 +5,13 @@ process, on a local Dask cluster or on an existing Dask scheduler, writes one Pa
 finished chunk (atomically), skips runs already written when started again on the same folder,
 and ends with ``results.parquet`` (one row per run), ``summary.md`` and plots
 (:mod:`rotorsmc.studies.sweep_summary`, :mod:`rotorsmc.studies.sweep_plots`).
+
+The parts are the resumable state and go straight to ``DIR/parts/`` as the chunks finish;
+the consolidated files (results, ``sweep.json``, summary, plots) are built in a fresh folder
+beside ``DIR`` and swapped into place together (:func:`rotorsmc.io.atomic_directory`), so
+they always describe one session. An interrupted or failed session writes the results so far
+and its session (``"completed": false``), without summary or plots; a process killed outright
+leaves the consolidated files as they were, and only new parts.
 """
 
 from __future__ import annotations
@@ -27,7 +34,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..errors import ConfigError
-from ..io import atomic_write_bytes, write_json
+from ..io import atomic_directory, atomic_write_bytes, write_json
 from .sweep_expand import SweepRun, base_controllers, build_scenario, expand, run_seed, seed_text
 from .sweep_plots import plot_sweep
 from .sweep_spec import SweepSpec, axis_kind, digest, is_int, load_sweep
@@ -43,6 +50,8 @@ PARTS_DIR = "parts"
 RESULTS_FILE = "results.parquet"
 SUMMARY_FILE = "summary.md"
 LOG_FILE = "sweep.json"
+SWEEP_FILES = (RESULTS_FILE, SUMMARY_FILE, LOG_FILE, "boxplots.png", "vs_*.png")
+"""The sweep's own files besides ``parts/``: a new session drops those it does not write."""
 
 _DASK_RETRIES = 2
 
@@ -159,8 +168,9 @@ def _read_parts(spec: SweepSpec, parts: Path):
     return pa.concat_tables(tables, promote_options="default")
 
 
-def _consolidate(spec: SweepSpec, out: Path, runs: list[SweepRun]):
-    """Write ``results.parquet``: this sweep's runs from the parts, once each, in run order."""
+def _consolidate(spec: SweepSpec, out: Path, runs: list[SweepRun], dest: Path | None = None):
+    """Write ``results.parquet`` into ``dest`` (default ``out``): this sweep's runs from the
+    parts in ``out``, once each, in run order."""
     import pyarrow as pa
     import pyarrow.parquet as pq
 
@@ -190,7 +200,7 @@ def _consolidate(spec: SweepSpec, out: Path, runs: list[SweepRun]):
     table = table.replace_schema_metadata(meta)
     sink = pa.BufferOutputStream()
     pq.write_table(table, sink, compression="zstd")
-    atomic_write_bytes(out / RESULTS_FILE, sink.getvalue().to_pybytes())
+    atomic_write_bytes((dest or out) / RESULTS_FILE, sink.getvalue().to_pybytes())
     return table
 
 
@@ -303,7 +313,8 @@ class SweepResult:
         return self.table.to_pylist()
 
 
-def _session_log(out: Path, spec: SweepSpec, session: dict) -> None:
+def _session_log(out: Path, spec: SweepSpec, session: dict, dest: Path | None = None) -> None:
+    """Write ``sweep.json`` into ``dest`` (default ``out``): ``out``'s sessions and this one."""
     path = out / LOG_FILE
     sessions = []
     with contextlib.suppress(OSError, ValueError, KeyError):
@@ -318,7 +329,23 @@ def _session_log(out: Path, spec: SweepSpec, session: dict) -> None:
         "axes": list(spec.axis_names),
         "sessions": [*sessions, session],
     }
-    write_json(path, doc)
+    write_json((dest or out) / LOG_FILE, doc)
+
+
+def _write_outputs(
+    spec: SweepSpec, out: Path, runs: list[SweepRun], session: dict, summaries: bool
+) -> tuple[object, tuple[Path, ...]]:
+    """Build results, session log and (``summaries``) summary and plots beside ``out`` and
+    swap them into place (``parts/`` and the user's files are moved into the new folder);
+    (the results table, the files written)."""
+    with atomic_directory(out, owned=SWEEP_FILES) as work:
+        table = _consolidate(spec, out, runs, work)
+        _session_log(out, spec, session, work)
+        files = [work / RESULTS_FILE, work / LOG_FILE]
+        if summaries:
+            files.append(write_summary(spec, table, work / SUMMARY_FILE))
+            files.extend(plot_sweep(spec, table, work))
+    return table, tuple(out / f.relative_to(work) for f in files)
 
 
 def run_sweep(
@@ -338,8 +365,10 @@ def run_sweep(
     sweep
         A sweep TOML path or a :class:`SweepSpec`.
     out
-        Output folder: ``parts/`` (one Parquet file per finished chunk), ``results.parquet``,
-        ``summary.md``, plots and ``sweep.json`` (the sessions, with their run rates).
+        Output folder: ``parts/`` (one Parquet file per finished chunk, written as it
+        finishes), ``results.parquet``, ``summary.md``, plots and ``sweep.json`` (the
+        sessions, with their run rates), these swapped into place together at the end (module
+        docstring; entries of ``out`` that are not the sweep's are kept).
     workers
         ``0``: run in this process (numba threads over the runs of a chunk). ``N > 0``: a local
         Dask cluster of N single-threaded worker processes. ``None``: in this process for
@@ -429,17 +458,10 @@ def run_sweep(
             "runs_per_minute": round(60.0 * executed / wall, 1) if wall > 0 else None,
         }
         if finished:
-            table = _consolidate(spec, out, runs)
-            _session_log(out, spec, session)
+            table, files = _write_outputs(spec, out, runs, session, summaries)
         else:
-            # Keep what finished readable even when interrupted; never mask the interruption.
+            # Keep what finished readable even when interrupted (the results so far and the
+            # session, marked not completed; no summary or plots); never mask the interruption.
             with contextlib.suppress(Exception):
-                _consolidate(spec, out, runs)
-                _session_log(out, spec, session)
-    files = [out / RESULTS_FILE, out / LOG_FILE]
-    if summaries:
-        files.append(write_summary(spec, table, out / SUMMARY_FILE))
-        files.extend(plot_sweep(spec, table, out))
-    return SweepResult(
-        spec, out, table, len(runs), n_skipped, executed, backend, wall, tuple(files)
-    )
+                _write_outputs(spec, out, runs, session, summaries=False)
+    return SweepResult(spec, out, table, len(runs), n_skipped, executed, backend, wall, files)

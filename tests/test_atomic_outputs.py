@@ -1,0 +1,421 @@
+"""Atomic outputs: every command builds its folder beside DIR and swaps it into place.
+
+An interrupted (SIGINT), killed (SIGKILL) or failed ``simulate``, ``design`` or ``study`` over
+a complete result leaves that result byte for byte as it was; an interrupted ``simulate`` is
+itself a result (the run so far, marked interrupted) and replaces the folder as a whole; a
+sweep interrupted over a complete result still resumes. The subprocess tests start the real
+command, wait until it is midway (its temporary folder, or a file in it, exists) and signal it.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import os
+import shutil
+import signal
+import stat
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pyarrow.parquet as pq
+import pytest
+
+from rotorsmc.cli import main
+from rotorsmc.io import _sigint_deferred, atomic_directory, read_timeseries
+from rotorsmc.plots import PAPER_FIGURES
+from rotorsmc.scenario import paper_scenario_path
+from rotorsmc.studies import sweep_run
+from rotorsmc.sweep import PARTS_DIR, RESULTS_FILE, run_sweep
+
+PAPER = paper_scenario_path()
+
+
+def snapshot(folder: Path) -> dict[str, tuple[bytes, int, int] | None]:
+    """Every entry under ``folder``: (content, mtime_ns, mode) of a file, None of a folder."""
+    snap: dict[str, tuple[bytes, int, int] | None] = {}
+    for p in sorted(folder.rglob("*")):
+        st = p.lstat()
+        rel = p.relative_to(folder).as_posix()
+        snap[rel] = None if p.is_dir() else (p.read_bytes(), st.st_mtime_ns, st.st_mode)
+    return snap
+
+
+def siblings(out: Path) -> list[str]:
+    """Temporary folders (``.NAME.tmp-*``, ``.NAME.old-*``) beside ``out``."""
+    return sorted(p.name for p in out.parent.iterdir() if p.name.startswith(f".{out.name}."))
+
+
+def quiet_main(args: list[str]) -> int:
+    with contextlib.redirect_stdout(io.StringIO()):
+        return main(args)
+
+
+# ----------------------------------------------------------------------------- the mechanism
+
+
+def test_success_replaces_out_keeps_the_users_files_and_drops_stale_owned_ones(tmp_path):
+    out = tmp_path / "out"
+    (out / "runs").mkdir(parents=True)
+    (out / "sub").mkdir()
+    (out / "metrics.csv").write_text("old")
+    (out / "quicklook.png").write_text("old, not written this time")
+    (out / "runs" / "pd.parquet").write_text("old")
+    (out / "runs" / "ismc.parquet").write_text("old, not written this time")
+    (out / "runs" / "mine.parquet").write_text("the user's")
+    (out / "notes.txt").write_text("the user's")
+    (out / "sub" / "deep.txt").write_text("the user's")
+    os.chmod(out, 0o750)
+    owned = ("metrics.csv", "quicklook.png", "runs/pd.parquet", "runs/ismc.parquet")
+    with atomic_directory(out, owned=owned) as work:
+        assert work.parent == out.parent and work.name.startswith(".out.tmp-")
+        assert list(work.iterdir()) == []
+        (work / "runs").mkdir()
+        (work / "metrics.csv").write_text("new")
+        (work / "runs" / "pd.parquet").write_text("new")
+        assert (out / "metrics.csv").read_text() == "old"  # nothing moves before the end
+    assert {k: v[0] for k, v in snapshot(out).items() if v} == {
+        "metrics.csv": b"new",
+        "notes.txt": b"the user's",
+        "runs/mine.parquet": b"the user's",
+        "runs/pd.parquet": b"new",
+        "sub/deep.txt": b"the user's",
+    }
+    assert stat.S_IMODE(out.stat().st_mode) == 0o750
+    assert siblings(out) == []
+
+
+@pytest.mark.parametrize("error", [RuntimeError, KeyboardInterrupt])
+def test_an_error_leaves_out_as_it_was_and_no_temporary_folder(tmp_path, error):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "metrics.csv").write_text("old")
+    (out / "notes.txt").write_text("the user's")
+    before = snapshot(out)
+    with pytest.raises(error), atomic_directory(out, owned=("metrics.csv",)) as work:
+        (work / "metrics.csv").write_text("new")
+        raise error
+    assert snapshot(out) == before and siblings(out) == []
+    # a fresh folder is not made at all
+    with pytest.raises(error), atomic_directory(tmp_path / "fresh") as work:
+        (work / "a").write_text("x")
+        raise error
+    assert not (tmp_path / "fresh").exists() and siblings(tmp_path / "fresh") == []
+
+
+def test_an_os_error_inside_names_the_final_path(tmp_path):
+    out = tmp_path / "out"
+    with pytest.raises(OSError) as info, atomic_directory(out) as work:
+        (work / "missing" / "f.txt").read_text()
+    assert info.value.filename == str(out / "missing" / "f.txt")
+
+
+def test_a_symlinked_out_has_its_target_replaced(tmp_path):
+    target = tmp_path / "target"
+    target.mkdir()
+    (target / "a.txt").write_text("old")
+    link = tmp_path / "link"
+    link.symlink_to(target)
+    with atomic_directory(link, owned=("a.txt",)) as work:
+        (work / "a.txt").write_text("new")
+    assert link.is_symlink() and (target / "a.txt").read_text() == "new"
+    assert siblings(target) == []
+
+
+def test_ctrl_c_during_the_commit_is_held_back_then_raised():
+    reached = []
+    with pytest.raises(KeyboardInterrupt), _sigint_deferred():
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(0.05)
+        reached.append(True)  # the signal waited for the end of the block
+    assert reached
+
+
+@pytest.mark.parametrize("command", ["simulate", "design", "study", "sweep"])
+def test_an_out_that_is_a_file_is_one_line_naming_out(tmp_path, capsys, command):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("not a folder")
+    sweep = tmp_path / "small.toml"
+    sweep.write_text(SMALL.format(replicate=1))
+    first = {"simulate": [str(PAPER)], "design": [], "study": ["paper"], "sweep": [str(sweep)]}
+    first = first[command]
+    assert main([command, *first, "--out", str(blocker)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and err.startswith(f"rotorsmc: error: --out = '{blocker}'")
+    assert blocker.read_text() == "not a folder" and siblings(blocker) == []
+
+
+# ----------------------------------------------------------------------------- the commands
+
+
+def _start(args: list[str], cwd: Path) -> subprocess.Popen:
+    env = dict(os.environ, MPLBACKEND="Agg")
+    return subprocess.Popen(
+        [sys.executable, "-m", "rotorsmc", *args],
+        cwd=cwd,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+
+
+def _signal_when(
+    proc: subprocess.Popen, out: Path, pattern: str, sig: int, min_size: int = 1
+) -> float:
+    """Send ``sig`` once ``out.parent.glob(pattern)`` has a match of ``min_size`` bytes or
+    more; seconds waited."""
+    t0 = time.perf_counter()
+    deadline = time.monotonic() + 240.0
+    while proc.poll() is None and time.monotonic() < deadline:
+        if any(p.stat().st_size >= min_size for p in out.parent.glob(pattern) if p.exists()):
+            proc.send_signal(sig)
+            return time.perf_counter() - t0
+        time.sleep(0.005)
+    stdout, stderr = proc.communicate(timeout=30) if proc.poll() is not None else ("", "")
+    proc.kill()
+    pytest.fail(f"never saw {pattern} (exit {proc.returncode}): {stdout}{stderr}")
+
+
+def _finish(proc: subprocess.Popen, sig: int) -> tuple[str, str, float]:
+    t0 = time.perf_counter()
+    stdout, stderr = proc.communicate(timeout=120)
+    waited = time.perf_counter() - t0
+    expected = 130 if sig == signal.SIGINT else -signal.SIGKILL
+    assert proc.returncode == expected, stdout + stderr
+    if sig == signal.SIGINT:
+        assert "Traceback" not in stderr, stderr
+    return stdout, stderr, waited
+
+
+def _report(label: str, midway: float, end: float) -> None:
+    print(f"\n{label}: signalled {midway:.1f} s after start, exited {end:.2f} s later")
+
+
+@pytest.fixture(scope="module")
+def complete_study(tmp_path_factory) -> Path:
+    """A complete study result (short, another seed than the reruns) with a file of the
+    user's, to be copied for each test."""
+    out = tmp_path_factory.mktemp("study") / "base"
+    args = ["study", "paper", "--out", str(out), "--duration", "2", "--seed", "5"]
+    assert quiet_main([*args, "--no-progress"]) == 0
+    (out / "notes.txt").write_text("the user's")
+    return out
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGKILL], ids=["SIGINT", "SIGKILL"])
+def test_a_signal_during_a_study_rerun_leaves_the_previous_result_byte_identical(
+    tmp_path, complete_study, sig
+):
+    out = tmp_path / "out"
+    shutil.copytree(complete_study, out)
+    before = snapshot(out)
+    proc = _start(
+        ["study", "paper", "--out", str(out), "--duration", "20", "--no-progress"], tmp_path
+    )
+    # midway: the runs are done and the new design.json and figures are being written, the
+    # point where a rerun used to leave a folder of two studies
+    midway = _signal_when(proc, out, ".out.tmp-*/design.json", sig)
+    _, stderr, end = _finish(proc, sig)
+    _report(f"study {signal.Signals(sig).name}", midway, end)
+    assert snapshot(out) == before
+    if sig == signal.SIGINT:
+        assert stderr.strip().endswith("rotorsmc: interrupted")
+        assert siblings(out) == []
+    else:  # no clean-up at all: the unfinished new folder stays beside it
+        assert [s.startswith(".out.tmp-") for s in siblings(out)] == [True]
+        assert not (out.parent / siblings(out)[0] / "report.html").exists()
+
+
+def test_a_failing_study_rerun_leaves_the_previous_result(tmp_path, complete_study, monkeypatch):
+    out = tmp_path / "out"
+    shutil.copytree(complete_study, out)
+    before = snapshot(out)
+
+    def broken(results, path):
+        raise RuntimeError("a figure that fails")
+
+    monkeypatch.setitem(PAPER_FIGURES, "fig5", broken)
+    with pytest.raises(RuntimeError, match="a figure that fails"):
+        quiet_main(["study", "paper", "--out", str(out), "--duration", "1", "--no-progress"])
+    assert snapshot(out) == before and siblings(out) == []
+
+
+@pytest.fixture(scope="module")
+def complete_simulate(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("simulate") / "base"
+    assert quiet_main(["simulate", str(PAPER), "--out", str(out), "--duration", "2"]) == 0
+    assert (out / "quicklook.png").exists()
+    (out / "notes.txt").write_text("the user's")
+    return out
+
+
+STREAMING = ".out.tmp-*/.timeseries.parquet.*"
+STREAMED = 1_000_000
+"""Midway: the run streams its log into the new folder, a whole chunk of it written (~3 MB;
+the first step alone, before Ctrl-C ends a run rather than the command, is ~16 kB)."""
+
+
+def _long_simulate(out: Path, cwd: Path) -> subprocess.Popen:
+    return _start(
+        ["simulate", str(PAPER), "--out", str(out), "--duration", "20000", "--log-every", "100"],
+        cwd,
+    )
+
+
+def test_sigkill_during_a_simulate_rerun_leaves_the_previous_result_byte_identical(
+    tmp_path, complete_simulate
+):
+    out = tmp_path / "out"
+    shutil.copytree(complete_simulate, out)
+    before = snapshot(out)
+    proc = _long_simulate(out, tmp_path)
+    midway = _signal_when(proc, out, STREAMING, signal.SIGKILL, min_size=STREAMED)
+    _, _, end = _finish(proc, signal.SIGKILL)
+    _report("simulate SIGKILL", midway, end)
+    assert snapshot(out) == before
+
+
+def test_sigint_during_a_simulate_rerun_replaces_the_result_by_the_interrupted_run(
+    tmp_path, complete_simulate
+):
+    out = tmp_path / "out"
+    shutil.copytree(complete_simulate, out)
+    proc = _long_simulate(out, tmp_path)
+    midway = _signal_when(proc, out, STREAMING, signal.SIGINT, min_size=STREAMED)
+    stdout, _, end = _finish(proc, signal.SIGINT)
+    _report("simulate SIGINT", midway, end)
+    # THEN the folder is the interrupted run as a whole: its metrics and log, the user's
+    # file, and no quick look of the earlier run beside them
+    assert sorted(p.name for p in out.iterdir()) == [
+        "metrics.json",
+        "notes.txt",
+        "timeseries.parquet",
+    ]
+    data = json.loads((out / "metrics.json").read_text())
+    assert data["status"] == "interrupted" and 2.0 < data["t_end"] < 20000
+    cols, meta = read_timeseries(out / "timeseries.parquet")
+    assert meta["status"] == "interrupted" and cols["time"][-1] == pytest.approx(data["t_end"])
+    assert (out / "notes.txt").read_text() == "the user's"
+    assert f"wrote {out / 'metrics.json'}" in stdout
+    assert siblings(out) == []
+
+
+@pytest.fixture(scope="module")
+def complete_design(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("design") / "base"
+    assert quiet_main(["design", "--out", str(out)]) == 0
+    (out / "design.json").write_text('{"an": "earlier design"}\n')  # tell old from new
+    (out / "notes.txt").write_text("the user's")
+    return out
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGKILL], ids=["SIGINT", "SIGKILL"])
+def test_a_signal_during_a_design_rerun_leaves_the_previous_result_byte_identical(
+    tmp_path, complete_design, sig
+):
+    out = tmp_path / "out"
+    shutil.copytree(complete_design, out)
+    before = snapshot(out)
+    proc = _start(["design", "--out", str(out)], tmp_path)
+    # midway: the folder is open (the design is solved inside it)
+    midway = _signal_when(proc, out, ".out.tmp-*", sig)
+    _, _, end = _finish(proc, sig)
+    _report(f"design {signal.Signals(sig).name}", midway, end)
+    assert snapshot(out) == before
+    if sig == signal.SIGINT:
+        assert siblings(out) == []
+
+
+def test_design_rerun_replaces_design_json_and_keeps_other_files(tmp_path, complete_design):
+    out = tmp_path / "out"
+    shutil.copytree(complete_design, out)
+    assert quiet_main(["design", "--out", str(out)]) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["design.json", "notes.txt"]
+    assert "earlier design" not in (out / "design.json").read_text()
+    assert siblings(out) == []
+
+
+# ----------------------------------------------------------------------------- the sweep
+
+SMALL = """
+name = "small"
+base = "paper"
+seed = 11
+chunk_size = 2
+[simulation]
+duration = 2.0
+[grid]
+controller = ["pd", "ismc"]
+disturbance_scale = [0.0, 1.0]
+replicate = {replicate}
+"""
+
+
+def _parts(out: Path) -> dict[str, tuple[int, bytes]]:
+    return {p.name: (p.stat().st_mtime_ns, p.read_bytes()) for p in (out / PARTS_DIR).iterdir()}
+
+
+def test_a_sweep_interrupted_over_a_complete_result_resumes(tmp_path):
+    # GIVEN a complete sweep of 8 runs, with a file of the user's
+    small, larger = tmp_path / "small.toml", tmp_path / "larger.toml"
+    small.write_text(SMALL.format(replicate=2))
+    larger.write_text(SMALL.format(replicate=3))  # 4 more runs, same fingerprint
+    out = tmp_path / "out"
+    run_sweep(small, out, workers=0, progress=False)
+    (out / "notes.txt").write_text("the user's")
+    assert (out / "summary.md").exists() and (out / "boxplots.png").exists()
+    parts = _parts(out)
+
+    def stop_after_one_chunk(done: int, total: int) -> None:
+        if done >= 10:
+            raise KeyboardInterrupt
+
+    # WHEN the larger sweep is interrupted after one of its two new chunks
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep(larger, out, workers=0, progress=False, on_chunk=stop_after_one_chunk)
+    # THEN the finished parts are there, the results so far and the session are readable,
+    # marked not completed, and no summary or plot of the earlier session stays beside them
+    after = _parts(out)
+    assert {k: after[k] for k in parts} == parts and len(after) == len(parts) + 1
+    assert pq.read_table(out / RESULTS_FILE).num_rows == 10
+    sessions = json.loads((out / "sweep.json").read_text())["sessions"]
+    assert [s["completed"] for s in sessions] == [True, False]
+    assert not (out / "summary.md").exists() and not (out / "boxplots.png").exists()
+    assert (out / "notes.txt").read_text() == "the user's" and siblings(out) == []
+    # AND a rerun does only the two missing runs and writes everything
+    res = run_sweep(larger, out, workers=0, progress=False)
+    assert (res.n_skipped, res.n_executed) == (10, 2)
+    assert pq.read_table(out / RESULTS_FILE).num_rows == 12
+    assert all(f.parent == out and f.exists() for f in res.files)
+    assert (out / "summary.md").exists() and (out / "notes.txt").exists()
+    assert siblings(out) == []
+
+
+def test_a_sweep_whose_plots_fail_leaves_the_previous_result(tmp_path, monkeypatch):
+    path = tmp_path / "small.toml"
+    path.write_text(SMALL.format(replicate=1))
+    out = tmp_path / "out"
+    run_sweep(path, out, workers=0, progress=False)
+    before = snapshot(out)
+    path.write_text(SMALL.format(replicate=2))
+
+    def broken(spec, table, folder):
+        raise RuntimeError("a plot that fails")
+
+    monkeypatch.setattr(sweep_run, "plot_sweep", broken)
+    with pytest.raises(RuntimeError, match="a plot that fails"):
+        run_sweep(path, out, workers=0, progress=False)
+    # the consolidated files are the earlier session's, untouched; the new parts are kept
+    now = snapshot(out)
+    assert {k: v for k, v in now.items() if not k.startswith(PARTS_DIR)} == {
+        k: v for k, v in before.items() if not k.startswith(PARTS_DIR)
+    }
+    assert len(list((out / PARTS_DIR).iterdir())) == 4 and siblings(out) == []
+    monkeypatch.undo()
+    res = run_sweep(path, out, workers=0, progress=False)
+    assert (res.n_skipped, res.n_executed) == (8, 0)
+    assert pq.read_table(out / RESULTS_FILE).num_rows == 8
