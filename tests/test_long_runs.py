@@ -121,7 +121,16 @@ def test_ctrl_c_ends_a_long_simulate_within_a_second_and_keeps_the_run(tmp_path)
          "--log-every", "100"],
         tmp_path,
     )  # fmt: skip
-    time.sleep(6.0)  # import, load the kernels, run a while
+    # wait until the run is well under way: its log streams into the temporary folder that
+    # replaces --out at the end (a fixed sleep could land in the start-up, before the first
+    # chunk, where Ctrl-C stops the command without a result)
+    deadline = time.monotonic() + 240
+    while time.monotonic() < deadline:
+        logs = [p for p in tmp_path.glob(".long.tmp-*/*timeseries.parquet*") if p.is_file()]
+        if logs and max(p.stat().st_size for p in logs) > 1_000_000:
+            break
+        assert proc.poll() is None, proc.communicate()
+        time.sleep(0.05)
     assert proc.poll() is None, proc.communicate()
     sent = time.perf_counter()
     proc.send_signal(signal.SIGINT)

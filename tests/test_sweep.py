@@ -450,6 +450,10 @@ mass_error = [0.0, 0.1]
     assert "| pd | 4 | 2 (50 %) |" in summary
     assert "## By `initial_offset.theta`" in summary and "## By `mass_error`" in summary
     assert "| ismc | 1.6 | 2 | 2 (100 %) | — | — | — | — |" in summary
+    # The ranking puts the divergence rate first (here equal: 50 % each), then the median.
+    assert "## Ranking" in summary and "| iae [m s] | " in summary
+    ranking = next(ln for ln in summary.splitlines() if ln.startswith("| iae [m s] | "))
+    assert ranking.count("(50 %, ") == 2
     for name in ("boxplots.png", "vs_initial_offset_theta.png", "vs_mass_error.png"):
         assert (out / name).stat().st_size > 1000
     log = (out / "sweep.json").read_text()

@@ -2,7 +2,9 @@
 
 Per controller, and per controller and value of each swept axis (numeric axes with many values
 in equal-width bins): the number of runs, the divergences, and the median, quartiles and worst
-case of each summary metric over the completed runs.
+case of each summary metric over the completed runs. Rankings (:func:`ranked`) order by the
+divergence rate first and by the median of the completed runs only within equal rates: the
+completed runs of a controller that often diverges are its easy cases, and would flatter it.
 """
 
 from __future__ import annotations
@@ -18,6 +20,61 @@ from .sweep_spec import SweepSpec, axis_kind
 MAX_EXACT_GROUPS = 12
 """A numeric axis with more distinct values than this is summarised in equal-width bins."""
 N_BINS = 5
+
+
+_ERROR_UNITS = {"iae": "m s", "itae": "m s²", "ise": "m² s", "itse": "m² s²"}
+_ACTION_UNITS = {"uz_bar": "m/s²", "tau_phi": "N m", "tau_theta": "N m", "tau_psi": "N m"}
+_INPUT_UNITS = {"uz": "N", "tau_phi": "N m", "tau_theta": "N m", "tau_psi": "N m"}
+_SQUARED = {"m/s²": "m²/s⁴", "N m": "N² m²", "N": "N²"}
+_PER_SECOND = {"m/s²": "m/s³", "N m": "N m/s"}
+_WHOLE_UNITS = {
+    "energy_inputs": "N², N² m² · s",  # ∫u_z² dt in N² s plus ∫τ² dt in N² m² s
+    "energy_actions": "m²/s⁴, N² m² · s",  # ∫ū_z² dt in m²/s³ plus the torques'
+    "chattering": "m/s², N m · s⁻¹",  # total variation of ū_z and the torques per second
+    "time_in_saturation": "s",
+    "t_end": "s",
+}
+
+
+def _metric_units() -> dict[str, str]:
+    units = dict(_WHOLE_UNITS)
+    for c, u in _ACTION_UNITS.items():
+        units[f"energy_{c}_action"] = "m²/s³" if u == "m/s²" else f"{_SQUARED[u]} s"
+        units[f"rms_{c}"] = u
+        units[f"peak_{c}"] = u
+        units[f"chattering_{c}"] = _PER_SECOND[u]
+        units[f"hf_power_{c}"] = _SQUARED[u]
+    for c, u in _INPUT_UNITS.items():
+        units[f"energy_{c}_input"] = f"{_SQUARED[u]} s"
+        units[f"peak_input_{c}"] = u
+    return units
+
+
+METRIC_UNITS = _metric_units()
+"""Unit of each metric but the error integrals (:func:`metric_unit`)."""
+
+
+def metric_unit(name: str) -> str:
+    """The unit of a metric (see :mod:`rotorsmc.metrics`); '' when it is unknown.
+
+    Error integrals of the tracking error e in m: IAE ∫|e| dt (m s), ITAE ∫t|e| dt (m s²),
+    ISE ∫e² dt (m² s), ITSE ∫t e² dt (m² s²), per axis, summed or of the norm. Energies
+    ∫u² dt: N² s on u_z, N² m² s on the torques (the totals mix them), m²/s³ on ū_z.
+    Chattering is the total variation per second, high-frequency power the mean square of the
+    high-passed signal, RMS and peaks in the signal's unit.
+    """
+    head = name.split("_")[0]
+    if head in _ERROR_UNITS:
+        return _ERROR_UNITS[head]
+    if name.startswith("peak_rotor_thrust"):
+        return "N"
+    return METRIC_UNITS.get(name, "")
+
+
+def metric_label(name: str) -> str:
+    """``name [unit]`` (just the name when it has no unit)."""
+    unit = metric_unit(name)
+    return f"{name} [{unit}]" if unit else name
 
 
 def result_columns(table) -> dict[str, np.ndarray]:
@@ -110,6 +167,32 @@ def summary_rows(spec: SweepSpec, table, axis: str | None, metric: str) -> list[
     return rows
 
 
+def divergence_rate(row: dict) -> float:
+    """Fraction of a summary row's runs that diverged."""
+    return row["diverged"] / row["runs"] if row["runs"] else 0.0
+
+
+def ranked(rows: list[dict]) -> list[dict]:
+    """Summary rows (one per controller) best first, each with its ``rank`` (1 = best).
+
+    The divergence rate decides first; the median over the completed runs only orders
+    controllers with equal rates (a missing median last; ties keep the given order). A
+    controller that diverges more often is never ranked ahead of one that diverges less, however
+    good its completed runs: those are the cases it survived.
+    """
+
+    def key(r: dict) -> tuple:
+        med = r["median"]
+        return (divergence_rate(r), not math.isfinite(med), med if math.isfinite(med) else 0.0)
+
+    return [{**r, "rank": k + 1} for k, r in enumerate(sorted(rows, key=key))]
+
+
+def controller_ranking(spec: SweepSpec, table, metric: str) -> list[dict]:
+    """:func:`ranked` per-controller rows of ``metric`` over the whole sweep."""
+    return ranked(summary_rows(spec, table, None, metric))
+
+
 def write_summary(spec: SweepSpec, table, path: Path) -> Path:
     """``summary.md``: per controller, and per controller and axis value, the distribution of
     every summary metric (median, quartiles, worst) and the divergence rate."""
@@ -131,17 +214,24 @@ def write_summary(spec: SweepSpec, table, path: Path) -> Path:
         "",
         "Distributions are over the completed runs (median [Q1, Q3], worst = largest value); "
         "a diverged run (stopped at `t_end`) counts in *diverged* and not in the quartiles, "
-        "since its integrals cover only part of the flight.",
+        "since its integrals cover only part of the flight. The completed runs of a controller "
+        "that often diverges are the cases it survived: read its medians with its divergence "
+        "rate, as the ranking does.",
+        "",
+        "Units: " + "; ".join(f"{m} [{metric_unit(m) or '-'}]" for m in spec.summary_metrics) + ".",
         "",
         "## Per controller",
         "",
     ]
+    first = spec.summary_metrics[0]
     head = "| controller | runs | diverged |" + "".join(
         f" {m} median [Q1, Q3] | {m} worst |" for m in spec.summary_metrics
     )
-    lines += [head, "|" + "---|" * (3 + 2 * len(spec.summary_metrics))]
+    head += f" rank by {first} |"
+    lines += [head, "|" + "---|" * (4 + 2 * len(spec.summary_metrics))]
     per_metric = {m: summary_rows(spec, table, None, m) for m in spec.summary_metrics}
-    for k, row in enumerate(per_metric[spec.summary_metrics[0]]):
+    rank = {r["controller"]: r["rank"] for r in ranked(per_metric[first])}
+    for k, row in enumerate(per_metric[first]):
         cells = [row["controller"], str(row["runs"]), _rate(row)]
         for m in spec.summary_metrics:
             r = per_metric[m][k]
@@ -149,13 +239,34 @@ def write_summary(spec: SweepSpec, table, path: Path) -> Path:
                 f"{format_stat(r['median'])} [{format_stat(r['q1'])}, {format_stat(r['q3'])}]",
                 format_stat(r["worst"]),
             ]
+        cells.append(str(rank[row["controller"]]))
         lines.append("| " + " | ".join(cells) + " |")
+    lines += [
+        "",
+        "## Ranking",
+        "",
+        "Per metric, best first: by divergence rate, then by the median over the completed runs "
+        "(a controller that diverges more often never ranks ahead of one that diverges less). "
+        "Each entry: controller (diverged %, median).",
+        "",
+        "| metric | " + " | ".join(str(k + 1) for k in range(len(rank))) + " |",
+        "|---|" + "---|" * len(rank),
+    ]
+    for m in spec.summary_metrics:
+        entries = [
+            f"{r['controller']} ({100.0 * divergence_rate(r):.0f} %, {format_stat(r['median'])})"
+            for r in ranked(per_metric[m])
+        ]
+        lines.append(f"| {metric_label(m)} | " + " | ".join(entries) + " |")
     lines.append("")
     for axis in summary_axes(spec, cols):
         lines += [f"## By `{axis}`", ""]
         for m in spec.summary_metrics:
             lines += [
                 f"### {m}",
+                "",
+                f"Unit: {metric_unit(m) or '-'}; median, Q1, Q3 and worst over the completed runs "
+                "of each row, beside its divergences.",
                 "",
                 f"| controller | {axis} | runs | diverged | median | Q1 | Q3 | worst |",
                 "|---|---|---|---|---|---|---|---|",
