@@ -145,3 +145,22 @@ def test_ctrl_c_ends_a_long_simulate_within_a_second_and_keeps_the_run(tmp_path)
     assert meta["status"] == "interrupted"
     assert cols["time"][-1] == pytest.approx(data["t_end"])
     assert "interrupted at t =" in stdout
+
+
+def test_a_streamed_preview_keeps_the_envelope_of_the_samples_it_stands_for(tmp_path, monkeypatch):
+    from rotorsmc import simulation
+
+    monkeypatch.setattr(simulation, "PREVIEW_SAMPLES", 1000)
+    sc = rotorsmc.paper_scenario("ismc").replace(duration=20.0, log_every=2)
+    preview = rotorsmc.simulate(sc, stream_to=tmp_path / "t.parquet", chunk_steps=5000)
+    full = rotorsmc.simulate(sc)
+    s = preview.log_stride
+    assert s > 1 and preview.time.size <= 1000
+    uz = rotorsmc.conventions.Sig.UZ_BAR
+    for k in (10, 333, 700):
+        i = int(np.searchsorted(full.time, preview.time[k]))
+        window = slice(max(i - s + 1, 0), i + 1)
+        if int(np.searchsorted(full.time, preview.time[k - 1])) < window.start:
+            continue  # a window cut by a chunk boundary covers less
+        assert preview.signal_min[k, uz] == full.signal_min[window, uz].min()
+        assert preview.signal_max[k, uz] == full.signal_max[window, uz].max()

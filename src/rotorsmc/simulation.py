@@ -310,7 +310,18 @@ class _CompiledRunner:
         if self.writer is not None:
             self.writer.write(chunk)
             first = (-self.kept) % self.stride
-            chunk = tuple(a[first :: self.stride] for a in chunk)
+            kept = np.arange(first, j, self.stride)
+            t, x, sig, lo, hi, mean = (a[kept] for a in chunk)
+            if j_env and kept.size:
+                # A kept sample's envelope covers the stride of samples it stands for
+                # (within this chunk): min, max and mean over them.
+                starts = np.maximum(kept - self.stride + 1, 0)
+                last = kept[-1] + 1
+                lo = np.minimum.reduceat(chunk[3][:last], starts, axis=0)
+                hi = np.maximum.reduceat(chunk[4][:last], starts, axis=0)
+                counts = np.diff(np.append(starts, last))[:, None]
+                mean = np.add.reduceat(chunk[5][:last], starts, axis=0) / counts
+            chunk = (t, x, sig, lo, hi, mean)
         self.kept += j
         self.parts.append(chunk)
 
