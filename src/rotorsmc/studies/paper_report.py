@@ -51,7 +51,9 @@ FIGURE_CAPTIONS = {
     "fig4": "Fig. 4: roll φ and pitch θ (top) and their rates (bottom); dashed: each "
     "controller's own virtual attitude reference (eq 47-48).",
     "fig5": "Fig. 5: 3-D trajectories with the reference (dots: last sample in view).",
-    "fig6": "Fig. 6: control actions ū_z, τψ, τφ, τθ, before the control-signal disturbances.",
+    "fig6": "Fig. 6: control actions ū_z, τψ, τφ, τθ, before the control-signal disturbances; "
+    "a full-scale strip above each panel shows ISMC's switching as its min-max band and mean, "
+    "the panel below is scaled to the controllers that do not switch.",
 }
 
 _CRITERION_UNITS = {"iae": "m s", "itae": "m s²", "ise": "m² s", "itse": "m² s²"}
