@@ -14,6 +14,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from .compile_status import compile_kernels, notice_if_compiling
 from .errors import ConfigError, RotorsmcError
 
 EXIT_ERROR = 2
@@ -170,6 +171,8 @@ def _simulate(args: argparse.Namespace) -> int:
                     f"to {need / 1e9:.3g} GB, more than the {free / 1e9:.3g} GB free under "
                     "--out; log less often (--log-every) or shorten the run (--duration)",
                 )
+        if args.backend == "compiled" and notice_if_compiling():
+            compile_kernels()  # before the progress display starts
         progress = _SimulatedTime(scenario.n_steps)
         try:
             result = simulate(
@@ -224,7 +227,9 @@ def _design(args: argparse.Namespace) -> int:
 
     scenario, options = load_design_input(args.scenario)
     with atomic_directory(Path(args.out), owned=("design.json",)) as work:
-        report = design_rc(scenario, options).report()
+        design = design_rc(scenario, options)
+        notice_if_compiling()
+        report = design.with_closed_loop_check(scenario).report()
         write_json(work / "design.json", report)
     path = Path(args.out) / "design.json"
     print(format_report(report))
@@ -246,6 +251,8 @@ def _study(args: argparse.Namespace) -> int:
 
     if args.name != "paper":
         raise ConfigError("study", args.name, "unknown study; valid: ['paper']")
+    backend = getattr(args, "backend", "compiled")
+    notice_if_compiling(kernels=() if backend == "reference" else ("single", "batch"))
     res = run_study(
         Path(args.out),
         controllers=resolve_controllers(args.controllers),
@@ -287,6 +294,7 @@ def _sweep(args: argparse.Namespace) -> int:
     from .studies.sweep_run import run_sweep
     from .studies.sweep_summary import format_stat, summary_rows
 
+    notice_if_compiling(kernels=("batch",))
     result = run_sweep(
         args.sweep,
         args.out,

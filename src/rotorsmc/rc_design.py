@@ -71,6 +71,36 @@ docs/paper-notes.md):
   bounds eq 27 and so is not a derived bound (it is reported, as ``ultimate_bound_eq28``, and
   is 10-1000 times larger here). Then ``ζ̄ = ||𝒜12|| δ6 + ||ξ̄1||`` (eq 29, ``ξ̄1 = 0`` for matched
   ξ) and ``b = ζ̄ sqrt(λmax(ε X)/α2)`` bounds ``|z1| = |e1|`` (eq 31-34, corrected).
+
+Design sanity: what the scenario's fixed step ``h`` and explicit integrator can realise
+(:func:`rotorsmc.sliding_bounds.stability_radius`, ``step_check`` in the report). A design
+beyond it is refused with one line naming the option and the value to choose:
+
+* **Poles.** One step of the method on ``ẏ = λ y`` multiplies y by ``R(λ h)`` (its stability
+  polynomial, ``1 + z + z²/2 + z³/6`` for BS3), so every eigenvalue of the designed loop (the
+  z1 pole, the surface-filter roots) needs ``λ h`` inside ``|R| <= 1``: on the negative real
+  axis ``|λ| h <= 2.5127`` (BS3), ``2.7853`` (RK4), ``2`` (Euler). Of that radius a design may
+  use :data:`~rotorsmc.sliding_bounds.STEP_SAFETY` = 0.6 (a chosen margin for what the linear
+  design leaves out), so ``pole_bound <= 0.6 · 2.5127 / h`` = 1507.6 rad/s at h = 1 ms with BS3
+  (``design.pole_bound.<s>``), and the filter roots ``ωn (-ζ ± sqrt(ζ² - 1))`` the same along
+  their direction (``design.natural_frequency.<s>``). Since the z1 pole is ``𝒜11 - 𝒜12 R``
+  (``𝒜11 = 0`` here), this bounds ``|R| <= λmax / |𝒜12|``: 1507.6 for the angles
+  (``𝒜12 = -1``) and 1.5076e5 for z (``𝒜12 = -1/100``); the LMI's R is checked against it.
+* **Chattering.** With sign switching Φ flips within ``|Φ| <= c h (ρ + χ̄)``
+  (:func:`chattering_band`; also with a boundary layer thinner than the step resolves,
+  ``ρ h/ε`` beyond the stability radius), which ripples ``φ`` by ``h Φ_band/K3`` a step and
+  ``(e1, e2)`` by :func:`rotorsmc.sliding_bounds.chattering_ripple`. Each must stay below
+  :data:`~rotorsmc.sliding_bounds.RIPPLE_FRACTION` = 0.25 of the subsystem's state scale
+  (:func:`state_scale`: the initial error and the reference jumps, at least
+  :data:`STATE_SCALE_FLOOR`; for e2 also ``|λ_z1|`` times that and the reference's speed),
+  else the option that set ρ is refused (``design.alpha1.<s>``, ``design.reach_time_target``,
+  ``design.alpha1_fraction``, or the switching or boundary layer when the disturbance term χ̄
+  alone is too large for the step). The default design's ripple on the paper's scenario is
+  under 0.2 % of its scale.
+* **A closed-loop run.** ``design_rc(..., check_closed_loop=True)`` (what ``rotorsmc design``
+  uses) then flies the first :data:`CLOSED_LOOP_CHECK_DURATION` s of the scenario with the
+  designed RC (:func:`closed_loop_check`) and refuses a design whose run does not complete;
+  the run is reported as ``closed_loop_check`` in ``design.json``.
 """
 
 from __future__ import annotations
@@ -112,11 +142,22 @@ from .reference_model import ClosedLoop
 from .reference_model.runner import initial_state
 from .regular_form import paper_transformation, split_system
 from .scenario import Scenario, load_scenario, paper_scenario_path, register_controller_preset
-from .sliding_bounds import disturbance_bounds_transformed, reach_time, reaching_rho, zeta_bound
+from .sliding_bounds import (
+    RIPPLE_FRACTION,
+    STEP_SAFETY,
+    chattering_ripple,
+    disturbance_bounds_transformed,
+    max_stable_rate,
+    reach_time,
+    reaching_rho,
+    stability_radius,
+    zeta_bound,
+)
 from .surface_filter import surface_gains
 from .validation import number as _checked_number
 
 __all__ = [
+    "CLOSED_LOOP_CHECK_DURATION",
     "DEFAULT_ALPHA1_FRACTION",
     "DEFAULT_DAMPING",
     "DEFAULT_K3",
@@ -128,11 +169,14 @@ __all__ = [
     "REACHING_BOUNDS",
     "REPORT_NOTES",
     "SIGN_BAND_FACTOR",
+    "STATE_SCALE_FLOOR",
     "DesignOptions",
     "RcDesign",
     "SubsystemDesign",
     "SubsystemDisturbance",
     "chattering_band",
+    "check_options_against_step",
+    "closed_loop_check",
     "design_rc",
     "design_report",
     "designed_rc",
@@ -141,6 +185,7 @@ __all__ = [
     "initial_errors",
     "load_design_input",
     "reference_jumps",
+    "state_scale",
     "subsystem_disturbance",
 ]
 
@@ -372,6 +417,203 @@ def chattering_band(
 
 
 # --------------------------------------------------------------------------------------------
+# Design sanity: what the scenario's step and integrator can realise (module notes)
+# --------------------------------------------------------------------------------------------
+
+STATE_SCALE_FLOOR = MappingProxyType({"z": 0.01, "phi": 0.01, "theta": 0.01, "psi": 0.01})
+"""Smallest e1 scale of each subsystem (m for z, rad for the angles): 1 cm, 0.57°, the size
+below which a scenario is taken to ask for no particular error (a hover started on its
+reference), so that its chattering is still judged against something."""
+
+CLOSED_LOOP_CHECK_DURATION = 2.0
+"""Simulated seconds of the closed-loop check of a designed RC (:func:`closed_loop_check`)."""
+
+
+class _Shown(float):
+    """A float that an error message shows as ``1e+12`` rather than ``1000000000000.0``."""
+
+    def __repr__(self) -> str:
+        return format(float(self), "g")
+
+
+def _step_context(scenario: Scenario) -> tuple[float, str, float]:
+    """``(h, integrator name, its stability radius on the negative real axis)``."""
+    name = get_integrator(scenario.integrator).name
+    return scenario.step, name, stability_radius(-1.0, name)
+
+
+def check_options_against_step(scenario: Scenario, options: DesignOptions) -> None:
+    """Refuse (ConfigError, one line) a pole bound or surface filter beyond the step.
+
+    Every z1 pole lies in ``[-pole_bound, 0)`` and the filter roots are
+    ``ωn (-ζ ± sqrt(ζ² - 1))``: each ``|λ|`` must be at most
+    :func:`rotorsmc.sliding_bounds.max_stable_rate` along its direction (module notes).
+    """
+    h, name, radius = _step_context(scenario)
+    for s in SUBSYSTEMS:
+        p = options.pole_bound[s]
+        p_max = max_stable_rate(-1.0, h, name)
+        if p > p_max:
+            raise ConfigError(
+                f"design.pole_bound.{s}",
+                _Shown(p),
+                f"gives a z1 pole of -{p:.4g} rad/s, beyond what a step of {h:g} s can "
+                f"integrate (|λ h| <= {STEP_SAFETY * radius:.3g} for {name}: "
+                f"{STEP_SAFETY:g} of its stability limit {radius:.4g}); choose at most "
+                f"{math.floor(p_max):d} rad/s (or a smaller simulation.step)",
+            )
+        wn, zeta = options.natural_frequency[s], options.damping[s]
+        if zeta < 1.0:
+            roots = [complex(-zeta, math.sqrt(1.0 - zeta * zeta))]
+        else:
+            roots = [complex(-zeta - math.sqrt(zeta * zeta - 1.0), 0.0)]
+        wn_max = min(max_stable_rate(r, h, name) / abs(r) for r in roots)
+        if wn > wn_max:
+            root = roots[0] * wn
+            shown = f"{root.real:.4g} ± {abs(root.imag):.4g}j" if root.imag else f"{root.real:.4g}"
+            raise ConfigError(
+                f"design.natural_frequency.{s}",
+                _Shown(wn),
+                f"with damping {zeta:g} puts a surface-filter root at {shown} rad/s, beyond "
+                f"what a step of {h:g} s can integrate with {name} ({STEP_SAFETY:g} of its "
+                f"stability region); choose at most {wn_max:.4g} rad/s (or a smaller "
+                "simulation.step)",
+            )
+
+
+def state_scale(
+    scenario: Scenario, subsystem: str, e0: tuple[float, float], pole: float
+) -> tuple[float, float]:
+    """The size of the errors ``(e1, e2)`` of ``subsystem`` that ``scenario`` asks the RC to
+    remove: e1 (m or rad) the largest of ``|e1(0)|`` and the reference jumps, at least
+    :data:`STATE_SCALE_FLOOR`; e2 (m/s or rad/s) the largest of ``|e2(0)|``, ``pole`` (the z1
+    rate, 1/s) times the e1 scale (the speed at which the sliding phase removes such an
+    error) and, for z and ψ, the reference's largest speed (a speed error at its start)."""
+    e1 = [abs(e0[0]), STATE_SCALE_FLOOR[subsystem]]
+    e1 += [abs(d) for _, d in reference_jumps(scenario, subsystem)]
+    e2 = [abs(e0[1])]
+    if subsystem in ("z", "psi"):
+        _, ref = _reference_samples(scenario)
+        e2.append(float(np.max(np.abs(ref[:, R_VZ if subsystem == "z" else R_DPSI]))))
+    s1 = max(e1)
+    return s1, max(*e2, abs(pole) * s1)
+
+
+def _discrete_band(switching, rho, chi, step, boundary_layer, integrator) -> float:
+    """The band the step realises: the sign band also for a boundary layer the step cannot
+    resolve (its pole ``ρ/ε`` beyond the stability radius: Φ then jumps across the layer)."""
+    band = chattering_band(switching, rho, chi, step, boundary_layer, integrator)
+    if switching != "sign" and rho * step / boundary_layer > stability_radius(-1.0, integrator):
+        band = max(band, chattering_band("sign", rho, chi, step, boundary_layer, integrator))
+    return band
+
+
+def _check_subsystem_step(scenario, s, options, rc, e0, alpha1, chi, rho, biggest) -> dict:
+    """The step checks of one designed subsystem (module notes); the ``step_check`` entry."""
+    h, name, radius = _step_context(scenario)
+    A12 = float(rc.system.A12[0, 0])
+    R = float(rc.R[0, 0])
+    K3 = float(rc.K3[0])
+    lam_max = max_stable_rate(-1.0, h, name)
+    pole = float(np.max(np.abs(rc.z1_poles())))
+    r_max = lam_max / abs(A12) if A12 != 0.0 else math.inf
+    if pole > lam_max:
+        raise DesignError(
+            f"RC design of subsystem '{s}': R = {R:.4g} puts the z1 pole at -{pole:.4g} "
+            f"rad/s, beyond what a step of {h:g} s can integrate (|λ h| <= "
+            f"{STEP_SAFETY * radius:.3g} for {name}, i.e. |R| <= {r_max:.4g}); lower "
+            f"design.pole_bound.{s} (now {options.pole_bound[s]:g})"
+        )
+    band = _discrete_band(options.switching, rho, chi, h, options.boundary_layer, name)
+    ripple = chattering_ripple(band, K3, h, A12, R, rc.T)
+    scale = state_scale(scenario, s, e0, pole)
+    entry = {
+        "step": h,
+        "integrator": name,
+        "stability_radius": radius,
+        "step_safety": STEP_SAFETY,
+        "max_pole": lam_max,
+        "max_abs_R": r_max,
+        "pole_times_step": pole * h,
+        "largest_eigenvalue_times_step": float(np.max(np.abs(rc.closed_loop_eigenvalues()))) * h,
+        "discrete_band": band,
+        "ripple_e1": ripple[0],
+        "ripple_e2": ripple[1],
+        "state_scale_e1": scale[0],
+        "state_scale_e2": scale[1],
+        "ripple_fraction": RIPPLE_FRACTION,
+    }
+    worst = max((0, 1), key=lambda i: ripple[i] / scale[i])
+    if ripple[worst] <= RIPPLE_FRACTION * scale[worst]:
+        return entry
+    # The ripple is linear in the band, and the sign band in ρ + χ̄ = α1 + 2 χ̄.
+    shrink = RIPPLE_FRACTION * scale[worst] / ripple[worst]
+    a1_max = shrink * (alpha1 + 2.0 * chi) - 2.0 * chi
+    unit = ("m", "m/s") if s == "z" else ("rad", "rad/s")
+    what = (
+        f"gives ρ = {rho:.4g} for subsystem '{s}', whose chattering band |Φ| <= {band:.3g} "
+        f"at a step of {h:g} s ({name}) ripples e{worst + 1} by ~{ripple[worst]:.3g} "
+        f"{unit[worst]} a step, more than {RIPPLE_FRACTION:g} of its state scale "
+        f"{scale[worst]:.3g} {unit[worst]}"
+    )
+    if a1_max <= 0.0:
+        eps_min = rho * h / radius
+        if options.switching != "sign":
+            raise ConfigError(
+                "design.boundary_layer",
+                _Shown(options.boundary_layer),
+                f"{what}: the layer is thinner than the step resolves (ρ h/ε = "
+                f"{rho * h / options.boundary_layer:.3g} > {radius:.4g}); choose at least "
+                f"{eps_min:.3g} (or a smaller simulation.step)",
+            )
+        raise ConfigError(
+            "design.switching",
+            options.switching,
+            f"{what}: the disturbance term chi = {chi:.4g} alone is too large for this step; "
+            "use a boundary layer (design.switching = 'saturation', design.boundary_layer "
+            f">= {eps_min:.3g}), a smaller simulation.step or a smaller "
+            "design.disturbance_margin",
+        )
+    if (options.alpha1 is not None and s in options.alpha1) or biggest <= 0.0:
+        raise ConfigError(
+            f"design.alpha1.{s}", _Shown(alpha1), f"{what}; choose at most {a1_max:.4g}"
+        )
+    if options.alpha1_fraction * chi > a1_max:
+        raise ConfigError(
+            "design.alpha1_fraction",
+            _Shown(options.alpha1_fraction),
+            f"{what}; choose at most {a1_max / chi:.3g}",
+        )
+    raise ConfigError(
+        "design.reach_time_target",
+        _Shown(options.reach_time_target),
+        f"{what}; choose at least {biggest / a1_max:.3g} s",
+    )
+
+
+def closed_loop_check(
+    scenario: Scenario, controller, *, duration: float = CLOSED_LOOP_CHECK_DURATION
+) -> dict:
+    """Fly the first ``duration`` s of ``scenario`` with ``controller`` (metrics only).
+
+    Returns the ``closed_loop_check`` entry of ``design.json``: ``duration_s``, ``status``,
+    ``passed`` (the run completed), ``message``, ``t_end`` and ``iae`` of that stretch.
+    """
+    from .simulation import simulate  # the simulator is not needed to design
+
+    t = min(float(duration), scenario.duration)
+    result = simulate(scenario.replace(controller=controller, duration=t, log_every=0))
+    return {
+        "duration_s": t,
+        "status": result.status,
+        "passed": result.status == "completed",
+        "message": result.message,
+        "t_end": float(result.t_end),
+        "iae": float(result.metrics["iae"]),
+    }
+
+
+# --------------------------------------------------------------------------------------------
 # The design
 # --------------------------------------------------------------------------------------------
 
@@ -407,6 +649,10 @@ class SubsystemDesign:
         The same from eq 28-29 as printed (for comparison).
     reach_time : float
         ``|Φ(0)|/α1``, s.
+    step_check : dict
+        What the scenario's step realises of it (module notes, "Design sanity"): the largest
+        pole and ``|R|`` the step allows, ``|λ h|``, the discrete band and the ripple of
+        ``(e1, e2)`` against the state scale.
     """
 
     name: str
@@ -432,6 +678,7 @@ class SubsystemDesign:
     zeta_bar_eq28: float
     ultimate_bound_eq28: float
     reach_time: float
+    step_check: dict = dataclasses.field(default_factory=dict)
 
 
 @dataclass(frozen=True, eq=False)
@@ -442,10 +689,27 @@ class RcDesign:
     subsystems: MappingProxyType
     options: DesignOptions
     scenario_name: str
+    closed_loop_check: dict | None = None
+    """The :func:`closed_loop_check` run (:meth:`with_closed_loop_check`), if made."""
 
     def report(self) -> dict:
         """The ``design.json`` content (see :func:`design_report`)."""
         return report_dict(self)
+
+    def with_closed_loop_check(
+        self, scenario: Scenario, *, duration: float = CLOSED_LOOP_CHECK_DURATION
+    ) -> RcDesign:
+        """This design with its :func:`closed_loop_check` on ``scenario`` (the one it was
+        designed for); raises DesignError (one line) if that run does not complete."""
+        check = closed_loop_check(scenario, self.controller, duration=duration)
+        if not check["passed"]:
+            raise DesignError(
+                f"closed-loop check of the RC designed for scenario '{scenario.name}': its "
+                f"first {check['duration_s']:g} s {check['message']}; the design passed the "
+                f"step checks (step {scenario.step:g} s, {scenario.integrator}), so look at "
+                "the disturbance bounds (design.disturbance_margin) and the [design] options"
+            )
+        return dataclasses.replace(self, closed_loop_check=check)
 
 
 def _design_subsystem(
@@ -488,10 +752,10 @@ def _design_subsystem(
         # e1 = x - x_ref moves by -Δ; Φ is linear in (e, ∫φ, u).
         _, dPhi, _, _ = rc0.law_terms(np.array([-size, 0.0]), [0.0], [0.0])
         jumps.append((t_jump, size, float(dPhi[0])))
+    biggest = max([abs(Phi0)] + [abs(j[2]) for j in jumps])
     if options.alpha1 is not None and s in options.alpha1:
         alpha1 = options.alpha1[s]
     else:
-        biggest = max([abs(Phi0)] + [abs(j[2]) for j in jumps])
         alpha1 = max(biggest / options.reach_time_target, options.alpha1_fraction * chi)
         if alpha1 <= 0.0:
             alpha1 = float(K.K3 * abs(ts.B2[0, 0]))
@@ -514,6 +778,7 @@ def _design_subsystem(
         options.boundary_layer,
         get_integrator(scenario.integrator).name,
     )
+    step_check = _check_subsystem_step(scenario, s, options, rc, e0, alpha1, chi, rho, biggest)
     l1_w = filter_l1_norm(K.K1, K.K2, K.K3)
     w_bar = float(np.abs(np.hstack([rc.R, np.eye(1)]) @ T @ _MATCHED)[0, 0] * dist.bound)
     delta6 = l1_w * w_bar + (l1_w / K.K3) * band
@@ -550,10 +815,17 @@ def _design_subsystem(
         zeta_bar_eq28=zb28.zeta_bar,
         ultimate_bound_eq28=bound28,
         reach_time=reach_time([Phi0], alpha1) if alpha1 > 0 else math.inf,
+        step_check=step_check,
     )
 
 
-def design_rc(scenario: Scenario, options: DesignOptions | None = None, **kwargs) -> RcDesign:
+def design_rc(
+    scenario: Scenario,
+    options: DesignOptions | None = None,
+    *,
+    check_closed_loop: bool = False,
+    **kwargs,
+) -> RcDesign:
     """Design the RC for ``scenario`` (steps 1-5 of the module docstring).
 
     Parameters
@@ -563,6 +835,12 @@ def design_rc(scenario: Scenario, options: DesignOptions | None = None, **kwargs
         initial state and step are used.
     options : DesignOptions, optional
         All choices; keyword arguments (the fields of :class:`DesignOptions`) override them.
+    check_closed_loop : bool
+        Also fly the first :data:`CLOSED_LOOP_CHECK_DURATION` s of ``scenario`` with the
+        designed RC and refuse the design if that run does not complete
+        (:meth:`RcDesign.with_closed_loop_check`: ``.closed_loop_check`` of the result, and
+        ``closed_loop_check`` in its report; ``rotorsmc design`` checks before it reports
+        success).
 
     Returns
     -------
@@ -573,9 +851,12 @@ def design_rc(scenario: Scenario, options: DesignOptions | None = None, **kwargs
     ------
     DesignError
         If the LMI of a subsystem has no solution (e.g. ``alpha2 >= 2 pole_bound``); the
-        message names the subsystem and the solver status.
+        message names the subsystem and the solver status. Also if the LMI's R puts a z1 pole
+        beyond the step, or the closed-loop check does not complete.
     ConfigError
-        On a bad option.
+        On a bad option, also one the scenario's step cannot realise (module notes, "Design
+        sanity": a pole bound, a surface filter or a ρ beyond the step), naming the option
+        and the value to choose.
     """
     if not isinstance(scenario, Scenario):
         raise ConfigError("scenario", type(scenario).__name__, "must be a rotorsmc Scenario")
@@ -596,6 +877,7 @@ def design_rc(scenario: Scenario, options: DesignOptions | None = None, **kwargs
             for k, v in kwargs.items()
         }
         options = dataclasses.replace(options, **merged)
+    check_options_against_step(scenario, options)
     e0 = initial_errors(scenario)
     subs = {s: _design_subsystem(scenario, s, options, e0[s]) for s in SUBSYSTEMS}
     controller = RobustController(
@@ -605,12 +887,13 @@ def design_rc(scenario: Scenario, options: DesignOptions | None = None, **kwargs
         boundary_layer=options.boundary_layer,
         preset="designed",
     )
-    return RcDesign(
+    design = RcDesign(
         controller=controller,
         subsystems=MappingProxyType(subs),
         options=options,
         scenario_name=scenario.name,
     )
+    return design.with_closed_loop_check(scenario) if check_closed_loop else design
 
 
 def designed_rc(scenario: Scenario, **kwargs) -> RobustController:

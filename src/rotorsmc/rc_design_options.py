@@ -79,7 +79,9 @@ class DesignOptions:
     Parameters
     ----------
     pole_bound
-        Bound on the z1 pole, rad/s (:data:`DEFAULT_POLE_BOUND`).
+        Bound on the z1 pole, rad/s (:data:`DEFAULT_POLE_BOUND`). The scenario's step bounds
+        it (and the filter's roots): at most 0.6 of the integrator's stability radius over
+        the step, 1507 rad/s at 1 ms with BS3 (:mod:`rotorsmc.rc_design`, "Design sanity").
     natural_frequency, damping
         Surface filter of eq 36-37: ωn in rad/s, ζ dimensionless.
     K3

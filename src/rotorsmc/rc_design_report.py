@@ -54,6 +54,8 @@ def report_dict(design: RcDesign) -> dict:
     out: dict = {"scenario": design.scenario_name}
     for s in SUBSYSTEMS:
         out[s] = _subsystem_report(design.subsystems[s], design.controller)
+    if design.closed_loop_check is not None:
+        out["closed_loop_check"] = dict(design.closed_loop_check)
     out["options"] = design.options.as_dict()
     out["notes"] = list(REPORT_NOTES)
     return out
@@ -70,6 +72,12 @@ REPORT_NOTES = (
     "the implemented RC (nominal phi_dot) does not need it (see rotorsmc.rc_design).",
     "The paper's b = 0.0010 and T = 2.046 s cannot be reproduced from its data "
     "(docs/paper-notes.md, D10, eq 32).",
+    "step_check: the poles against the explicit integrator's stability radius at the "
+    "scenario's step (|lambda h| <= step_safety * stability_radius; max_pole, max_abs_R) and "
+    "the step-scale chattering ripple of (e1, e2) against the state scale "
+    "(ripple <= ripple_fraction * state_scale); see rotorsmc.rc_design, 'Design sanity'.",
+    "closed_loop_check (when present): the first duration_s of the scenario flown with the "
+    "designed RC; rotorsmc design refuses a design whose run does not complete.",
 )
 
 
@@ -137,6 +145,9 @@ def _subsystem_report(d: SubsystemDesign, controller: RobustController) -> dict:
         "zeta_bar": _or_none(d.zeta_bar),
         "zeta_bar_eq28": d.zeta_bar_eq28,
         "ultimate_bound_eq28": d.ultimate_bound_eq28,
+        "step_check": {
+            k: _or_none(v) if isinstance(v, float) else v for k, v in d.step_check.items()
+        },
         "paper": _paper_comparison(d, controller),
     }
 
@@ -232,5 +243,25 @@ def format_report(report: dict) -> str:
             f"  {s}: delta1 = {d['delta1']:.4g}, chi = {d['chi_bound']:.4g}, "
             f"alpha1 = {d['alpha1']:.4g}; paper rho {p['rho']:.4g} vs chi "
             f"{p['chi_bound']:.4g}: reaching {verdict}{jumps}"
+        )
+    checks = [report[s]["step_check"] for s in SUBSYSTEMS if report[s].get("step_check")]
+    if checks:
+        c0 = checks[0]
+        lam_h = max(c["largest_eigenvalue_times_step"] for c in checks)
+        ripple = max(
+            max(c["ripple_e1"] / c["state_scale_e1"], c["ripple_e2"] / c["state_scale_e2"])
+            for c in checks
+        )
+        lines.append(
+            f"step check (h = {c0['step']:g} s, {c0['integrator']}): largest |λ h| "
+            f"{lam_h:.3g} of {c0['step_safety'] * c0['stability_radius']:.3g} allowed; "
+            f"chattering ripple {100 * ripple:.2g} % of the state scale "
+            f"({100 * c0['ripple_fraction']:g} % allowed)"
+        )
+    check = report.get("closed_loop_check")
+    if check is not None:
+        lines.append(
+            f"closed-loop check: the first {check['duration_s']:g} s of '{report['scenario']}' "
+            f"with this RC {check['message']} (IAE {check['iae']:.4g})"
         )
     return "\n".join(lines)

@@ -4,11 +4,17 @@ The reach time of the surface (eq 20-25), the disturbance bounds in z coordinate
 the unstructured reaching gain ρ of eq 17-20 and the bound ζ̄ of eq 28-29 that drives the
 ultimate bound (:func:`rotorsmc.ellipsoid_lmi.ultimate_bound`). Part of the RC design of
 Section IV (overview: :mod:`rotorsmc.design`).
+
+Also what the simulator's fixed step can realise (:func:`stability_function`,
+:func:`stability_radius`, :func:`max_stable_rate`, :func:`chattering_ripple`): the RC design
+checks its poles and its chattering against them (:mod:`rotorsmc.rc_design`, "Design sanity").
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Literal
 
 import numpy as np
@@ -18,6 +24,7 @@ from ._matrices import matrix as _matrix
 from ._matrices import nonnegative as _nonnegative
 from ._matrices import positive as _positive
 from .errors import ConfigError
+from .integrator import get_integrator
 
 
 def reach_time(Phi0: object, alpha1: float) -> float:
@@ -221,3 +228,131 @@ def zeta_bound(
     delta6 = lam_max(np.linalg.inv(K2)) * (lam_max(K1) * M1 * delta3 + M2)
     zeta_bar = delta6 * float(np.linalg.norm(A12, 2)) + delta3
     return ZetaBound(zeta_bar=zeta_bar, delta6=delta6, M1=M1, M2=M2, M3=M3)
+
+
+# --------------------------------------------------------------------------------------------
+# Discrete-time realisability: what a fixed step of an explicit Runge-Kutta method can fly
+# --------------------------------------------------------------------------------------------
+
+STEP_SAFETY = 0.6
+"""Fraction of the integrator's stability radius that ``|λ h|`` of a designed pole may use.
+
+A chosen margin, not a derived one: the design's eigenvalues are those of the nominal linear
+subsystem, and the run adds what they leave out (the true plant's input gain and coupling, the
+outer loop, the switching term). On the paper's scenario a φ pole at ``|λ h| = 2.5`` (BS3's
+limit 2.51) still flies 2 s, one at 10 diverges."""
+
+RIPPLE_FRACTION = 0.25
+"""Largest step-scale chattering ripple of ``e1`` or ``e2``, as a fraction of the subsystem's
+state scale (a chosen "small against"; see :func:`chattering_ripple`). It refuses what the step
+cannot fly well, not what is merely slower: on the paper's scenario a designed z loop whose e2
+ripple is 3.5 % of its scale (0.9 m/s) has a 7 % larger IAE over 10 s, one at 35 % a 2.7 times
+larger IAE; the default design at h = 10 ms (θ at 13 %) flies 20 s within 1 % of the IAE
+at 2 ms."""
+
+
+def _stability_coefficients(integrator: str) -> tuple[float, ...]:
+    """``c_j`` of ``R(z) = Σ c_j z^j`` (``c_0 = 1``, ``c_j = bᵀ A^(j-1) 𝟙``; A is nilpotent)."""
+    a, b, _ = get_integrator(integrator).arrays()
+    coeffs = [1.0]
+    v = np.ones(b.size)
+    for _ in range(b.size):
+        coeffs.append(float(b @ v))
+        v = a @ v
+    return tuple(coeffs)
+
+
+def stability_function(z: object, integrator: str = "bs3") -> np.ndarray | complex:
+    """The stability function ``R(z) = 1 + z bᵀ (I - z A)⁻¹ 𝟙`` of the explicit method.
+
+    One step of the method on ``ẏ = λ y`` gives ``y_{k+1} = R(λ h) y_k``; the mode decays iff
+    ``|R(λ h)| < 1``. For an explicit tableau ``R`` is the polynomial ``Σ_j bᵀ A^(j-1) 𝟙 z^j``
+    (``1 + z`` for Euler; for the s-stage methods of order s <= 4, BS3 and RK4, the Taylor
+    polynomial of ``e^z`` of degree s).
+
+    Parameters
+    ----------
+    z : complex or array_like
+        ``λ h``.
+    integrator : str
+        A name of :func:`rotorsmc.integrator.get_integrator` (``bs3``, ``rk4``, ``euler``).
+    """
+    c = _stability_coefficients(get_integrator(integrator).name)
+    return np.polyval(c[::-1], np.asarray(z, dtype=complex))
+
+
+@lru_cache(maxsize=256)
+def _radius(direction: complex, integrator: str) -> float:
+    k = np.linspace(0.0, 8.0, 16001)[1:]
+    bad = np.abs(stability_function(k * direction, integrator)) > 1.0 + 1e-12
+    if not bad.any():
+        return math.inf
+    i = int(np.argmax(bad))
+    lo, hi = (0.0 if i == 0 else float(k[i - 1])), float(k[i])
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        if abs(stability_function(mid * direction, integrator)) > 1.0 + 1e-12:
+            hi = mid
+        else:
+            lo = mid
+    return lo
+
+
+def stability_radius(direction: complex = -1.0, integrator: str = "bs3") -> float:
+    """How far along ``direction`` the method stays stable: ``sup r`` with ``|R(k u)| <= 1``
+    for every ``0 <= k <= r``, ``u = direction / |direction|``.
+
+    On the negative real axis (``direction = -1``): 2 for Euler (``|1 + z| <= 1``), 2.5127 for
+    BS3 (``1 + z + z²/2 + z³/6``), 2.7853 for RK4; 0 for a direction with a positive real part,
+    and also for Euler on the imaginary axis.
+    """
+    u = complex(direction)
+    if u == 0:
+        raise ConfigError("direction", direction, "must be nonzero")
+    u /= abs(u)
+    name = get_integrator(integrator).name
+    return _radius(complex(round(u.real, 12), round(u.imag, 12)), name)
+
+
+def max_stable_rate(direction: complex, step: float, integrator: str = "bs3") -> float:
+    """Largest ``|λ|`` (rad/s) with ``λ`` along ``direction`` that a step ``h`` can integrate:
+    ``STEP_SAFETY · stability_radius(direction) / h``."""
+    step = _positive("step", step)
+    return STEP_SAFETY * stability_radius(direction, integrator) / step
+
+
+def chattering_ripple(
+    band: float, K3: float, step: float, A12: float, R: float, T: object
+) -> tuple[float, float]:
+    """Step-scale ripple ``(r_e1, r_e2)`` of the error state that a chattering band leaves.
+
+    After the reaching phase ``|Φ| <= Φ_band`` (:func:`rotorsmc.rc_design.chattering_band`)
+    and Φ flips within the band from step to step. ``Φ = K3 φ̇ + K1 φ + K2 ∫φ``, and over one
+    step ``K1 φ + K2 ∫φ`` moves by a fraction ``O(h K1/K3)`` of that, so to first order in h
+    the fast part of ``φ̇`` is within ``±Φ_band/K3`` and ``φ`` moves by at most
+    ``r_φ = h Φ_band / K3`` in a step. Then ``ż1 = 𝒜11 z1 + 𝒜12 z2`` moves z1 by
+    ``r_z1 = h |𝒜12| r_φ`` and ``z2 = φ - R z1`` by ``r_z2 = r_φ + |R| r_z1``; in error
+    coordinates ``e = T⁻¹ z``: ``r_e = |T⁻¹| [r_z1, r_z2]``. (The L1 bound ``δ6`` of the design
+    is the worst case of a Φ that wanders slowly within the band: much larger, and not what
+    the step realises.)
+
+    Parameters
+    ----------
+    band : float
+        ``Φ_band``, surface units.
+    K3, step, A12, R : float
+        Leading surface gain (s), step (s), ``𝒜12`` and ``R`` of a scalar subsystem.
+    T : array_like, shape (2, 2)
+        Transformation of eq 50.
+
+    Returns
+    -------
+    (r_e1, r_e2) : tuple of float
+        m and m/s for z, rad and rad/s for the angles.
+    """
+    T = _matrix("T", T, (2, 2))
+    r_phi = step * band / K3
+    r_z1 = step * abs(A12) * r_phi
+    r_z2 = r_phi + abs(R) * r_z1
+    r_e = np.abs(np.linalg.inv(T)) @ np.array([r_z1, r_z2])
+    return float(r_e[0]), float(r_e[1])

@@ -1,0 +1,210 @@
+"""Will the simulation kernels compile in this process? Told cheaply, without compiling.
+
+A cold first run (an empty or stale numba cache: a fresh install, or any edit to the package,
+which :mod:`rotorsmc._numba_cache` stamps into every cached kernel) compiles the closed loop
+for tens of seconds before the first step. :func:`kernel_status` tells whether
+:func:`rotorsmc.kernel.run_single` (one run) or :func:`rotorsmc.kernel.run_batch` (batches and
+sweeps) is already compiled in this process, will load from numba's disk cache, or must
+compile, by reading the dispatcher's cache index (the same file, stamp and key that numba
+checks when it loads: the index file of the dispatcher's ``_cache``, its source stamp, and an
+entry for this machine's code generator and the function's bytecode whose data file exists).
+Reading it takes well under a millisecond; anything unexpected gives ``"unknown"``, and then
+nothing is said.
+
+:func:`notice_if_compiling` prints the one line before a compile;
+:func:`compile_kernels` compiles (or loads) them now, so that a progress display can count the
+compile as its own step, and so that the workers of a sweep load what this process compiled
+instead of each compiling it.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+from collections.abc import Iterable
+from dataclasses import dataclass
+from typing import TextIO
+
+__all__ = [
+    "COMPILE_SECONDS",
+    "KERNELS",
+    "KernelStatus",
+    "compile_estimate",
+    "compile_kernels",
+    "kernel_status",
+    "notice_if_compiling",
+]
+
+KERNELS = {"single": "run_single", "batch": "run_batch"}
+"""The entry points, by what they run: one scenario (``simulate``) or a batch (sweeps,
+the study's sensitivity runs)."""
+
+COMPILE_SECONDS = {"run_one": 28.0, "run_single": 2.0, "run_batch": 8.0}
+"""CPU seconds a compile of each dispatcher takes, measured with an empty cache on this
+project's 2-core machine (numba 0.68; a cold ``simulate`` took 29.7-34 s of CPU, a cold
+``simulate_batch`` 35 s, a batch whose ``run_one`` loaded from the cache 7.5 s, a
+``run_single`` over a compiled ``run_one`` 1.6-1.9 s). That is the wall time on an idle core;
+on a busy machine the wall time was up to 2-3 times it. ``run_one`` (the closed loop, shared by
+both entry points) is most of it."""
+
+NOTICE_MIN_SECONDS = 5.0
+"""A compile expected to take less than this is not announced."""
+
+
+@dataclass(frozen=True)
+class KernelStatus:
+    """What calling an entry point would do in this process.
+
+    Attributes
+    ----------
+    kernel : str
+        ``"single"`` or ``"batch"`` (:data:`KERNELS`).
+    state : str
+        ``"ready"`` (compiled or loaded in this process already), ``"cached"`` (will load from
+        the disk cache), ``"compile"`` (will compile) or ``"unknown"``.
+    seconds : float or None
+        Estimated compile time, s (0 unless ``"compile"``; None when ``"unknown"``).
+    cache_path : str or None
+        The folder of the dispatcher's cache files.
+    """
+
+    kernel: str
+    state: str
+    seconds: float | None
+    cache_path: str | None
+
+
+def _dispatcher(name: str):
+    from . import kernel
+
+    return getattr(kernel, name)
+
+
+def _state(dispatcher) -> str:
+    """``ready``, ``cached``, ``compile`` or ``unknown`` for one numba dispatcher."""
+    try:
+        from numba.core import caching, config
+    except ImportError:  # pragma: no cover - numba is a dependency
+        return "unknown"
+    if config.DISABLE_JIT:
+        return "ready"
+    overloads = getattr(dispatcher, "overloads", None)
+    if overloads is None:
+        return "unknown"
+    if len(overloads):
+        return "ready"
+    cache = getattr(dispatcher, "_cache", None)
+    if isinstance(cache, caching.NullCache):
+        return "compile"  # caching off: every process compiles
+    cache_file = getattr(cache, "_cache_file", None)
+    try:
+        # Numba's own checks on load: the index's numba version and source stamp (a
+        # mismatch gives an empty index), then an entry whose key ends with this machine's
+        # codegen magic tuple and the function's bytecode hashes, and its data file.
+        index = cache_file._load_index()
+        key_tail = cache._index_key(None, dispatcher.targetctx.codegen())[1:]
+        folder = cache._cache_path
+        for key, data_name in index.items():
+            if tuple(key[1:]) == tuple(key_tail) and os.path.exists(
+                os.path.join(folder, data_name)
+            ):
+                return "cached"
+    except Exception:  # noqa: BLE001 - numba internals differ: say nothing
+        return "unknown"
+    return "compile"
+
+
+def kernel_status(kernel: str = "single") -> KernelStatus:
+    """Whether the entry point ``kernel`` (``"single"`` or ``"batch"``) compiles if called now.
+
+    Cheap (reads the cache's index files, compiles nothing). Conservative: only a cache
+    entry that numba would load counts as cached; anything unexpected is ``"unknown"``.
+    """
+    if kernel not in KERNELS:
+        from .errors import ConfigError
+
+        raise ConfigError("kernel", kernel, f"must be one of {list(KERNELS)}")
+    name = KERNELS[kernel]
+    entry = _dispatcher(name)
+    state = _state(entry)
+    path = getattr(getattr(entry, "_cache", None), "_cache_path", None)
+    if state in ("ready", "cached"):
+        return KernelStatus(kernel, state, 0.0, path)
+    if state == "unknown":
+        return KernelStatus(kernel, state, None, path)
+    inner = _state(_dispatcher("run_one"))
+    if inner == "unknown":
+        return KernelStatus(kernel, "unknown", None, path)
+    seconds = COMPILE_SECONDS[name] + (
+        0.0 if inner in ("ready", "cached") else COMPILE_SECONDS["run_one"]
+    )
+    return KernelStatus(kernel, state, seconds, path)
+
+
+def compile_estimate(kernels: Iterable[str] = ("single",)) -> float | None:
+    """Seconds of compiling before the entry points ``kernels`` can run: 0 if none compiles,
+    None if that cannot be told. ``run_one`` is counted once: the entry points share it."""
+    total = 0.0
+    shared = False
+    for k in kernels:
+        st = kernel_status(k)
+        if st.state == "unknown":
+            return None
+        if st.state == "compile":
+            own = COMPILE_SECONDS[KERNELS[k]]
+            total += own if shared else st.seconds
+            shared = shared or st.seconds > own
+    return total
+
+
+def _rounded(seconds: float) -> int:
+    return int(5 * round(seconds / 5)) if seconds >= 10 else int(round(seconds))
+
+
+def notice_if_compiling(
+    stream: TextIO | None = None, *, kernels: Iterable[str] = ("single",)
+) -> bool:
+    """Print one line on ``stream`` (default ``sys.stderr``) if running ``kernels`` is going to
+    compile for :data:`NOTICE_MIN_SECONDS` or more; return whether it printed.
+
+    ``rotorsmc: compiling the simulation kernels, first run only, about 30 s``
+    """
+    seconds = compile_estimate(tuple(kernels))
+    if seconds is None or seconds < NOTICE_MIN_SECONDS:
+        return False
+    out = sys.stderr if stream is None else stream
+    print(
+        f"rotorsmc: compiling the simulation kernels, first run only, about {_rounded(seconds)} s",
+        file=out,
+        flush=True,
+    )
+    return True
+
+
+def compile_kernels(kernels: Iterable[str] = ("single",)) -> float:
+    """Compile (or load from the cache) the entry points ``kernels`` now; return the seconds.
+
+    Runs one step of the paper's scenario through each (``simulate``, ``simulate_batch``):
+    the signature of every run is the same, so the runs that follow reuse it. A no-op when
+    they are ready.
+    """
+    kernels = tuple(kernels)
+    t0 = time.perf_counter()
+    pending = [k for k in kernels if kernel_status(k).state != "ready"]
+    if not pending:
+        return 0.0
+    from .scenario import paper_scenario
+
+    sc = paper_scenario()
+    sc = sc.replace(duration=sc.step, log_every=0)
+    for k in pending:
+        if k == "single":
+            from .simulation import simulate
+
+            simulate(sc)
+        else:
+            from .batch import simulate_batch
+
+            simulate_batch([sc])
+    return time.perf_counter() - t0

@@ -1,0 +1,108 @@
+"""Whether the simulation kernels will compile, told without compiling; the one-line notice."""
+
+from __future__ import annotations
+
+import io
+import os
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+import rotorsmc
+from rotorsmc import compile_status
+from rotorsmc.compile_status import (
+    COMPILE_SECONDS,
+    compile_estimate,
+    compile_kernels,
+    kernel_status,
+    notice_if_compiling,
+)
+from rotorsmc.errors import ConfigError
+
+NOTICE = "rotorsmc: compiling the simulation kernels, first run only, about "
+
+PROBE = """
+import rotorsmc
+from rotorsmc import compile_status
+before = compile_status.kernel_status("single")
+printed = compile_status.notice_if_compiling()
+compile_status.compile_kernels(("single",))
+after = compile_status.kernel_status("single")
+print(before.state, printed, after.state, rotorsmc.__file__)
+"""
+
+
+def test_status_is_cheap_and_compiles_nothing():
+    t = time.perf_counter()
+    for kernel in ("single", "batch"):
+        st = kernel_status(kernel)
+        assert st.state in ("ready", "cached", "compile", "unknown")
+        assert st.seconds is None if st.state == "unknown" else st.seconds >= 0.0
+    assert time.perf_counter() - t < 0.5
+    with pytest.raises(ConfigError, match="kernel"):
+        kernel_status("gpu")
+
+
+def test_a_ready_kernel_says_nothing(paper):
+    rotorsmc.simulate(paper.replace(duration=0.01, log_every=0))
+    assert kernel_status("single").state == "ready"
+    assert compile_estimate(("single",)) == 0.0
+    stream = io.StringIO()
+    assert notice_if_compiling(stream) is False and stream.getvalue() == ""
+    assert compile_kernels(("single",)) == 0.0
+
+
+def test_the_estimate_counts_the_shared_closed_loop_once(monkeypatch):
+    states = {"run_single": "compile", "run_batch": "compile", "run_one": "compile"}
+    monkeypatch.setattr(compile_status, "_state", lambda d: states[d.__name__])
+    full = COMPILE_SECONDS["run_one"]
+    assert compile_estimate(("single",)) == full + COMPILE_SECONDS["run_single"]
+    assert compile_estimate(("single", "batch")) == (
+        full + COMPILE_SECONDS["run_single"] + COMPILE_SECONDS["run_batch"]
+    )
+    states["run_one"] = "cached"
+    assert compile_estimate(("batch",)) == COMPILE_SECONDS["run_batch"]
+    stream = io.StringIO()
+    assert notice_if_compiling(stream, kernels=("batch",)) is True
+    assert stream.getvalue() == f"{NOTICE}{COMPILE_SECONDS['run_batch']:.0f} s\n"
+    states["run_batch"] = "unknown"  # numba internals not as expected: say nothing
+    assert compile_estimate(("batch",)) is None
+    assert notice_if_compiling(io.StringIO(), kernels=("batch",)) is False
+
+
+def _probe(cache_dir, copy) -> tuple[list[str], str]:
+    path = os.pathsep.join([str(copy), os.environ.get("PYTHONPATH", "")])
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(cache_dir), "PYTHONPATH": path}
+    proc = subprocess.run(
+        [sys.executable, "-c", PROBE], capture_output=True, text=True, env=env, timeout=900
+    )
+    assert proc.returncode == 0, proc.stderr
+    return proc.stdout.split(), proc.stderr
+
+
+def test_an_empty_cache_announces_the_compile_and_a_warm_one_does_not(tmp_path):
+    """GIVEN a process with an empty NUMBA_CACHE_DIR THEN the notice is printed (one line on
+    stderr) before the compile; GIVEN a second process on the cache the first one filled THEN
+    the kernel is found cached and nothing is printed. (One cold compile, ~30 s of CPU.)
+
+    Both run a copy of the package, so that an edit to the sources between the two (which
+    would invalidate the cache) cannot happen."""
+    copy = tmp_path / "copy"
+    shutil.copytree(
+        Path(rotorsmc.__file__).parent,
+        copy / "rotorsmc",
+        ignore=shutil.ignore_patterns("__pycache__", "*.nbi", "*.nbc"),
+    )
+    cache = tmp_path / "cache"
+    (before, printed, after, where), err = _probe(cache, copy)
+    assert Path(where).is_relative_to(copy)
+    assert (before, printed, after) == ("compile", "True", "ready")
+    lines = [line for line in err.splitlines() if line.startswith("rotorsmc:")]
+    assert len(lines) == 1 and lines[0].startswith(NOTICE) and lines[0].endswith(" s")
+    (before, printed, after, _), err = _probe(cache, copy)
+    assert (before, printed, after) == ("cached", "False", "ready")
+    assert NOTICE not in err
