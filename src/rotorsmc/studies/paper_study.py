@@ -45,6 +45,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .. import __version__
+from ..compile_status import compile_kernels
 from ..results import SimulationResult
 from ..scenario import Scenario
 from ..simulation import simulate
@@ -181,11 +182,15 @@ def run_study(
     reading = random_torque_reading(scenario.disturbances)
     out = Path(out)
     files: dict[str, Path] = {}
-    bar = _progress(len(labels) + 4, progress)
+    bar = _progress(len(labels) + 5, progress)
     # Everything is written into a fresh folder beside out, swapped into place at the end.
     with atomic_directory(out, owned=STUDY_FILES) as work, contextlib.closing(bar):
         (work / "figures").mkdir()
         (work / "runs").mkdir()
+        # The kernels first, as a step of their own: a cold first run compiles them (~30 s)
+        bar.set_description("loading the kernels")
+        compile_kernels(("single", "batch") if backend == "compiled" else ())
+        bar.update()
         results: dict[str, SimulationResult] = {}
         for label in labels:
             bar.set_description(f"simulating {label}")
