@@ -311,7 +311,8 @@ class _CompiledRunner:
             self.writer.write(chunk)
             first = (-self.kept) % self.stride
             kept = np.arange(first, j, self.stride)
-            t, x, sig, lo, hi, mean = (a[kept] for a in chunk)
+            t, x, sig = (a[kept] for a in chunk[:3])
+            lo, hi, mean = chunk[3:]  # empty at log_every = 1 (the envelope is the sample)
             if j_env and kept.size:
                 # A kept sample's envelope covers the stride of samples it stands for
                 # (within this chunk): min, max and mean over them.
