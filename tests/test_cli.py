@@ -261,3 +261,43 @@ def test_an_out_that_cannot_be_made_names_out(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and err.startswith("rotorsmc: error: --out = ")
     assert blocker.read_text() == "not a folder"
+
+
+FILE_FAULTS = [
+    ("simulate", "directory", "cannot be read (Is a directory)"),
+    ("simulate", "malformed", "is not valid TOML"),
+    ("simulate", "missing", "cannot be read (No such file or directory)"),
+    ("design", "malformed", "is not valid TOML"),
+    ("sweep", "malformed", "is not valid TOML"),
+    ("sweep", "missing", "cannot be read"),
+]
+
+
+@pytest.mark.parametrize(("command", "fault", "needle"), FILE_FAULTS)
+def test_an_unreadable_input_file_is_one_line(tmp_path, capsys, command, fault, needle):
+    path = tmp_path / "input.toml"
+    if fault == "directory":
+        path.mkdir()
+    elif fault == "malformed":
+        path.write_text('name = "x"\n[simulation\nstep = 1\n')
+    out = tmp_path / "out"
+    assert main([command, str(path), "--out", str(out)]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and needle in lines[0] and str(path) in lines[0], lines
+    assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["study", "paper", "--duration", "-1"],
+        ["study", "paper", "--controllers", "pd,xyz"],
+        ["simulate", str(paper_scenario_path()), "--duration", "-5"],
+    ],
+)
+def test_bad_study_and_simulate_options_are_one_line_before_any_work(tmp_path, capsys, argv):
+    out = tmp_path / "out"
+    assert main([*argv, "--out", str(out)]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("rotorsmc: error: "), lines
+    assert not out.exists()

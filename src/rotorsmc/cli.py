@@ -171,6 +171,10 @@ def _simulate(args: argparse.Namespace) -> int:
                     f"to {need / 1e9:.3g} GB, more than the {free / 1e9:.3g} GB free under "
                     "--out; log less often (--log-every) or shorten the run (--duration)",
                 )
+        if args.backend == "compiled":
+            from .simulation import check_compilable
+
+            check_compilable(scenario)  # bad input first: its one line, then no notice
         if args.backend == "compiled" and notice_if_compiling():
             compile_kernels()  # before the progress display starts
         progress = _SimulatedTime(scenario.n_steps)
@@ -247,11 +251,23 @@ def _study(args: argparse.Namespace) -> int:
     """
     from .studies.paper_report import status_text
     from .studies.paper_study import run_study
-    from .studies.study_setup import actuator_text, random_torque_reading, resolve_controllers
+    from .studies.study_setup import (
+        actuator_text,
+        random_torque_reading,
+        resolve_controllers,
+        study_scenario,
+    )
 
     if args.name != "paper":
         raise ConfigError("study", args.name, "unknown study; valid: ['paper']")
     backend = getattr(args, "backend", "compiled")
+    resolve_controllers(args.controllers)  # bad input first: its one line, then no notice
+    study_scenario(
+        duration=args.duration,
+        disturbance_reading=args.disturbance_reading,
+        seed=args.seed,
+        actuators=getattr(args, "actuators", "ideal") or "ideal",
+    )
     notice_if_compiling(kernels=() if backend == "reference" else ("single", "batch"))
     res = run_study(
         Path(args.out),
@@ -292,8 +308,10 @@ def _sweep(args: argparse.Namespace) -> int:
     (:func:`~rotorsmc.studies.sweep_run.run_sweep`).
     """
     from .studies.sweep_run import run_sweep
+    from .studies.sweep_spec import load_sweep
     from .studies.sweep_summary import format_stat, summary_rows
 
+    load_sweep(args.sweep)  # bad input first: its one line, then no notice
     notice_if_compiling(kernels=("batch",))
     result = run_sweep(
         args.sweep,
