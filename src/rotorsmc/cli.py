@@ -260,7 +260,6 @@ def _study(args: argparse.Namespace) -> int:
 
     if args.name != "paper":
         raise ConfigError("study", args.name, "unknown study; valid: ['paper']")
-    backend = getattr(args, "backend", "compiled")
     resolve_controllers(args.controllers)  # bad input first: its one line, then no notice
     study_scenario(
         duration=args.duration,
@@ -268,7 +267,6 @@ def _study(args: argparse.Namespace) -> int:
         seed=args.seed,
         actuators=getattr(args, "actuators", "ideal") or "ideal",
     )
-    notice_if_compiling(kernels=() if backend == "reference" else ("single", "batch"))
     res = run_study(
         Path(args.out),
         controllers=resolve_controllers(args.controllers),
@@ -308,11 +306,8 @@ def _sweep(args: argparse.Namespace) -> int:
     (:func:`~rotorsmc.studies.sweep_run.run_sweep`).
     """
     from .studies.sweep_run import run_sweep
-    from .studies.sweep_spec import load_sweep
     from .studies.sweep_summary import format_stat, summary_rows
 
-    load_sweep(args.sweep)  # bad input first: its one line, then no notice
-    notice_if_compiling(kernels=("batch",))
     result = run_sweep(
         args.sweep,
         args.out,

@@ -45,7 +45,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .. import __version__
-from ..compile_status import compile_kernels
+from ..compile_status import compile_kernels, notice_if_compiling
 from ..results import SimulationResult
 from ..scenario import Scenario
 from ..simulation import simulate
@@ -189,7 +189,9 @@ def run_study(
         (work / "runs").mkdir()
         # The kernels first, as a step of their own: a cold first run compiles them (~30 s)
         bar.set_description("loading the kernels")
-        compile_kernels(("single", "batch") if backend == "compiled" else ())
+        kernels = ("single", "batch") if backend == "compiled" else ()
+        notice_if_compiling(kernels=kernels)  # --out and the options are valid by now
+        compile_kernels(kernels)
         bar.update()
         results: dict[str, SimulationResult] = {}
         for label in labels:

@@ -33,6 +33,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..compile_status import notice_if_compiling
 from ..errors import ConfigError
 from ..io import atomic_directory, atomic_write_bytes, write_json
 from .sweep_expand import SweepRun, base_controllers, build_scenario, expand, run_seed, seed_text
@@ -416,6 +417,7 @@ def run_sweep(
     else:
         use_dask = workers > 0
     out.mkdir(parents=True, exist_ok=True)
+    notice_if_compiling(kernels=("batch",))  # --out and the file are valid by now
     backend = "in-process"
     executed = 0
     started = time.time()
