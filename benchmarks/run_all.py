@@ -3,7 +3,7 @@
 Usage::
 
     python benchmarks/run_all.py [--quick] [--only single batch ...] [--out figures.md]
-                                 [--rotorpy-python /path/to/python]
+                                 [--rotorpy-python /path/to/python] [--baseline REV]
 
 Each benchmark runs in its own fresh process (so one's compiled kernels and memory do not
 colour another's figures) with ``--json``; ``bench_design.py``'s printed table is parsed.
@@ -11,7 +11,9 @@ The output is one summary table (the performance targets and the side-by-side ra
 full table of figures, the command that made each, and the machine. ``--quick`` runs
 shortened settings, as a smoke test of the scripts, not for figures to publish.
 ``--rotorpy-python`` runs ``bench_rotorpy.py`` with another interpreter (e.g. a virtual
-environment that has RotorPy installed).
+environment that has RotorPy installed). ``--baseline REV`` also runs ``bench_versions.py``
+(the compiled backend of revision REV against the working tree); without it that script is
+skipped.
 """
 
 from __future__ import annotations
@@ -37,6 +39,8 @@ FULL = {
     "compile": ["--repeats", "3"],
     "memory": [],
     "design": ["--repeats", "20"],
+    "backends": ["--repeats", "3", "--compiled-repeats", "10"],
+    "versions": ["--repeats", "10"],
 }
 QUICK = {
     "single": ["--repeats", "2", "--log-every", "0", "1"],
@@ -46,6 +50,10 @@ QUICK = {
     "compile": ["--repeats", "1"],
     "memory": ["--log-every", "1", "0"],
     "design": ["--repeats", "2"],
+    "backends": ["--repeats", "1", "--compiled-repeats", "2", "--duration", "0.5"],
+    "versions": (
+        "--rounds 1 --repeats 2 --batch-size 16 --batch-duration 1 --batch-repeats 1".split()
+    ),
 }
 DESIGN_ROW = re.compile(
     r"^\s*(?P<sub>\S+)\s{2}(?P<design>.+?)\s+(?P<median>[\d.]+)\s+(?P<min>[\d.]+)\s+"
@@ -150,10 +158,29 @@ def summary_rows(reports: dict) -> list[tuple[str, str, str]]:
         ("compile", r"^cold cache: compile time of the single", "first-call compile, cold cache"),
         ("compile", r"^warm cache: first simulate", "first run in a new process, warm cache"),
         ("memory", r"^log_every=1: tracemalloc", "one 100 s run with full logging"),
+        ("backends", r"^pd: reference backend, steps", "reference backend, PD, steps/s"),
+        ("backends", r"^pd: ratio", "compiled / reference backend, PD"),
+        (
+            "versions",
+            r"^paper run, PD, 100 s, metrics only: current / baseline",
+            "PD paper run, current / baseline wall time",
+        ),
+        (
+            "versions",
+            r"^cold cache: first simulate\(\) \(PD, 100 s\): current$",
+            "first simulate() in a fresh process, cold cache (bench_versions)",
+        ),
     ):
         v = find(reports, name, pattern)
         if v is not None:
-            unit = {"numpy": "x", "rotorpy": "x", "compile": "s", "memory": "MiB"}[name]
+            unit = {
+                "numpy": "x",
+                "rotorpy": "x",
+                "compile": "s",
+                "memory": "MiB",
+                "backends": "x" if "ratio" in pattern else "steps/s",
+                "versions": "x" if "baseline" in pattern else "s",
+            }[name]
             rows.append((label, format_value(v, unit), ""))
     design = reports.get("design", {}).get("figures", [])
     if design:
@@ -196,13 +223,24 @@ def main(argv: list[str] | None = None) -> int:
         default=sys.executable,
         help="interpreter for bench_rotorpy.py (one with RotorPy installed)",
     )
+    parser.add_argument(
+        "--baseline",
+        metavar="REV",
+        help="also run bench_versions.py against this git revision (skipped without it)",
+    )
     args = parser.parse_args(argv)
     settings = QUICK if args.quick else FULL
     print(machine_line(machine_info()), flush=True)
     reports, commands, codes = {}, {}, {}
     for name in args.only or list(FULL):
+        extra = list(settings[name])
+        if name == "versions":
+            if not args.baseline:
+                print("\nbench_versions.py skipped: no --baseline REV given", flush=True)
+                continue
+            extra = ["--baseline", args.baseline, *extra]
         python = args.rotorpy_python if name == "rotorpy" else sys.executable
-        reports[name], commands[name], codes[name] = run_script(name, settings[name], python)
+        reports[name], commands[name], codes[name] = run_script(name, extra, python)
     text = markdown(reports, commands)
     print("\n" + text)
     if args.out:
