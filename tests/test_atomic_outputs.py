@@ -419,3 +419,25 @@ def test_a_sweep_whose_plots_fail_leaves_the_previous_result(tmp_path, monkeypat
     res = run_sweep(path, out, workers=0, progress=False)
     assert (res.n_skipped, res.n_executed) == (8, 0)
     assert pq.read_table(out / RESULTS_FILE).num_rows == 8
+
+
+def test_sigint_to_a_real_sweep_keeps_its_finished_parts_and_a_rerun_resumes(tmp_path):
+    # GIVEN a sweep of 120 runs in chunks of 2, run in process (no Dask)
+    spec = tmp_path / "sweep.toml"
+    spec.write_text(SMALL.format(replicate=30))
+    out = tmp_path / "out"
+    proc = _start(["sweep", str(spec), "--out", str(out), "--workers", "0", "--no-progress"],
+                  tmp_path)  # fmt: skip
+    # WHEN it gets SIGINT once a finished part is on disk
+    _signal_when(proc, out, f"{out.name}/{PARTS_DIR}/*", signal.SIGINT)
+    _, stderr = proc.communicate(timeout=120)
+    # THEN it stops with the interrupt's exit code, one line, and keeps its finished parts
+    assert proc.returncode == 130, stderr
+    assert "Traceback" not in stderr
+    kept = _parts(out)
+    assert kept and not list(tmp_path.glob(".out.tmp-*"))
+    # AND a rerun on the same --out does only the runs that are missing
+    result = run_sweep(spec, out, workers=0, progress=False)
+    assert result.n_runs == 120 and result.n_skipped == 2 * len(kept) < 120
+    assert result.n_executed == 120 - result.n_skipped
+    assert {k: v for k, v in _parts(out).items() if k in kept} == kept
