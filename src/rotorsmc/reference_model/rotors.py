@@ -47,7 +47,6 @@ from functools import lru_cache
 from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy.optimize import lsq_linear
 
 from rotorsmc.rotor_config import PRIORITIES
 from rotorsmc.rotors import Priority, effectiveness_matrix, failed_effectiveness_matrix
@@ -382,6 +381,8 @@ def minimum_norm_thrusts(problem: AllocationProblem, wrench: np.ndarray) -> np.n
     b, limits = problem.effectiveness, problem.limits
     n = b.shape[1]
     asked = wrench
+    from scipy.optimize import lsq_linear  # here: scipy.optimize costs ~0.35 s to import
+
     start = lsq_linear(b, wrench, bounds=(limits.lower, limits.upper), method="bvls")
     f = limits.clip(start.x)
     wrench = b @ f
