@@ -120,7 +120,7 @@ def _parser() -> argparse.ArgumentParser:
         "--backend",
         choices=["compiled", "reference"],
         default="compiled",
-        help="compiled kernel (default) or the readable reference model (~100 x slower)",
+        help="compiled kernel (default) or the readable reference model (~250 x slower)",
     )
 
     sw = sub.add_parser("sweep", help="Monte Carlo / parameter sweep from a sweep TOML")

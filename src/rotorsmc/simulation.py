@@ -207,7 +207,7 @@ def simulate(
         Override the scenario's disturbance seed and logging decimation.
     backend
         ``"compiled"`` (fast) or ``"reference"`` (the readable model: the same numbers to
-        rounding, ~100 x slower).
+        rounding, ~250 x slower).
     log_budget
         Bytes the in-memory log may take (default 1 GiB). A run whose log would not fit is
         refused with one line giving the estimate, unless ``stream_to`` is given.

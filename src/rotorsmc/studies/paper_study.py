@@ -161,7 +161,7 @@ def run_study(
     progress
         Show a progress bar on stderr (only when it is a terminal).
     backend
-        ``"compiled"`` (default) or ``"reference"`` (the readable model, ~100 x slower; the
+        ``"compiled"`` (default) or ``"reference"`` (the readable model, ~250 x slower; the
         sensitivity runs too).
 
     Returns
