@@ -29,7 +29,7 @@ from .errors import ConfigError
 from .integrator import get_integrator
 from .metrics import N_ACC, high_pass_alpha, summarize
 from .reference import REFERENCES
-from .reference_model.runner import simulate_reference
+from .reference_model.runner import initial_state, simulate_reference
 from .results import STATUS_INTERRUPTED, STATUS_NAMES, SimulationResult, status_message
 from .rotor_config import RotorArrays
 from .scenario import Scenario
@@ -111,16 +111,11 @@ def compile_run(
     Refuses (ConfigError) a controller, reference or disturbance term the kernel does not know.
     """
     check_compilable(scenario)
-    x0 = np.zeros(N_STATE)
-    x0[:N_PLANT] = scenario.initial_state
+    x0 = initial_state(scenario)  # the reference model's: one definition of the start
     plant = scenario.plant_vehicle
     drows, dtable = scenario.disturbances.compile(scenario.duration, scenario.step, seed)
     if scenario.rotors is not None:
         rotors = scenario.rotors.to_arrays(scenario.vehicle)
-        n_rot = scenario.rotors.geometry.n_rotors
-        x0[ROTOR_OFFSET : ROTOR_OFFSET + n_rot] = scenario.rotors.initial_thrusts(
-            scenario.vehicle, scenario.initial_state
-        )
     else:
         rotors = RotorArrays.empty()
     return CompiledRun(
