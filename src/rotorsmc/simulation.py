@@ -9,8 +9,9 @@
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
+from types import ModuleType
 
 import numpy as np
 
@@ -27,7 +28,9 @@ from .conventions import (
 from .disturbance import TERM_TYPES
 from .errors import ConfigError
 from .integrator import get_integrator
+from .kernel_variants import kernel_for
 from .metrics import N_ACC, high_pass_alpha, summarize
+from .plugins import is_plugin
 from .reference import REFERENCES
 from .reference_model.runner import initial_state, simulate_reference
 from .results import STATUS_INTERRUPTED, STATUS_NAMES, SimulationResult, status_message
@@ -55,6 +58,16 @@ class CompiledRun:
     drows: np.ndarray
     dtable: np.ndarray
     rotors: RotorArrays
+    plugin_sizes: np.ndarray = field(default_factory=lambda: kernel.NO_PLUGIN.copy())
+    kernel_module: ModuleType = kernel  # what flies it (a generated kernel for a plug-in)
+
+    @property
+    def n_state(self) -> int:
+        return N_STATE + int(self.plugin_sizes[kernel.PLUGIN_TOTAL_STATES])
+
+    @property
+    def n_signals(self) -> int:
+        return Sig.N + int(self.plugin_sizes[kernel.PLUGIN_TOTAL_DIAGNOSTICS])
 
     @property
     def model(self) -> kernel.RunModel:
@@ -71,6 +84,7 @@ class CompiledRun:
             self.drows,
             self.dtable,
             *self.rotors.as_tuple(),
+            self.plugin_sizes,
         )
 
 
@@ -94,7 +108,10 @@ def _known(kind: str, value: object, known: tuple[type, ...]) -> None:
 
 def check_compilable(scenario: Scenario) -> None:
     """Raise ConfigError (one line, naming the part) if the kernel cannot fly ``scenario``."""
-    _known("controller", scenario.controller, KERNEL_CONTROLLERS)
+    if is_plugin(scenario.controller):
+        kernel_for(scenario.controller)  # refuses a plain Python law
+    else:
+        _known("controller", scenario.controller, KERNEL_CONTROLLERS)
     _known("reference", scenario.reference, KERNEL_REFERENCES)
     for i, term in enumerate(scenario.disturbances.terms):
         _known(f"disturbances.terms[{i}]", term, KERNEL_TERMS)
@@ -112,6 +129,7 @@ def compile_run(
     """
     check_compilable(scenario)
     x0 = initial_state(scenario)  # the reference model's: one definition of the start
+    controller = scenario.controller
     plant = scenario.plant_vehicle
     drows, dtable = scenario.disturbances.compile(scenario.duration, scenario.step, seed)
     if scenario.rotors is not None:
@@ -131,7 +149,28 @@ def compile_run(
         drows=drows,
         dtable=dtable,
         rotors=rotors,
+        plugin_sizes=plugin_sizes(controller),
+        kernel_module=kernel_for(controller),
     )
+
+
+def plugin_sizes(controller) -> np.ndarray:
+    """RunModel.plugin_sizes of ``controller`` (zeros for the built-in laws)."""
+    sizes = np.zeros(4, dtype=np.int64)
+    if is_plugin(controller):
+        sizes[kernel.PLUGIN_STATES] = int(controller.n_states)
+        sizes[kernel.PLUGIN_DIAGNOSTICS] = len(controller.diagnostics)
+        sizes[kernel.PLUGIN_TOTAL_STATES] = controller.state_count()
+        sizes[kernel.PLUGIN_TOTAL_DIAGNOSTICS] = len(controller.diagnostic_names())
+    return sizes
+
+
+def controller_states(controller, log_x: np.ndarray) -> np.ndarray:
+    """The controller's states in a log of closed-loop states: the built-in block (two per
+    subsystem) or a plug-in's own states."""
+    if is_plugin(controller):
+        return log_x[:, N_STATE : N_STATE + controller.state_count()]
+    return log_x[:, CONTROLLER_OFFSET : CONTROLLER_OFFSET + N_CONTROLLER]
 
 
 CHUNK_STEPS = 1 << 19
@@ -257,15 +296,18 @@ class _CompiledRunner:
         n_env = n_buf if log_every > 1 else 1  # at log_every = 1 the envelope is the sample
         self.logs = (
             np.zeros(n_buf),
-            np.zeros((n_buf, N_STATE)),
-            np.zeros((n_buf, Sig.N)),
-            np.zeros((n_env, Sig.N)),
-            np.zeros((n_env, Sig.N)),
-            np.zeros((n_env, Sig.N)),
+            np.zeros((n_buf, self.run_arrays.n_state)),
+            np.zeros((n_buf, self.run_arrays.n_signals)),
+            np.zeros((n_env, self.run_arrays.n_signals)),
+            np.zeros((n_env, self.run_arrays.n_signals)),
+            np.zeros((n_env, self.run_arrays.n_signals)),
         )
         self.acc = np.zeros(N_ACC)
         self.counters = np.zeros(kernel.N_COUNTERS, dtype=np.int64)
-        self.scratch = kernel.make_scratch(len(self.tableau[1]), self.run_arrays.drows)
+        self.kernel = self.run_arrays.kernel_module
+        self.scratch = self.kernel.make_scratch(
+            len(self.tableau[1]), self.run_arrays.drows, self.run_arrays.plugin_sizes
+        )
         self.parts: list[tuple[np.ndarray, ...]] = []
         self.writer = None
         self.stride = 1
@@ -278,7 +320,7 @@ class _CompiledRunner:
         self.kept = 0  # logged samples seen so far (for the preview stride)
 
     def _call(self, n: int, k_stop: int) -> None:
-        kernel.run_single(
+        self.kernel.run_single(
             self.run_arrays.x0,
             self.h,
             n,
@@ -360,8 +402,8 @@ class _CompiledRunner:
             scenario=self.scenario,
             time=log_t,
             states=log_x[:, :N_PLANT],
-            controller_states=log_x[:, CONTROLLER_OFFSET : CONTROLLER_OFFSET + N_CONTROLLER],
-            rotor_states=log_x[:, ROTOR_OFFSET:],
+            controller_states=controller_states(self.scenario.controller, log_x),
+            rotor_states=log_x[:, ROTOR_OFFSET:N_STATE],
             signals=log_sig,
             status=STATUS_NAMES[code],
             status_code=code,
@@ -385,9 +427,9 @@ def closed_loop_derivative(scenario: Scenario, seed: int | None = None):
     the simulator prepares them (for scipy's solve_ivp in tests)."""
     run = compile_run(scenario, seed)
     model = run.model
-    x0, ws = kernel.initialise(run.x0, model)
+    x0, ws = run.kernel_module.initialise(run.x0, model)
 
     def f(t: float, x: np.ndarray) -> np.ndarray:
-        return kernel.rhs_only(float(t), np.ascontiguousarray(x, dtype=float), model, ws)
+        return run.kernel_module.rhs_only(float(t), np.ascontiguousarray(x, dtype=float), model, ws)
 
     return f, x0

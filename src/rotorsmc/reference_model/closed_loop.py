@@ -34,10 +34,11 @@ from ..conventions import (
     SUBSYSTEMS,
 )
 from ..errors import ConfigError
+from ..plugins import FullStateController, SubsystemController
 from ..scenario import Scenario
 from ..vehicle import PLANT_MODELS
 from . import outer_loop as eq
-from .laws import LawOutput, subsystem_laws
+from .laws import LawOutput, PluginFullStateLaw, PluginSubsystemLaw, subsystem_laws
 from .plant import Attitude, Wrench, accelerations
 from .rotors import rotor_stage
 from .signals import (
@@ -80,6 +81,17 @@ class Sample(NamedTuple):
     laws: dict  # subsystem -> LawOutput
     saturated: bool
     rotor_thrusts: tuple[float, ...]  # N (empty when rotors are off)
+    plugin_diagnostics: tuple[float, ...] = ()  # a plug-in controller's, in its order
+
+
+def reference_vector(ref: ReferenceSample) -> list[float]:
+    """The reference in the order a full-state plug-in reads it (plugins.REFERENCE_FIELDS)."""
+    return [
+        ref.position[0], ref.velocity[0], ref.acceleration[0],
+        ref.position[1], ref.velocity[1], ref.acceleration[1],
+        ref.position[2], ref.velocity[2], ref.acceleration[2],
+        ref.yaw, ref.yaw_rate, ref.yaw_acceleration,
+    ]  # fmt: skip
 
 
 def controller_states(x: list, index: int) -> tuple[float, float]:
@@ -101,7 +113,20 @@ class ClosedLoop:
         self.plant = sc.plant_vehicle
         self.nominal = sc.vehicle
         self.loop = sc.architecture
-        self.laws = subsystem_laws(sc.controller, sc.vehicle)
+        controller = sc.controller
+        self.full_state = None
+        self.n_plugin_states = 0
+        if isinstance(controller, SubsystemController):
+            self.laws = {
+                s: PluginSubsystemLaw(controller, sc.vehicle, i) for i, s in enumerate(SUBSYSTEMS)
+            }
+            self.n_plugin_states = controller.state_count()
+        elif isinstance(controller, FullStateController):
+            self.laws = {}
+            self.full_state = PluginFullStateLaw(controller, sc.vehicle)
+            self.n_plugin_states = controller.state_count()
+        else:
+            self.laws = subsystem_laws(controller, sc.vehicle)
         self.reference = reference_function(sc.reference)
         self.terms = disturbance_terms(sc.disturbances, sc.duration, sc.step, self.seed)
         self.rotors = sc.rotors
@@ -166,19 +191,46 @@ class ClosedLoop:
         x = [float(v) for v in x0]
         p = PlantState._make(x[:N_PLANT])
         ref = self.reference(0.0)
+        if self.full_state is not None:
+            state = np.zeros(self.n_plugin_states)
+            self.full_state.start(x[:N_PLANT], reference_vector(ref), state)
+            x[N_STATE:] = state.tolist()
+            self.initial_errors = {}
+            return np.array(x)
         errors = {"z": self.altitude_error(p, ref)}
-        uz_bar = self.laws["z"](errors["z"], errors["z"], controller_states(x, 0)).control
+        self.plugin_start(0, errors["z"], x)
+        uz_bar = self.law(0, errors["z"], x, errors_now=errors).control
         x[F_UZ_BAR] = uz_bar
         phi_ref, theta_ref = self.virtual_references(p, ref, uz_bar)
         x[F_PHI_REF], x[F_THETA_REF] = phi_ref, theta_ref
         e_phi, e_theta, e_psi = self.angle_errors(p, ref, phi_ref, theta_ref, 0.0, 0.0)
         errors.update(phi=e_phi, theta=e_theta, psi=e_psi)
+        for i, e in enumerate((e_phi, e_theta, e_psi), start=1):
+            self.plugin_start(i, e, x)
         self.initial_errors = errors
         return np.array(x)
 
-    def law(self, index: int, error, x) -> LawOutput:
+    def plugin_slice(self, index: int) -> slice:
+        """Where subsystem ``index``'s plug-in states lie in the closed-loop state."""
+        n = self.laws[SUBSYSTEMS[index]].n_states
+        return slice(N_STATE + n * index, N_STATE + n * (index + 1))
+
+    def plugin_start(self, index: int, error, x: list) -> None:
+        """A plug-in's start at t = 0 sets its states from the initial error."""
+        law = self.laws[SUBSYSTEMS[index]]
+        if isinstance(law, PluginSubsystemLaw):
+            where = self.plugin_slice(index)
+            state = np.array(x[where], dtype=float)
+            law.start(error, state)
+            x[where] = state.tolist()
+
+    def law(self, index: int, error, x, t: float = 0.0, errors_now=None) -> LawOutput:
         name = SUBSYSTEMS[index]
-        return self.laws[name](error, self.initial_errors[name], controller_states(x, index))
+        law = self.laws[name]
+        if isinstance(law, PluginSubsystemLaw):
+            return law(t, error, x[self.plugin_slice(index)])
+        initial = self.initial_errors[name] if errors_now is None else errors_now[name]
+        return law(error, initial, controller_states(x, index))
 
     def derivative(self, t: float, state: np.ndarray) -> tuple[np.ndarray, Sample]:
         """(dx/dt, the sample) at time t (s). :meth:`start_up` must have run."""
@@ -187,9 +239,20 @@ class ClosedLoop:
         loop = self.loop
         ref = self.reference(t)
         dist = disturbance_values(self.terms, t)
-        dx = [0.0] * N_STATE
+        dx = [0.0] * len(x)
+        if self.full_state is not None:
+            actions, rates, diagnostics = self.full_state(
+                t, x[:N_PLANT], reference_vector(ref), x[N_STATE:]
+            )
+            dx[N_STATE:] = rates
+            zero = LawOutput(0.0, (), 0.0, 0.0)
+            outputs = {name: zero for name in SUBSYSTEMS}
+            return self.plant_stage(
+                t, state, x, p, ref, dist, dx, actions, outputs, (0.0, 0.0, 0.0, 0.0),
+                diagnostics,
+            )  # fmt: skip
 
-        z_law = self.law(0, self.altitude_error(p, ref), x)
+        z_law = self.law(0, self.altitude_error(p, ref), x, t)
         uz_bar = z_law.control
         uz_filtered, phi_ref_filtered, theta_ref_filtered = (
             x[F_UZ_BAR],
@@ -210,15 +273,28 @@ class ClosedLoop:
         )
         outputs = {
             "z": z_law,
-            "phi": self.law(1, e_phi, x),
-            "theta": self.law(2, e_theta, x),
-            "psi": self.law(3, e_psi, x),
+            "phi": self.law(1, e_phi, x, t),
+            "theta": self.law(2, e_theta, x, t),
+            "psi": self.law(3, e_psi, x, t),
         }
-        c = CONTROLLER_OFFSET
-        for name in SUBSYSTEMS:
-            dx[c], dx[c + 1] = outputs[name].state_rates
-            c += 2
+        diagnostics: tuple[float, ...] = ()
+        for i, name in enumerate(SUBSYSTEMS):
+            if isinstance(self.laws[name], PluginSubsystemLaw):
+                dx[self.plugin_slice(i)] = outputs[name].state_rates
+                diagnostics += outputs[name].diagnostics
+            else:
+                c = CONTROLLER_OFFSET + 2 * i
+                dx[c], dx[c + 1] = outputs[name].state_rates
         actions = (uz_bar, outputs["phi"].control, outputs["theta"].control, outputs["psi"].control)
+        references = (phi_ref, theta_ref, phi_ref_rate, theta_ref_rate)
+        return self.plant_stage(
+            t, state, x, p, ref, dist, dx, actions, outputs, references, diagnostics
+        )
+
+    def plant_stage(self, t, state, x, p, ref, dist, dx, actions, outputs, references,
+                    diagnostics):  # fmt: skip
+        """From the control actions on: eq 41, the rotors, the plant (steps 4-6)."""
+        phi_ref, theta_ref, phi_ref_rate, theta_ref_rate = references
         wrench = self.applied_wrench(p, actions, dist)
 
         saturated, thrusts = False, ()
@@ -255,11 +331,15 @@ class ClosedLoop:
             outputs,
             saturated,
             thrusts,
+            tuple(diagnostics),
         )
         return np.array(dx), sample
 
     def integrated_states(self) -> int:
-        """How many leading states the integrator advances (rotor thrusts only with rotors)."""
+        """How many leading states the integrator advances (rotor thrusts only with rotors,
+        or when a plug-in's states follow them)."""
+        if self.n_plugin_states > 0:
+            return N_STATE + self.n_plugin_states
         return N_STATE if self.n_rotors > 0 else ROTOR_OFFSET
 
     def diverged(self, x: np.ndarray) -> str:

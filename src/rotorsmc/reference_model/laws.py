@@ -28,9 +28,10 @@ class LawOutput(NamedTuple):
     """
 
     control: float
-    state_rates: tuple[float, float]
+    state_rates: tuple[float, ...]
     surface: float
     adjoint: float
+    diagnostics: tuple[float, ...] = ()  # a plug-in's, in the order of its names
 
 
 def input_gain(vehicle: Vehicle, subsystem: str) -> float:
@@ -207,3 +208,76 @@ def subsystem_laws(controller: Controller, nominal: Vehicle) -> dict:
             f"is not a controller rotorsmc knows; known: {known}",
         )
     return build(controller, nominal)
+
+
+class PluginSubsystemLaw:
+    """A plug-in's law for one subsystem (rotorsmc.plugins), run as plain Python: a numba
+    function runs as its ``py_func``, so the reference backend never needs the compiler.
+
+    ``start(error, state)`` sets the law's states at t = 0; ``(t, error, state)`` gives its
+    :class:`LawOutput` (no surface or adjoint: the plug-in's own diagnostics instead)."""
+
+    def __init__(self, controller, nominal: Vehicle, index: int) -> None:
+        from ..plugins import _python_function
+
+        self.index = index
+        self.params = np.asarray(controller.to_array(nominal)[index], dtype=float)
+        self.n_states = int(controller.n_states)
+        self.n_diagnostics = len(controller.diagnostics)
+        self._law = _python_function(controller.law_function())
+        start = controller.start_function()
+        self._start = None if start is None else _python_function(start)
+
+    def start(self, error, state: np.ndarray) -> None:
+        if self._start is not None:
+            self._start(np.array(error, dtype=float), self.params.copy(), self.index, state)
+
+    def __call__(self, t: float, error, state) -> LawOutput:
+        rates = np.zeros(self.n_states)
+        diagnostics = np.zeros(self.n_diagnostics)
+        control = self._law(
+            t,
+            np.array(error, dtype=float),
+            np.array(state, dtype=float),
+            self.params.copy(),
+            self.index,
+            rates,
+            diagnostics,
+        )
+        return LawOutput(float(control), tuple(rates.tolist()), 0.0, 0.0,
+                         tuple(diagnostics.tolist()))  # fmt: skip
+
+
+class PluginFullStateLaw:
+    """A plug-in's full-state law (rotorsmc.plugins) run as plain Python."""
+
+    def __init__(self, controller, nominal: Vehicle) -> None:
+        from ..plugins import _python_function
+
+        self.params = np.asarray(controller.to_array(nominal)[0], dtype=float)
+        self.n_states = int(controller.n_states)
+        self.n_diagnostics = len(controller.diagnostics)
+        self._law = _python_function(controller.law_function())
+        start = controller.start_function()
+        self._start = None if start is None else _python_function(start)
+
+    def start(self, plant_state, reference, state: np.ndarray) -> None:
+        if self._start is not None:
+            self._start(np.array(plant_state), np.array(reference), self.params.copy(), state)
+
+    def __call__(self, t, plant_state, reference, state):
+        """(actions (ū_z, τφ, τθ, τψ), state rates, diagnostics)."""
+        rates = np.zeros(self.n_states)
+        diagnostics = np.zeros(self.n_diagnostics)
+        action = np.zeros(4)
+        self._law(
+            t,
+            np.array(plant_state, dtype=float),
+            np.array(reference, dtype=float),
+            self.params.copy(),
+            np.array(state, dtype=float),
+            rates,
+            diagnostics,
+            action,
+        )
+        return tuple(action.tolist()), tuple(rates.tolist()), tuple(diagnostics.tolist())

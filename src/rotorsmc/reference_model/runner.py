@@ -22,6 +22,7 @@ from ..conventions import (
     Sig,
 )
 from ..integrator import get_integrator
+from ..plugins import is_plugin
 from ..results import STATUS_CODES, SimulationResult, status_message
 from ..scenario import Scenario
 from .closed_loop import ClosedLoop, Sample
@@ -30,7 +31,7 @@ from .metrics import run_metrics
 
 def signal_vector(sample: Sample) -> np.ndarray:
     """The sample in the layout of :class:`rotorsmc.conventions.Sig` (the logged signals)."""
-    sig = np.zeros(Sig.N)
+    sig = np.zeros(Sig.N + len(sample.plugin_diagnostics))
     ref = sample.reference
     sig[Sig.X_REF], sig[Sig.VX_REF] = ref.position[0], ref.velocity[0]
     sig[Sig.Y_REF], sig[Sig.VY_REF] = ref.position[1], ref.velocity[1]
@@ -47,12 +48,15 @@ def signal_vector(sample: Sample) -> np.ndarray:
         sig[Sig.ADJ0 + i] = sample.laws[name].adjoint
     sig[Sig.SAT] = float(sample.saturated)
     sig[Sig.F0 : Sig.F0 + len(sample.rotor_thrusts)] = sample.rotor_thrusts
+    sig[Sig.N :] = sample.plugin_diagnostics
     return sig
 
 
 def initial_state(scenario: Scenario) -> np.ndarray:
-    """Plant x̄0, zero controller and filter states, rotor thrusts at their initial values."""
-    x0 = np.zeros(N_STATE)
+    """Plant x̄0, zero controller and filter states, rotor thrusts at their initial values,
+    then a plug-in controller's states (zero; its ``start`` sets them at t = 0)."""
+    controller = scenario.controller
+    x0 = np.zeros(N_STATE + (controller.state_count() if is_plugin(controller) else 0))
     x0[:N_PLANT] = scenario.initial_state
     if scenario.rotors is not None:
         n = scenario.rotors.geometry.n_rotors
@@ -95,7 +99,7 @@ def simulate_reference(
 
     status = "completed"
     k = 0
-    slopes = np.zeros((stages, N_STATE))
+    slopes = np.zeros((stages, x.size))
     while True:
         t = k * h
         for s in range(stages):
@@ -141,18 +145,24 @@ def simulate_reference(
         np.array(thrusts).reshape(len(times), loop.n_rotors),
         h,
     )
-    states = np.array(log_x).reshape(len(log_t), N_STATE)
+    states = np.array(log_x).reshape(len(log_t), x.size)
     n_log = len(log_t)
+    controller = scenario.controller
+    n_signals = Sig.N + (len(controller.diagnostic_names()) if is_plugin(controller) else 0)
 
     def logged(values):
-        return np.array(values).reshape(n_log, Sig.N)
+        return np.array(values).reshape(n_log, n_signals)
 
     return SimulationResult(
         scenario=scenario,
         time=np.array(log_t),
         states=states[:, :N_PLANT],
-        controller_states=states[:, CONTROLLER_OFFSET : CONTROLLER_OFFSET + N_CONTROLLER],
-        rotor_states=states[:, ROTOR_OFFSET:],
+        controller_states=(
+            states[:, N_STATE:]
+            if is_plugin(scenario.controller)
+            else states[:, CONTROLLER_OFFSET : CONTROLLER_OFFSET + N_CONTROLLER]
+        ),
+        rotor_states=states[:, ROTOR_OFFSET:N_STATE],
         signals=logged(log_sig),
         status="completed" if code == 0 else "diverged",
         status_code=code,

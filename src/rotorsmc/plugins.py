@@ -1,0 +1,463 @@
+"""A user's own controllers, written outside rotorsmc, on both backends.
+
+A plug-in controller is a frozen dataclass of its parameters that subclasses one of two bases:
+
+- :class:`SubsystemController`: one law per subsystem (z, φ, θ, ψ) on the error coordinates
+  ``error = (e, ė)`` (measured - reference), inside the paper's loops (eq 41, eq 47-48), like
+  the built-in PD, ISMC and RC. Its law is::
+
+      law(t, error, state, params, subsystem, state_rate, diagnostics) -> control
+
+  ``t`` s; ``error`` (2,); ``state`` (n_states,) the law's own states of this subsystem;
+  ``params`` (m,) this subsystem's row of :meth:`SubsystemController.parameter_rows`;
+  ``subsystem`` 0..3 (z, φ, θ, ψ); the law writes ``state_rate`` (n_states,) and
+  ``diagnostics`` (len(diagnostics),) and returns the control: ū_z in m/s² for z, a torque in
+  N m for the angles.
+
+- :class:`FullStateController`: one law for the vehicle, replacing the paper's loops::
+
+      law(t, plant_state, reference, params, state, state_rate, diagnostics, action) -> None
+
+  ``plant_state`` (12,) in the order of docs/conventions.md; ``reference`` (12,) in the order
+  of :data:`REFERENCE_FIELDS` (position, velocity, acceleration per axis, yaw and its two
+  derivatives); it writes ``action`` (4,) = (ū_z m/s², τφ, τθ, τψ N m). ū_z goes through eq
+  41's thrust feedback linearisation like every controller's.
+
+Both may define ``start`` (same arguments as ``law`` up to ``state``, without ``t`` and the
+outputs), called once at t = 0 to set the initial states (e.g. to record the initial error,
+as ISMC does). The signature follows python-control's ``updfcn(t, x, u, params)`` blocks, with
+the outputs written into arrays so that the same function, decorated with ``numba.njit``, runs
+in the compiled kernel (rotorsmc generates and disk-caches a kernel with it inlined,
+:mod:`rotorsmc.kernel_variants`). A plain Python law runs on the reference backend only.
+
+A plug-in's states follow the built-in closed-loop state (``x[31:]``; per subsystem, in
+subsystem order) and its diagnostics follow the built-in signals, named
+``<diagnostic>_<subsystem>`` (subsystem laws) or ``<diagnostic>``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import importlib
+import importlib.util
+import inspect
+import math
+import sys
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numpy as np
+
+from .controllers import Controller
+from .conventions import SUBSYSTEMS
+from .errors import ConfigError
+from .vehicle import Vehicle
+
+PLUGIN_KIND = 100
+"""Controller kind code of every plug-in (the generated kernel ignores it)."""
+
+REFERENCE_FIELDS = (
+    "x", "vx", "ax", "y", "vy", "ay", "z", "vz", "az", "psi", "psi_rate", "psi_accel",
+)  # fmt: skip
+"""Order of the ``reference`` argument of a full-state law (m, m/s, m/s², rad, rad/s, rad/s²)."""
+
+SUBSYSTEM_LAW_ARGS = ("t", "error", "state", "params", "subsystem", "state_rate", "diagnostics")
+SUBSYSTEM_START_ARGS = ("error", "params", "subsystem", "state")
+FULL_STATE_LAW_ARGS = (
+    "t", "plant_state", "reference", "params", "state", "state_rate", "diagnostics", "action",
+)  # fmt: skip
+FULL_STATE_START_ARGS = ("plant_state", "reference", "params", "state")
+
+
+def _python_function(fn):
+    """The plain Python function behind ``fn`` (a numba dispatcher's ``py_func``)."""
+    return getattr(fn, "py_func", fn)
+
+
+def is_compiled(fn) -> bool:
+    """Whether ``fn`` is a numba-compiled function (a dispatcher with ``py_func``)."""
+    return fn is not None and hasattr(fn, "py_func") and hasattr(fn, "signatures")
+
+
+class PluginController(Controller):
+    """What the two plug-in bases share: parameters as the dataclass's fields, sizes, names."""
+
+    kind = PLUGIN_KIND
+    n_states: ClassVar[int] = 0
+    diagnostics: ClassVar[tuple[str, ...]] = ()
+    law: ClassVar[Any] = None
+    start: ClassVar[Any] = None
+    LAW_ARGS: ClassVar[tuple[str, ...]] = ()
+    START_ARGS: ClassVar[tuple[str, ...]] = ()
+
+    @property
+    def name(self) -> str:  # type: ignore[override]
+        return type(self).__name__
+
+    @property
+    def label(self) -> str:
+        return type(self).__name__
+
+    @property
+    def plugin(self) -> str:
+        """``module:Class``, what names this plug-in in files and on workers."""
+        cls = type(self)
+        return f"{cls.__module__}:{cls.__qualname__}"
+
+    def law_function(self):
+        return class_attribute(type(self), "law")
+
+    def start_function(self):
+        return class_attribute(type(self), "start")
+
+    def state_count(self) -> int:
+        """Plug-in states in the closed-loop state (all subsystems)."""
+        raise NotImplementedError  # pragma: no cover
+
+    def diagnostic_names(self) -> tuple[str, ...]:
+        raise NotImplementedError  # pragma: no cover
+
+    def state_names(self) -> tuple[str, ...]:
+        raise NotImplementedError  # pragma: no cover
+
+    def _field_values(self) -> list[tuple[str, object]]:
+        if not dataclasses.is_dataclass(self):
+            return []
+        return [(f.name, getattr(self, f.name)) for f in dataclasses.fields(self)]
+
+    def check(self, nominal: Vehicle) -> None:
+        """Refuse a plug-in whose law is missing, has the wrong signature, raises, returns
+        the wrong thing or gives NaN at zero error (one line naming the plug-in)."""
+        _check_signature(self, "law", self.law_function(), self.LAW_ARGS, required=True)
+        _check_signature(self, "start", self.start_function(), self.START_ARGS, required=False)
+        n = self.n_states
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
+            raise ConfigError(f"controller {self.label}.n_states", n, "must be an integer >= 0")
+        names = self.diagnostics
+        if not isinstance(names, (tuple, list)) or not all(isinstance(d, str) for d in names):
+            raise ConfigError(
+                f"controller {self.label}.diagnostics", names, "must be a tuple of names"
+            )
+        self._probe(nominal)
+
+    def _probe(self, nominal: Vehicle) -> None:
+        raise NotImplementedError  # pragma: no cover
+
+    def _fail(self, what: str, detail: str) -> ConfigError:
+        return ConfigError(f"controller {self.label}.{what}", self.plugin, detail)
+
+
+def class_attribute(cls: type, name: str):
+    """``cls``'s attribute ``name`` as defined (a staticmethod unwrapped), or None."""
+    for klass in cls.__mro__:
+        if name in klass.__dict__:
+            value = klass.__dict__[name]
+            if isinstance(value, staticmethod):
+                return value.__func__
+            return value
+    return None
+
+
+def _check_signature(controller, what: str, fn, expected: tuple[str, ...], required: bool):
+    if fn is None:
+        if required:
+            raise controller._fail(what, f"is missing: define {what}({', '.join(expected)})")
+        return
+    if not callable(fn):
+        raise controller._fail(what, "must be a function")
+    try:
+        params = inspect.signature(_python_function(fn)).parameters
+    except (TypeError, ValueError):
+        return
+    positional = [
+        p for p in params.values() if p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD)
+    ]
+    if len(positional) != len(expected):
+        got = ", ".join(p.name for p in positional)
+        raise controller._fail(
+            what,
+            f"takes ({got}); a {type(controller).__mro__[1].__name__} {what} takes "
+            f"({', '.join(expected)})",
+        )
+
+
+def _call_probe(controller, what: str, fn, *args):
+    try:
+        return _python_function(fn)(*args)
+    except Exception as exc:  # noqa: BLE001 - any failure of user code is reported in one line
+        detail = str(exc).splitlines()[0] if str(exc) else ""
+        raise controller._fail(
+            what, f"raised {type(exc).__name__} at zero error: {detail}".rstrip(": ")
+        ) from None
+
+
+def _row_values(name: str, value: object, subsystem: str) -> list[float]:
+    """The entries one dataclass field contributes to a subsystem's parameter row."""
+    if isinstance(value, dict):
+        if subsystem not in value:
+            raise ConfigError(f"controller.params.{name}", value, f"has no entry for {subsystem}")
+        value = value[subsystem]
+    if isinstance(value, bool):
+        return [float(value)]
+    if isinstance(value, (int, float, np.integer, np.floating)):
+        return [float(value)]
+    if isinstance(value, str):
+        raise ConfigError(
+            f"controller.params.{name}", value, "is a string: give a number (or override "
+            "parameter_rows to turn it into numbers)"
+        )  # fmt: skip
+    arr = np.asarray(value, dtype=float).ravel()
+    return arr.tolist()
+
+
+class SubsystemController(PluginController):
+    """Base of a user's per-subsystem law (module docstring). Subclass it as a frozen dataclass
+    whose fields are the parameters: a number (the same for every subsystem), a table keyed by
+    subsystem (``{"z": ..., "phi": ..., "theta": ..., "psi": ...}``) or a sequence. Set
+    ``n_states`` (per subsystem), ``diagnostics`` (names, per subsystem) and ``law`` (and
+    optionally ``start``)."""
+
+    LAW_ARGS = SUBSYSTEM_LAW_ARGS
+    START_ARGS = SUBSYSTEM_START_ARGS
+
+    def parameter_rows(self, nominal: Vehicle) -> np.ndarray:
+        """(4, m) parameters, one row per subsystem: the fields in declaration order (a
+        sequence takes consecutive entries). Override to add derived values, e.g. the nominal
+        input gain ``nominal.input_gains[s]``."""
+        rows = []
+        for s in SUBSYSTEMS:
+            row: list[float] = []
+            for name, value in self._field_values():
+                row.extend(_row_values(name, value, s))
+            rows.append(row)
+        widths = {len(r) for r in rows}
+        if len(widths) != 1:
+            raise ConfigError(
+                "controller.params", self.label, "every subsystem needs the same number of entries"
+            )
+        out = np.array(rows, dtype=float).reshape(len(SUBSYSTEMS), -1)
+        if out.shape[1] == 0:
+            out = np.zeros((len(SUBSYSTEMS), 1))
+        return out
+
+    def to_array(self, nominal: Vehicle) -> np.ndarray:
+        return np.ascontiguousarray(self.parameter_rows(nominal), dtype=float)
+
+    def state_count(self) -> int:
+        return int(self.n_states) * len(SUBSYSTEMS)
+
+    def diagnostic_names(self) -> tuple[str, ...]:
+        return tuple(f"{d}_{s}" for s in SUBSYSTEMS for d in self.diagnostics)
+
+    def state_names(self) -> tuple[str, ...]:
+        return tuple(f"plugin_state_{s}_{i}" for s in SUBSYSTEMS for i in range(self.n_states))
+
+    def _probe(self, nominal: Vehicle) -> None:
+        rows = self.to_array(nominal)
+        if rows.ndim != 2 or rows.shape[0] != len(SUBSYSTEMS) or not np.all(np.isfinite(rows)):
+            raise self._fail("parameter_rows", f"must be 4 finite rows; got shape {rows.shape}")
+        n, nd = int(self.n_states), len(self.diagnostics)
+        law, start = self.law_function(), self.start_function()
+        for i in range(len(SUBSYSTEMS)):
+            error = np.zeros(2)
+            state = np.zeros(n)
+            if start is not None:
+                _call_probe(self, "start", start, error, rows[i].copy(), i, state)
+            rate, diag = np.zeros(n), np.zeros(nd)
+            u = _call_probe(self, "law", law, 0.0, error, state, rows[i].copy(), i, rate, diag)
+            if isinstance(u, (np.ndarray, list, tuple)) or u is None:
+                shape = "None" if u is None else f"shape {np.shape(u)}"
+                raise self._fail("law", f"must return one number (the control); got {shape}")
+            try:
+                value = float(u)
+            except (TypeError, ValueError):
+                raise self._fail("law", f"must return a number; got {type(u).__name__}") from None
+            if not math.isfinite(value) or not np.all(np.isfinite(rate)):
+                raise self._fail(
+                    "law", f"gives a non-finite output at zero error for {SUBSYSTEMS[i]}"
+                )
+
+
+class FullStateController(PluginController):
+    """Base of a user's full-state law (module docstring). Subclass it as a frozen dataclass
+    of numbers and sequences (flattened in field order into ``params``); set ``n_states``
+    (total), ``diagnostics`` and ``law`` (and optionally ``start``)."""
+
+    LAW_ARGS = FULL_STATE_LAW_ARGS
+    START_ARGS = FULL_STATE_START_ARGS
+
+    def parameter_vector(self, nominal: Vehicle) -> np.ndarray:
+        """(m,) parameters: the fields in declaration order, sequences flattened."""
+        out: list[float] = []
+        for name, value in self._field_values():
+            if isinstance(value, dict):
+                raise ConfigError(f"controller.params.{name}", value, "must be numbers")
+            out.extend(_row_values(name, value, SUBSYSTEMS[0]))
+        return np.array(out if out else [0.0], dtype=float)
+
+    def to_array(self, nominal: Vehicle) -> np.ndarray:
+        return np.ascontiguousarray(self.parameter_vector(nominal), dtype=float)[None, :]
+
+    def state_count(self) -> int:
+        return int(self.n_states)
+
+    def diagnostic_names(self) -> tuple[str, ...]:
+        return tuple(self.diagnostics)
+
+    def state_names(self) -> tuple[str, ...]:
+        return tuple(f"plugin_state_{i}" for i in range(self.n_states))
+
+    def _probe(self, nominal: Vehicle) -> None:
+        params = self.to_array(nominal)[0]
+        if not np.all(np.isfinite(params)):
+            raise self._fail("parameter_vector", "must be finite")
+        n, nd = int(self.n_states), len(self.diagnostics)
+        law, start = self.law_function(), self.start_function()
+        plant, reference, state = np.zeros(12), np.zeros(12), np.zeros(n)
+        if start is not None:
+            _call_probe(self, "start", start, plant, reference, params.copy(), state)
+        rate, diag, action = np.zeros(n), np.zeros(nd), np.zeros(4)
+        out = _call_probe(
+            self, "law", law, 0.0, plant, reference, params.copy(), state, rate, diag, action
+        )
+        if out is not None:
+            raise self._fail("law", "must write the action array and return None")
+        if not np.all(np.isfinite(action)) or not np.all(np.isfinite(rate)):
+            raise self._fail("law", "gives a non-finite action at the origin")
+
+
+def is_plugin(controller: object) -> bool:
+    return isinstance(controller, PluginController)
+
+
+# ------------------------------------------------------------------------- loading by name
+
+
+def source_digest(cls: type) -> str:
+    """SHA-256 of the file that defines ``cls`` (what a generated kernel is keyed on)."""
+    module = sys.modules.get(cls.__module__)
+    path = getattr(module, "__file__", None)
+    if path is None or not Path(path).is_file():
+        raise ConfigError(
+            "controller",
+            f"{cls.__module__}:{cls.__qualname__}",
+            "is not defined in a .py file; the compiled backend needs the plug-in in a file "
+            "(or use backend='reference')",
+        )
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def load_module(path: str | Path, field: str = "plugin"):
+    """Import the Python file ``path`` as a module named after its stem (once per process:
+    a second load returns the same module, so its classes stay the same objects)."""
+    p = Path(path).expanduser()
+    if p.suffix != ".py":
+        raise ConfigError(field, str(path), "must be a .py file")
+    name = p.stem
+    existing = sys.modules.get(name)
+    if existing is not None:
+        existing_file = getattr(existing, "__file__", None)
+        if p.exists() and existing_file and Path(existing_file).resolve() == p.resolve():
+            return existing
+        if not p.exists():
+            return existing  # a worker that received the module by upload_file
+        raise ConfigError(
+            field, str(path), f"a different module named {name!r} is already imported; rename "
+            "the file"
+        )  # fmt: skip
+    if not p.is_file():
+        try:  # a Dask worker: the file was shipped with Client.upload_file
+            return importlib.import_module(name)
+        except ImportError:
+            pass
+        raise ConfigError(field, str(path), "no such plug-in file")
+    spec = importlib.util.spec_from_file_location(name, p.resolve())
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    try:
+        spec.loader.exec_module(module)
+    except Exception as exc:  # noqa: BLE001 - report the user's error in one line
+        del sys.modules[name]
+        line = str(exc).splitlines()[0] if str(exc) else ""
+        raise ConfigError(
+            field, str(path), f"failed to import: {type(exc).__name__}: {line}".rstrip(": ")
+        ) from None
+    return module
+
+
+def load_attribute(spec: str, base_dir: str | Path | None = None, field: str = "plugin"):
+    """The object named by ``spec``: ``"file.py:Name"`` (relative to ``base_dir``) or
+    ``"package.module:Name"``."""
+    if not isinstance(spec, str) or ":" not in spec:
+        raise ConfigError(field, spec, "must be 'file.py:Name' or 'module:Name'")
+    where, _, attr = spec.rpartition(":")
+    if not where or not attr:
+        raise ConfigError(field, spec, "must be 'file.py:Name' or 'module:Name'")
+    if where.endswith(".py"):
+        path = Path(where).expanduser()
+        if not path.is_absolute() and base_dir is not None:
+            path = Path(base_dir) / path
+        module = load_module(path, field)
+    else:
+        try:
+            module = importlib.import_module(where)
+        except ImportError as exc:
+            raise ConfigError(field, spec, f"cannot import module {where!r}: {exc}") from None
+    obj = module
+    for part in attr.split("."):
+        if not hasattr(obj, part):
+            available = sorted(n for n in vars(module) if not n.startswith("_"))
+            raise ConfigError(
+                field, spec, f"has no attribute {attr!r}; it defines {', '.join(available[:12])}"
+            )
+        obj = getattr(obj, part)
+    return obj
+
+
+def resolve_class(module_name: str, qualname: str, path: str | None):
+    """The plug-in class a generated kernel binds (importing its module if needed)."""
+    module = sys.modules.get(module_name)
+    if module is None:
+        if path is not None and Path(path).is_file() and path.endswith(".py"):
+            module = load_module(path)
+        else:
+            module = importlib.import_module(module_name)
+    obj = module
+    for part in qualname.split("."):
+        obj = getattr(obj, part)
+    return obj
+
+
+def make_controller(cls: object, params: dict | None, field: str = "controller"):
+    """An instance of the plug-in class ``cls`` with ``params`` (a table of its fields)."""
+    if isinstance(cls, PluginController):
+        if params:
+            return dataclasses.replace(cls, **params)
+        return cls
+    if not (isinstance(cls, type) and issubclass(cls, PluginController)):
+        raise ConfigError(
+            field,
+            getattr(cls, "__name__", repr(cls)),
+            "is not a plug-in controller: subclass rotorsmc.SubsystemController or "
+            "rotorsmc.FullStateController",
+        )
+    params = dict(params or {})
+    if dataclasses.is_dataclass(cls):
+        names = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(params) - names)
+        if unknown:
+            raise ConfigError(
+                f"{field}.params.{unknown[0]}",
+                params[unknown[0]],
+                f"is not a parameter of {cls.__name__}; known: {sorted(names)}",
+            )
+    elif params:
+        raise ConfigError(f"{field}.params", params, f"{cls.__name__} takes no parameters")
+    try:
+        return cls(**params)
+    except ConfigError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - the user's constructor
+        line = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise ConfigError(f"{field}.params", params, f"{cls.__name__}: {line}") from None
