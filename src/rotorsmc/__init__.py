@@ -12,6 +12,7 @@ from . import _numba_cache
 _numba_cache.install()
 
 from .errors import ConfigError, DesignError, RotorsmcError, SimulationError  # noqa: E402
+from .plugins import FullStateController, SubsystemController  # noqa: E402
 from .scenario import Scenario, load_scenario, paper_scenario  # noqa: E402
 from .simulation import SimulationResult, simulate  # noqa: E402
 from .vehicle import Vehicle  # noqa: E402
@@ -26,10 +27,12 @@ from . import rc_design  # noqa: E402, F401
 __all__ = [
     "ConfigError",
     "DesignError",
+    "FullStateController",
     "RotorsmcError",
     "Scenario",
     "SimulationError",
     "SimulationResult",
+    "SubsystemController",
     "Vehicle",
     "load_scenario",
     "paper_scenario",

@@ -21,7 +21,7 @@ import numba
 import numpy as np
 
 from . import kernel
-from .conventions import N_PLANT, N_SIGNALS, N_STATE
+from .conventions import N_PLANT, N_SIGNALS
 from .errors import ConfigError
 from .integrator import get_integrator
 from .metrics import N_ACC, high_pass_alpha, summarize
@@ -134,7 +134,7 @@ def _stack(runs: list[CompiledRun]) -> tuple[np.ndarray, kernel.RunModel]:
         plant=np.stack([r.vp for r in runs]),
         nominal=np.stack([r.vm for r in runs]),
         controller_kind=np.array([r.ctrl_kind for r in runs], dtype=np.int64),
-        controller=np.stack([r.cp for r in runs]),
+        controller=_padded([r.cp for r in runs]),
         outer_loop=np.stack([r.arch for r in runs]),
         reference_kind=np.array([r.ref_kind for r in runs], dtype=np.int64),
         reference=np.stack([r.rp for r in runs]),
@@ -142,8 +142,19 @@ def _stack(runs: list[CompiledRun]) -> tuple[np.ndarray, kernel.RunModel]:
         disturbance_table=dtable,
         rotor=np.stack([r.rot for r in rots]),
         **{field: stacked[attr] for field, attr in _ROTOR_FIELDS.items()},
+        plugin_sizes=np.stack([r.plugin_sizes for r in runs]),
     )
-    return np.stack([r.x0 for r in runs]), models
+    return _padded([r.x0 for r in runs]), models
+
+
+def _padded(arrays: list[np.ndarray]) -> np.ndarray:
+    """``arrays`` stacked along a new axis 0, each zero-padded to the largest shape (plug-in
+    parameters and states differ in size from run to run)."""
+    shape = tuple(max(a.shape[d] for a in arrays) for d in range(arrays[0].ndim))
+    out = np.zeros((len(arrays),) + shape)
+    for i, a in enumerate(arrays):
+        out[(i,) + tuple(slice(0, n) for n in a.shape)] = a
+    return out
 
 
 def _reference_batch(scenarios, seeds, log_every: int) -> BatchResult:
@@ -236,7 +247,6 @@ def simulate_batch(
     if backend == "reference":
         return _reference_batch(scenarios, seeds, log_every)
     runs = [compile_run(sc, None if seeds is None else seeds[i]) for i, sc in enumerate(scenarios)]
-    x0, models = _stack(runs)
     b = len(runs)
     n = first.n_steps
     h = first.step
@@ -252,24 +262,37 @@ def simulate_batch(
             "log_budget",
         )
     log_t = np.zeros((b, n_log))
-    log_x = np.zeros((b, n_log, N_STATE))
+    log_x = np.zeros((b, n_log, N_PLANT))
     log_sig = np.zeros((b, n_log, N_SIGNALS))
-    log_env = tuple(np.zeros((b, n_log, N_SIGNALS)) for _ in range(3))
     acc = np.zeros((b, N_ACC))
     out = np.zeros((b, kernel.N_COUNTERS), dtype=np.int64)
-    with _threads(threads):
-        kernel.run_batch(
-            x0,
-            h,
-            n,
-            (ta, tb, tc),
-            models,
-            log_every,
-            high_pass_alpha(h),
-            (log_t, log_x, log_sig, *log_env),
-            acc,
-            out,
+    # Runs flown by the same kernel (the built-in one, or one generated per plug-in) go
+    # through it together; the traces keep the built-in signals of every run.
+    groups: dict[int, list[int]] = {}
+    for i, r in enumerate(runs):
+        groups.setdefault(id(r.kernel_module), []).append(i)
+    for idx in groups.values():
+        group = [runs[i] for i in idx]
+        x0, models = _stack(group)
+        nx, nsig = x0.shape[1], max(r.n_signals for r in group)
+        g_log = (
+            np.zeros((len(idx), n_log)),
+            np.zeros((len(idx), n_log, nx)),
+            np.zeros((len(idx), n_log, nsig)),
+            *(np.zeros((len(idx), n_log, nsig)) for _ in range(3)),
         )
+        g_acc = np.zeros((len(idx), N_ACC))
+        g_out = np.zeros((len(idx), kernel.N_COUNTERS), dtype=np.int64)
+        with _threads(threads):
+            group[0].kernel_module.run_batch(
+                x0, h, n, (ta, tb, tc), models, log_every, high_pass_alpha(h), g_log, g_acc,
+                g_out,
+            )  # fmt: skip
+        acc[idx], out[idx] = g_acc, g_out
+        if log_every > 0:
+            log_t[idx] = g_log[0]
+            log_x[idx] = g_log[1][:, :, :N_PLANT]
+            log_sig[idx] = g_log[2][:, :, :N_SIGNALS]
     codes = out[:, kernel.O_STATUS].copy()
     k_end = out[:, kernel.O_STEP]
     t_end = k_end * h
@@ -286,7 +309,7 @@ def simulate_batch(
             messages,
             metrics,
             log_t[longest],
-            log_x[:, :, :N_PLANT],
+            log_x,
             log_sig,
             n_logged,
         )

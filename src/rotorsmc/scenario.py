@@ -231,6 +231,8 @@ def controller_from_name(name: str, scenario: Scenario | None = None) -> Control
     :func:`rotorsmc.rc_design.designed_rc`) and any added by :func:`register_controller_preset`.
     """
     factory = _CONTROLLER_PRESETS.get(name) if isinstance(name, str) else None
+    if factory is None and isinstance(name, str) and ":" in name:
+        return plugin_controller(name, scenario)
     if factory is None:
         raise ConfigError(
             "controller", name, f"unknown controller; valid: {list(CONTROLLER_NAMES)}"
@@ -242,6 +244,17 @@ def controller_from_name(name: str, scenario: Scenario | None = None) -> Control
             name,
             f"the preset built a {type(controller).__name__}, not a rotorsmc Controller",
         )
+    return controller
+
+
+def plugin_controller(spec: str, scenario: Scenario | None = None, params: dict | None = None):
+    """The plug-in controller named ``spec`` (``"file.py:Name"`` relative to the working
+    directory, or ``"module:Name"``), with its default parameters unless ``params``, checked
+    against ``scenario``'s nominal vehicle (docs/extending.md)."""
+    from .plugins import load_attribute, make_controller
+
+    controller = make_controller(load_attribute(spec, None, field="controller"), params)
+    controller.check((scenario if scenario is not None else Scenario()).vehicle)
     return controller
 
 
@@ -339,9 +352,17 @@ def _rc_subsystems(base: RobustController, subs: dict | None) -> dict:
     return new_subs
 
 
-def _controller(table: dict, partial: Scenario) -> Controller:
+def _controller(table: dict, partial: Scenario, base_dir: Path | None = None) -> Controller:
     kind = _schema().variant("controller", table)
     kw = _without(_checked("controller", table, kind), "kind")
+    if kind == "plugin":
+        from .plugins import load_attribute, make_controller
+
+        spec = f"{kw['path']}:{kw['name']}"
+        cls = load_attribute(spec, base_dir, field="controller.path")
+        controller = make_controller(cls, kw.get("params"), field="controller")
+        controller.check(partial.vehicle)
+        return controller
     if kind == "pd":
         return PD(**kw)
     if kind == "ismc":
@@ -395,7 +416,8 @@ def scenario_from_dict(data: dict, *, source: str = "<dict>") -> Scenario:
         kw["design"] = DesignOptions.from_dict(_checked("design", data["design"]))
     partial = Scenario(**kw)
     if "controller" in data:
-        return partial.replace(controller=_controller(data["controller"], partial))
+        base_dir = Path(source).parent if source != "<dict>" else None
+        return partial.replace(controller=_controller(data["controller"], partial, base_dir))
     return partial
 
 

@@ -529,7 +529,7 @@ def _controller_sections() -> list[Section]:
                     "kind",
                     "string",
                     "The control law.",
-                    choices=tuple(CONTROLLER_KINDS),
+                    choices=(*CONTROLLER_KINDS, "plugin"),
                     default="pd",
                 ),
             ),
@@ -591,6 +591,41 @@ def _controller_sections() -> list[Section]:
             variant="rc",
             dispatch="kind",
             source=RobustController,
+        ),
+        Section(
+            "controller",
+            "A user's own controller (docs/extending.md): a subclass of "
+            "`rotorsmc.SubsystemController` or `rotorsmc.FullStateController` defined in a "
+            "Python file or an importable module. Its law runs on both backends when it is "
+            "compiled with `numba.njit`, on the reference backend when it is plain Python.",
+            (
+                Key(
+                    "path",
+                    "string",
+                    "The plug-in's file (relative to the scenario file's directory) or an "
+                    "importable module name.",
+                    valid="a .py file or a module name",
+                    default=REQUIRED,
+                ),
+                Key(
+                    "name",
+                    "string",
+                    "The plug-in class in that file or module.",
+                    default=REQUIRED,
+                ),
+                Key(
+                    "params",
+                    "table",
+                    "Values of the class's fields (its parameters); fields not given keep "
+                    "their defaults.",
+                    shape="{field = value}",
+                    default_text="the class's defaults",
+                ),
+            ),
+            '[controller]\nkind = "plugin"\npath = "my_controllers.py"\nname = "SuperTwisting"\n'
+            "\n[controller.params]\nk1 = { z = 3.0, phi = 8.0, theta = 8.0, psi = 3.0 }\n",
+            variant="plugin",
+            dispatch="kind",
         ),
         Section(
             "controller.subsystems.<s>",

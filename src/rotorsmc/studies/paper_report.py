@@ -81,8 +81,9 @@ def table3_blocks(
     header = ["Controller", "Status", "Criterion", "This project", "Paper", "Ratio (ours / paper)"]
     rows = []
     for label, r in results.items():
-        paper = PAPER_TABLE3[PAPER_ROW[label]]
-        paper_name = f"{PAPER_ROW[label].upper()}"
+        row = PAPER_ROW.get(label)  # none for a plug-in: no paper value to compare with
+        paper = PAPER_TABLE3[row] if row else dict.fromkeys((*TABLE3_METRICS, "energy"), 0.0)
+        paper_name = row.upper() if row else ""
         status = status_text(r)
         entries = [
             (f"{CRITERION_NAMES[c]} ({_CRITERION_UNITS[c]})", r.metrics[c], paper[c])
@@ -96,9 +97,8 @@ def table3_blocks(
         )
         for name, ours, theirs in entries:
             ratio = float(ours) / theirs if theirs else math.nan
-            rows.append(
-                [label, status, name, _num(ours), f"{theirs:.4f} ({paper_name})", _num(ratio, 3)]
-            )
+            paper_text = f"{theirs:.4f} ({paper_name})" if row else "—"
+            rows.append([label, status, name, _num(ours), paper_text, _num(ratio, 3)])
     reading = random_torque_reading(scenario.disturbances)
     notes = [
         f"Scenario `{scenario.name}`, {scenario.duration:g} s, random torque reading "

@@ -53,7 +53,11 @@ def resolve_controllers(names: str | Sequence[str] | None) -> tuple[str, ...]:
         if not isinstance(item, str):
             raise ConfigError("controllers", item, "must be controller names")
         name = CONTROLLER_ALIASES.get(item.strip(), item.strip())
-        if name not in DEFAULT_CONTROLLERS:
+        if ":" in name:
+            name = plugin_label(name)
+        elif name not in DEFAULT_CONTROLLERS and name in _plugin_labels:
+            pass  # a plug-in's label, registered by an earlier call
+        elif name not in DEFAULT_CONTROLLERS:
             valid = list(DEFAULT_CONTROLLERS) + list(CONTROLLER_ALIASES)
             raise ConfigError("controllers", item, f"unknown controller; valid: {valid}")
         if name not in out:
@@ -61,6 +65,33 @@ def resolve_controllers(names: str | Sequence[str] | None) -> tuple[str, ...]:
     if not out:
         raise ConfigError("controllers", names, "must name at least one controller")
     return tuple(out)
+
+
+_plugin_labels: dict[str, str] = {}
+"""Label -> plug-in spec of the plug-in controllers a study was asked for."""
+
+
+def plugin_label(spec: str) -> str:
+    """The study label of the plug-in controller ``spec`` (``file.py:Name``): its class name,
+    registered as a controller preset so that every part of the study can fly it by label."""
+    from ..scenario import plugin_controller, register_controller_preset
+
+    controller = plugin_controller(spec)  # one line if it does not load or is not a plug-in
+    label = controller.label
+    if label in DEFAULT_CONTROLLERS or label in CONTROLLER_ALIASES:
+        raise ConfigError("controllers", spec, f"a plug-in may not be named {label!r}")
+    if _plugin_labels.get(label, spec) != spec:
+        raise ConfigError("controllers", spec, f"another plug-in is already named {label!r}")
+    _plugin_labels[label] = spec
+    register_controller_preset(
+        label, lambda scenario, spec=spec: plugin_controller(spec, scenario), replace=True
+    )
+    return label
+
+
+def paper_row(label: str) -> str | None:
+    """Row of the paper's Table 3 a label is compared with (None for a plug-in)."""
+    return PAPER_ROW.get(label)
 
 
 def random_torque_reading(disturbances: Disturbances) -> str:
