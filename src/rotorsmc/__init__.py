@@ -12,6 +12,7 @@ from . import _numba_cache
 _numba_cache.install()
 
 from .errors import ConfigError, DesignError, RotorsmcError, SimulationError  # noqa: E402
+from .linearize import Linearization, OperatingPoint, linearize  # noqa: E402
 from .scenario import Scenario, load_scenario, paper_scenario  # noqa: E402
 from .simulation import SimulationResult, simulate  # noqa: E402
 from .vehicle import Vehicle  # noqa: E402
@@ -26,11 +27,14 @@ from . import rc_design  # noqa: E402, F401
 __all__ = [
     "ConfigError",
     "DesignError",
+    "Linearization",
+    "OperatingPoint",
     "RotorsmcError",
     "Scenario",
     "SimulationError",
     "SimulationResult",
     "Vehicle",
+    "linearize",
     "load_scenario",
     "paper_scenario",
     "simulate",
