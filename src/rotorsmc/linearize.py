@@ -159,6 +159,9 @@ class Linearization:
         ``"virtual"`` or ``"wrench"``.
     state_at_operating_point, rate_at_operating_point
         x0 (the whole linearised state) and f(x0, u0); the rate is zero at an equilibrium.
+    state_indices
+        Where each linearised state sits in the closed-loop state of docs/conventions.md
+        (``[plant | controller states | filters | rotors]``); 0..11 for the plant.
     """
 
     A: np.ndarray
@@ -172,9 +175,11 @@ class Linearization:
     input_kind: str = "virtual"
     state_at_operating_point: np.ndarray = field(default=None)
     rate_at_operating_point: np.ndarray = field(default=None)
+    state_indices: tuple[int, ...] = tuple(range(N_PLANT))
 
     def __post_init__(self) -> None:
         n = len(self.state_names)
+        object.__setattr__(self, "state_indices", tuple(int(i) for i in self.state_indices))
         for name in ("A", "B", "C", "D", "state_at_operating_point", "rate_at_operating_point"):
             value = getattr(self, name)
             if value is None:
@@ -259,18 +264,25 @@ def plant_rate(
     return rate
 
 
-def central_difference_jacobian(function, point: np.ndarray, relative_step: float) -> np.ndarray:
+def central_difference_jacobian(
+    function, point: np.ndarray, relative_step: float, scales: np.ndarray | None = None
+) -> np.ndarray:
     """∂f/∂v at ``point`` by central differences, one step per variable.
 
-    ``h_j = relative_step · max(|v_j|, 1)`` in the unit of variable j (SI: the states, torques
-    and accelerations are of order 1 there, the thrust of order m g), rounded so that
-    ``v_j + h_j`` is exact; column j is ``(f(v + h_j e_j) − f(v − h_j e_j)) / (2 h_j)``, with
-    truncation error ``h_j² |∂³f/∂v_j³| / 6`` and rounding error about ``ε |f| / h_j``.
+    ``h_j = relative_step · s_j`` with the scale ``s_j = max(|v_j|, 1)`` in the unit of
+    variable j (SI: the states, torques and accelerations are of order 1 there, the thrust of
+    order m g), or the given ``scales`` (the closed loop's boundary layers,
+    :func:`switching_scales`); rounded so that ``v_j ± h_j`` is exact. Column j is
+    ``(f(v + h_j e_j) − f(v − h_j e_j)) / (2 h_j)``: truncation error ``h_j² |∂³f/∂v_j³| / 6``,
+    rounding error about ``ε |f| / h_j``; with ``relative_step = ε^(1/3)`` both are of order
+    ε^(2/3) ≈ 4e-11 relative to ``|∂f/∂v_j| s_j`` when f varies on the scale s_j.
     """
     point = np.asarray(point, dtype=float)
+    if scales is None:
+        scales = np.maximum(np.abs(point), 1.0)
     columns = []
     for j in range(point.size):
-        h = relative_step * max(abs(point[j]), 1.0)
+        h = relative_step * scales[j]
         h = (point[j] + h) - point[j]  # a step the floating-point grid represents exactly
         up, down = point.copy(), point.copy()
         up[j] += h
@@ -509,6 +521,24 @@ def _closed_loop_indices(controller: Controller) -> tuple[list[int], list[str]]:
     return indices, names
 
 
+def switching_scales(
+    surface_jacobian: np.ndarray, boundary_layer: float, scales: np.ndarray
+) -> np.ndarray:
+    """The scale on which a boundary-layer law's rates vary along each variable.
+
+    ``sat(σ/ε)`` and ``tanh(σ/ε)`` (docs/paper-notes.md, C12) bend within |σ| ≈ ε, which along
+    variable j is a width of ``ε / max_i |∂σ_i/∂v_j|`` (σ_i the sliding variables: ISMC's σ,
+    RC's Φ); the scale of variable j is the smaller of that and ``scales[j]``. The paper RC's
+    Φ moves by about 1e3 per unit of a filter state, so with ε = 0.01 its step is 1e-5 of the
+    SI one; with the SI step the poles are wrong (measured, paper RC with tanh: A off by 1e-2
+    relative at the default step, an unstable pole at a relative step of 1e-4).
+    """
+    sensitivity = np.abs(surface_jacobian).max(axis=0)
+    with np.errstate(divide="ignore"):
+        width = np.where(sensitivity > 0.0, boundary_layer / sensitivity, np.inf)
+    return np.minimum(scales, width)
+
+
 def _closed_loop_linearization(
     scenario: Scenario, point: OperatingPoint, kind: str, controller, relative_step: float
 ) -> Linearization:
@@ -538,8 +568,19 @@ def _closed_loop_linearization(
         loop.input_offset = tuple(float(d) for d in v[n:])
         return loop.derivative(0.0, x)[0][indices]
 
+    def surfaces(v: np.ndarray) -> np.ndarray:
+        x = full.copy()
+        x[indices] = v[:n]
+        loop.input_offset = tuple(float(d) for d in v[n:])
+        sample = loop.derivative(0.0, x)[1]
+        return np.array([sample.laws[name].surface for name in SUBSYSTEMS])
+
     v0 = np.concatenate([full[indices], np.zeros(N_INPUTS)])
-    jacobian = central_difference_jacobian(rate, v0, relative_step)
+    scales = np.maximum(np.abs(v0), 1.0)
+    if not isinstance(resolved, PD):
+        surface_jacobian = central_difference_jacobian(surfaces, v0, relative_step)
+        scales = switching_scales(surface_jacobian, resolved.boundary_layer, scales)
+    jacobian = central_difference_jacobian(rate, v0, relative_step, scales)
     loop.input_offset = (0.0,) * N_INPUTS
     rate0, sample = loop.derivative(0.0, full)
     trim = sample.actions if kind == "virtual" else tuple(sample.applied)
@@ -555,6 +596,7 @@ def _closed_loop_linearization(
         input_kind=kind,
         state_at_operating_point=full[indices],
         rate_at_operating_point=rate0[indices],
+        state_indices=tuple(indices),
     )
 
 
@@ -568,4 +610,5 @@ __all__ = [
     "hover_linearization",
     "linearize",
     "plant_rate",
+    "switching_scales",
 ]
