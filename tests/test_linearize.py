@@ -320,6 +320,11 @@ def test_closed_loop_b_is_the_plant_b_at_hover():
     assert np.abs(cl.B[:12] - plant.B).max() <= HOVER_TOLERANCE
     assert np.abs(cl.B[12:]).max() == 0.0
     assert cl.operating_point.inputs == (0.0, 0.0, 0.0, 0.0)
+    cl_wrench = linearize(Scenario(), controller="pd", inputs="wrench")
+    plant_wrench = linearize(Scenario(), inputs="wrench")
+    assert np.abs(cl_wrench.B[:12] - plant_wrench.B).max() <= HOVER_TOLERANCE
+    assert cl_wrench.operating_point.inputs[0] == pytest.approx(Scenario().vehicle.hover_thrust)
+    np.testing.assert_array_equal(cl_wrench.A, cl.A)
 
 
 # ------------------------------------------------------------------- LQR, StateSpace
@@ -411,3 +416,15 @@ def test_rotors_are_refused_in_the_closed_loop():
     with pytest.raises(ConfigError) as err:
         linearize(scenario, controller="pd")
     assert err.value.field == "rotors"
+
+
+def test_docs_lqr_example_runs():
+    """The example of docs/linearize.md designs a stabilising LQR on the hover model."""
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "linearize.md").read_text()
+    (code,) = [b.split("\n", 1)[1] for b in text.split("```")[1::2] if b.startswith("python")]
+    namespace: dict = {}
+    exec(compile(code, "docs/linearize.md", "exec"), namespace)
+    assert namespace["K"].shape == (4, 12)
+    assert namespace["poles"].real.max() < 0
