@@ -529,9 +529,10 @@ def switching_scales(
     ``sat(σ/ε)`` and ``tanh(σ/ε)`` (docs/paper-notes.md, C12) bend within |σ| ≈ ε, which along
     variable j is a width of ``ε / max_i |∂σ_i/∂v_j|`` (σ_i the sliding variables: ISMC's σ,
     RC's Φ); the scale of variable j is the smaller of that and ``scales[j]``. The paper RC's
-    Φ moves by about 1e3 per unit of a filter state, so with ε = 0.01 its step is 1e-5 of the
-    SI one; with the SI step the poles are wrong (measured, paper RC with tanh: A off by 1e-2
-    relative at the default step, an unstable pole at a relative step of 1e-4).
+    Φ moves by about 300 per unit of the φ_ref filter state (measured), so with ε = 0.01 the
+    step along it is 3e-5 of the SI one; with the SI step the poles are wrong (measured, paper
+    RC with tanh: A off by 1e-2 relative at the default step, an unstable pole at a relative
+    step of 1e-4).
     """
     sensitivity = np.abs(surface_jacobian).max(axis=0)
     with np.errstate(divide="ignore"):
