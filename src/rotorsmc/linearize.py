@@ -203,7 +203,8 @@ class Linearization:
         return bool(np.all(self.eigenvalues().real < -margin))
 
     def to_statespace(self):
-        """The system as a ``control.StateSpace`` with named states, inputs and outputs.
+        """The system as a ``control.StateSpace`` with named states, inputs and outputs
+        (``<state>_out``: C = I).
 
         Needs python-control (``pip install rotorsmc[control]``), imported here and not by
         ``import rotorsmc``.
