@@ -428,3 +428,11 @@ def test_docs_lqr_example_runs():
     exec(compile(code, "docs/linearize.md", "exec"), namespace)
     assert namespace["K"].shape == (4, 12)
     assert namespace["poles"].real.max() < 0
+
+
+def test_import_rotorsmc_leaves_python_control_alone():
+    import subprocess
+
+    code = "import sys, rotorsmc\nassert 'control' not in sys.modules, 'control imported'"
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
