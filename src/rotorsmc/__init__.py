@@ -12,6 +12,7 @@ from . import _numba_cache
 _numba_cache.install()
 
 from .errors import ConfigError, DesignError, RotorsmcError, SimulationError  # noqa: E402
+from .linearize import Linearization, OperatingPoint, linearize  # noqa: E402
 from .plugins import FullStateController, SubsystemController  # noqa: E402
 from .scenario import Scenario, load_scenario, paper_scenario  # noqa: E402
 from .simulation import SimulationResult, simulate  # noqa: E402
@@ -28,12 +29,15 @@ __all__ = [
     "ConfigError",
     "DesignError",
     "FullStateController",
+    "Linearization",
+    "OperatingPoint",
     "RotorsmcError",
     "Scenario",
     "SimulationError",
     "SimulationResult",
     "SubsystemController",
     "Vehicle",
+    "linearize",
     "load_scenario",
     "paper_scenario",
     "simulate",
