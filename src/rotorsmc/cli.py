@@ -76,7 +76,10 @@ def _parser() -> argparse.ArgumentParser:
     s = sub.add_parser("simulate", help="simulate one scenario")
     s.add_argument("scenario", help="scenario TOML file (e.g. scenarios/paper.toml)")
     s.add_argument("--out", required=True, help="output folder")
-    s.add_argument("--controller", help="pd | ismc | rc | rc-paper | rc-designed")
+    s.add_argument(
+        "--controller",
+        help="pd | ismc | rc | rc-paper | rc-designed | a plug-in FILE.py:CLASS",
+    )
     s.add_argument("--seed", type=_positive_int, help="disturbance seed (overrides the file)")
     s.add_argument("--log-every", type=_positive_int, help="log every n-th step")
     s.add_argument("--duration", type=float, help="simulated time, s (overrides the file)")
@@ -100,7 +103,10 @@ def _parser() -> argparse.ArgumentParser:
     st = sub.add_parser("study", help="rerun a study (the paper's Section V)")
     st.add_argument("name", choices=["paper"], help="which study")
     st.add_argument("--out", required=True, help="output folder")
-    st.add_argument("--controllers", help="comma-separated, default pd,ismc,rc-paper,rc-designed")
+    st.add_argument(
+        "--controllers",
+        help="comma-separated, default pd,ismc,rc-paper,rc-designed; plug-ins as FILE.py:CLASS",
+    )
     st.add_argument("--duration", type=float, help="simulated time, s (default 100)")
     st.add_argument(
         "--disturbance-reading",

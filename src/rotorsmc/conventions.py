@@ -168,20 +168,45 @@ ENVELOPE_SIGNALS = (
 memory a result keeps every signal's)."""
 
 
-def log_columns(time, states, controller_states, signals, envelope=None) -> dict[str, np.ndarray]:
+def controller_state_block(controller, log_x: np.ndarray) -> np.ndarray:
+    """The controller's states in logged closed-loop states ``log_x`` (n, ...): the built-in
+    block (two per subsystem), or a plug-in's own states after the built-in layout."""
+    if hasattr(controller, "state_count"):
+        return log_x[:, N_STATE : N_STATE + controller.state_count()]
+    return log_x[:, CONTROLLER_OFFSET : CONTROLLER_OFFSET + N_CONTROLLER]
+
+
+def plugin_widths(controller) -> tuple[int, int]:
+    """(closed-loop state length, signal vector length) of a run flown by ``controller``."""
+    if hasattr(controller, "state_count"):
+        return N_STATE + controller.state_count(), N_SIGNALS + len(controller.diagnostic_names())
+    return N_STATE, N_SIGNALS
+
+
+def log_columns(
+    time, states, controller_states, signals, envelope=None, controller=None
+) -> dict[str, np.ndarray]:
     """The columns of a run's time series (one layout for results and streamed logs):
-    ``time``, the plant states, ``controller_state_<subsystem>_<i>``, the signals and, given
+    ``time``, the plant states, ``controller_state_<subsystem>_<i>`` (a plug-in ``controller``:
+    its state names), the signals (then a plug-in's diagnostics, by name) and, given
     ``envelope = (min, max, mean)``, ``<signal>_min``, ``<signal>_max``, ``<signal>_mean`` for
-    the signals of :data:`ENVELOPE_SIGNALS`."""
+    the signals of :data:`ENVELOPE_SIGNALS` and a plug-in's diagnostics."""
     cols = {"time": time}
     for i, n in enumerate(STATE_NAMES):
         cols[n] = states[:, i]
-    for i in range(N_CONTROLLER):
-        cols[f"controller_state_{SUBSYSTEMS[i // 2]}_{i % 2}"] = controller_states[:, i]
-    for i, n in enumerate(SIGNAL_NAMES):
+    plugin = hasattr(controller, "diagnostic_names")
+    if plugin:
+        for i, n in enumerate(controller.state_names()):
+            cols[n] = controller_states[:, i]
+    else:
+        for i in range(N_CONTROLLER):
+            cols[f"controller_state_{SUBSYSTEMS[i // 2]}_{i % 2}"] = controller_states[:, i]
+    names = SIGNAL_NAMES + (tuple(controller.diagnostic_names()) if plugin else ())
+    for i, n in enumerate(names):
         cols[n] = signals[:, i]
     if envelope is not None:
+        enveloped = (*ENVELOPE_SIGNALS, *range(N_SIGNALS, len(names)))
         for suffix, values in zip(ENVELOPE_SUFFIXES, envelope, strict=True):
-            for i in ENVELOPE_SIGNALS:
-                cols[SIGNAL_NAMES[i] + suffix] = values[:, i]
+            for i in enveloped:
+                cols[names[i] + suffix] = values[:, i]
     return cols

@@ -28,15 +28,14 @@ import numpy as np
 from .conventions import (
     CHANNELS,
     CONTROL_UNITS,
-    CONTROLLER_OFFSET,
     INPUT_UNITS,
-    N_CONTROLLER,
     N_PLANT,
     N_ROTORS_MAX,
     SIGNAL_NAMES,
     STATE_NAMES,
     STATE_UNITS,
     SUBSYSTEMS,
+    controller_state_block,
     log_columns,
 )
 from .errors import ConfigError
@@ -304,6 +303,7 @@ class TimeseriesWriter:
         self._tmp = Path(tmp)
         self._writer = None
         self._units = signal_units()
+        self._scenario = scenario
 
     def write(self, chunk: tuple[np.ndarray, ...]) -> None:
         """Append logged samples ``(time, state, signals, min, max, mean)``."""
@@ -311,9 +311,9 @@ class TimeseriesWriter:
 
         t, x, sig, lo, hi, mean = chunk
         envelope = (lo, hi, mean) if len(lo) == len(t) else None  # none at log_every = 1
+        controller = self._scenario.controller
         cols = log_columns(
-            t, x[:, :N_PLANT], x[:, CONTROLLER_OFFSET : CONTROLLER_OFFSET + N_CONTROLLER], sig,
-            envelope,
+            t, x[:, :N_PLANT], controller_state_block(controller, x), sig, envelope, controller,
         )  # fmt: skip
         table = _arrow_table(cols, self._units)
         if self._writer is None:
@@ -323,7 +323,7 @@ class TimeseriesWriter:
     def close(self, result, extra: dict | None = None) -> Path:
         """Finish the file with the run's summary in its metadata and move it into place."""
         if self._writer is None:
-            self.write(tuple(np.zeros((0,) + a.shape[1:]) for a in _empty_chunk()))
+            self.write(_empty_chunk(self._scenario.controller))
         meta = {"rotorsmc": json.dumps(_jsonable({**result.summary(), **(extra or {})}))}
         self._writer.add_key_value_metadata(meta)
         self._writer.close()
@@ -343,10 +343,11 @@ class TimeseriesWriter:
             self._tmp.unlink()
 
 
-def _empty_chunk():
-    from .conventions import N_STATE, Sig
+def _empty_chunk(controller):
+    from .conventions import plugin_widths
 
-    return (np.zeros(0), np.zeros((0, N_STATE))) + tuple(np.zeros((0, Sig.N)) for _ in range(4))
+    n_state, n_signals = plugin_widths(controller)
+    return (np.zeros(0), np.zeros((0, n_state))) + tuple(np.zeros((0, n_signals)) for _ in range(4))
 
 
 def write_timeseries(result: SimulationResult, path: Path, extra: dict | None = None) -> Path:

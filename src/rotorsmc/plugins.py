@@ -375,6 +375,9 @@ def load_module(path: str | Path, field: str = "plugin"):
     spec = importlib.util.spec_from_file_location(name, p.resolve())
     module = importlib.util.module_from_spec(spec)
     sys.modules[name] = module
+    folder = str(p.resolve().parent)
+    if folder not in sys.path:  # a plug-in may import the files beside it
+        sys.path.append(folder)
     try:
         spec.loader.exec_module(module)
     except Exception as exc:  # noqa: BLE001 - report the user's error in one line

@@ -142,6 +142,7 @@ class SimulationResult:
             self.controller_states,
             self.signals,
             envelope,
+            self.scenario.controller,
         )
 
     def summary(self) -> dict:

@@ -18,12 +18,11 @@ import numpy as np
 from . import kernel
 from .controllers import ISMC, PD, RobustController
 from .conventions import (
-    CONTROLLER_OFFSET,
-    N_CONTROLLER,
     N_PLANT,
     N_STATE,
     ROTOR_OFFSET,
     Sig,
+    controller_state_block,
 )
 from .disturbance import TERM_TYPES
 from .errors import ConfigError
@@ -163,14 +162,6 @@ def plugin_sizes(controller) -> np.ndarray:
         sizes[kernel.PLUGIN_TOTAL_STATES] = controller.state_count()
         sizes[kernel.PLUGIN_TOTAL_DIAGNOSTICS] = len(controller.diagnostic_names())
     return sizes
-
-
-def controller_states(controller, log_x: np.ndarray) -> np.ndarray:
-    """The controller's states in a log of closed-loop states: the built-in block (two per
-    subsystem) or a plug-in's own states."""
-    if is_plugin(controller):
-        return log_x[:, N_STATE : N_STATE + controller.state_count()]
-    return log_x[:, CONTROLLER_OFFSET : CONTROLLER_OFFSET + N_CONTROLLER]
 
 
 CHUNK_STEPS = 1 << 19
@@ -402,7 +393,7 @@ class _CompiledRunner:
             scenario=self.scenario,
             time=log_t,
             states=log_x[:, :N_PLANT],
-            controller_states=controller_states(self.scenario.controller, log_x),
+            controller_states=controller_state_block(self.scenario.controller, log_x),
             rotor_states=log_x[:, ROTOR_OFFSET:N_STATE],
             signals=log_sig,
             status=STATUS_NAMES[code],

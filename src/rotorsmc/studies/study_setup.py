@@ -89,6 +89,27 @@ def plugin_label(spec: str) -> str:
     return label
 
 
+def is_plugin_label(label: str) -> bool:
+    """Whether ``label`` names a plug-in registered by :func:`plugin_label`."""
+    return label in _plugin_labels
+
+
+def plugin_files(controllers) -> list[str]:
+    """The files defining the plug-in controllers among ``controllers`` (what a Dask worker
+    must import to unpickle them)."""
+    import sys
+
+    from ..plugins import is_plugin
+
+    files = []
+    for c in controllers:
+        if is_plugin(c):
+            path = getattr(sys.modules.get(type(c).__module__), "__file__", None)
+            if path and path not in files and not type(c).__module__.startswith("rotorsmc."):
+                files.append(path)
+    return files
+
+
 def paper_row(label: str) -> str | None:
     """Row of the paper's Table 3 a label is compared with (None for a plug-in)."""
     return PAPER_ROW.get(label)

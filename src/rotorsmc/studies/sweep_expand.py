@@ -83,8 +83,11 @@ def _controller_kinds(spec: SweepSpec) -> dict[str, int]:
     names = next((a.values for a in spec.grid if a.name == "controller"), None)
     if names is None:
         return {_controller_label(spec.base.controller): spec.base.controller.kind}
+    from ..plugins import PLUGIN_KIND
+    from .study_setup import is_plugin_label
+
     kinds = {"pd": PD_KIND, "ismc": ISMC_KIND}
-    return {n: kinds.get(n, RC_KIND) for n in names}
+    return {n: PLUGIN_KIND if is_plugin_label(n) else kinds.get(n, RC_KIND) for n in names}
 
 
 def expand(spec: SweepSpec) -> list[SweepRun]:

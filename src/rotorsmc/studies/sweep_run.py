@@ -36,6 +36,7 @@ import numpy as np
 from ..compile_status import notice_if_compiling
 from ..errors import ConfigError
 from ..io import atomic_directory, atomic_write_bytes, write_json
+from .study_setup import plugin_files
 from .sweep_expand import SweepRun, base_controllers, build_scenario, expand, run_seed, seed_text
 from .sweep_plots import plot_sweep
 from .sweep_spec import SweepSpec, axis_kind, digest, is_int, load_sweep
@@ -436,6 +437,9 @@ def run_sweep(
         with contextlib.ExitStack() as stack:
             if use_dask and chunks:
                 client, backend = stack.enter_context(_dask_client(workers, scheduler, len(chunks)))
+                # The users' plug-in files reach the workers by Dask's own mechanism.
+                for path in plugin_files(controllers.values()):
+                    client.upload_file(path)
                 results = _on_dask(client, payloads, keys)
             else:
                 results = _in_process(payloads)

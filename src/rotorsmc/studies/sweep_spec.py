@@ -174,6 +174,20 @@ def valid_axis_names() -> list[str]:
     return [*GRID_ONLY_AXES, *NUMERIC_AXES, f"initial_offset.{{{','.join(STATE_NAMES)}}}", *gains]
 
 
+def _plugin_axis_value(field: str, spec: str, folder: Path | None) -> str:
+    """A plug-in controller on the controller axis (``file.py:Name``, relative to the sweep
+    file's folder): registered under its class name, which the axis then holds."""
+    from .study_setup import plugin_label
+
+    where, _, attr = spec.rpartition(":")
+    if where.endswith(".py") and folder is not None and not Path(where).is_absolute():
+        spec = f"{(folder / where).resolve()}:{attr}"
+    try:
+        return plugin_label(spec)
+    except ConfigError as exc:
+        raise ConfigError(field, spec, exc.reason) from None
+
+
 def _unknown_axis(field: str, value: object) -> ConfigError:
     return ConfigError(field, value, f"unknown axis; valid axes: {', '.join(valid_axis_names())}")
 
@@ -215,7 +229,7 @@ def _check_number(field: str, name: str, v: object) -> float:
     return v
 
 
-def _grid_axis(name: str, value: object, base: Scenario) -> GridAxis:
+def _grid_axis(name: str, value: object, base: Scenario, folder: Path | None = None) -> GridAxis:
     field = f"grid.{name}"
     kind = axis_kind(name)
     if not kind:
@@ -229,7 +243,9 @@ def _grid_axis(name: str, value: object, base: Scenario) -> GridAxis:
     out: list = []
     for i, v in enumerate(value):
         f = f"{field}[{i}]"
-        if kind == "controller":
+        if kind == "controller" and isinstance(v, str) and ":" in v and v not in CONTROLLER_NAMES:
+            v = _plugin_axis_value(f, v, folder)
+        elif kind == "controller":
             if not isinstance(v, str) or v not in CONTROLLER_NAMES:
                 raise ConfigError(f, v, f"unknown controller; valid: {list(CONTROLLER_NAMES)}")
         elif kind == "reading":
@@ -340,7 +356,8 @@ def sweep_from_dict(data: dict, *, source: str | None = None) -> SweepSpec:
     replicate = grid_table.pop("replicate", 1)
     if not is_int(replicate) or replicate < 1:
         raise ConfigError("grid.replicate", replicate, "must be an integer >= 1 (runs per point)")
-    grid = tuple(_grid_axis(k, v, base) for k, v in grid_table.items())
+    folder = Path(source).parent if source else None
+    grid = tuple(_grid_axis(k, v, base, folder) for k, v in grid_table.items())
     if replicate > 1 and "disturbance_seed" in grid_table:
         raise ConfigError(
             "grid.replicate",

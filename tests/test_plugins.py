@@ -1,0 +1,289 @@
+"""User plug-in controllers (rotorsmc.plugins) on both backends, in scenario files, the study,
+the sweep and the CLI; the LTI controllers (rotorsmc.lti); their bad input.
+
+The anchors are the built-in laws: the paper's PD and ISMC re-written as plug-ins
+(examples/paper_laws_as_plugins.py) and PD as an order-0 LTI controller must give the built-in
+numbers on the paper scenario (1e-9 relative; in practice they agree to the last bit, the
+arithmetic being the same)."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import rotorsmc
+from rotorsmc.cli import main
+from rotorsmc.errors import ConfigError
+from rotorsmc.kernel_variants import generated_source, kernel_for, kernel_key
+from rotorsmc.lti import StateSpaceController, SubsystemLTI
+from rotorsmc.plugins import load_attribute
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLES = ROOT / "examples"
+BAD = Path(__file__).resolve().parent / "plugins" / "bad_plugins.py"
+PAPER_TOML = ROOT / "scenarios" / "paper.toml"
+PAPER_GAINS = {"z": (2.0, 1.0), "phi": (2.5, 1.0), "theta": (2.5, 1.0), "psi": (2.5, 1.0)}
+LTI_PD = {s: ([], [], [], [[-kp, -kd]]) for s, (kp, kd) in PAPER_GAINS.items()}
+
+
+def _plugin(name: str, file: Path = EXAMPLES / "paper_laws_as_plugins.py"):
+    return load_attribute(f"{file}:{name}")()
+
+
+def _worst_relative(a: dict, b: dict) -> float:
+    keys = [k for k, v in b.items() if isinstance(v, float) and math.isfinite(v)]
+    assert keys
+    return max(abs(a[k] - b[k]) / max(abs(b[k]), 1e-300) for k in keys)
+
+
+@pytest.fixture(scope="module")
+def paper_runs():
+    return {c: rotorsmc.simulate(rotorsmc.paper_scenario(c), log_every=0) for c in ("pd", "ismc")}
+
+
+def test_the_paper_pd_as_a_compiled_plugin_gives_the_built_in_numbers(paper_runs):
+    sc = rotorsmc.load_scenario(PAPER_TOML)
+    r = rotorsmc.simulate(sc.replace(controller=_plugin("UserPD")), log_every=0)
+    assert r.status == "completed"
+    assert _worst_relative(r.metrics, paper_runs["pd"].metrics) <= 1e-9
+
+
+def test_the_paper_ismc_as_a_compiled_plugin_gives_the_built_in_numbers(paper_runs):
+    sc = rotorsmc.load_scenario(PAPER_TOML)
+    r = rotorsmc.simulate(sc.replace(controller=_plugin("UserISMC")), log_every=100)
+    assert _worst_relative(r.metrics, paper_runs["ismc"].metrics) <= 1e-9
+    # its diagnostic σ per subsystem follows the built-in signals, by name
+    assert r.signals.shape[1] == rotorsmc.conventions.Sig.N + 4
+    assert r.controller_states.shape == (r.time.size, 12)
+    assert "sigma_phi" in r.columns() and "plugin_state_z_1" in r.columns()
+
+
+def test_the_paper_pd_as_a_python_plugin_on_the_reference_backend(paper_runs):
+    sc = rotorsmc.load_scenario(PAPER_TOML)
+    r = rotorsmc.simulate(sc.replace(controller=_plugin("PrototypePD")), backend="reference",
+                          log_every=0)  # fmt: skip
+    assert _worst_relative(r.metrics, paper_runs["pd"].metrics) <= 1e-9
+
+
+def test_a_python_law_is_refused_by_the_compiled_backend():
+    sc = rotorsmc.paper_scenario("pd").replace(controller=_plugin("PrototypePD"))
+    with pytest.raises(ConfigError, match="plain Python law.*numba.njit.*reference"):
+        rotorsmc.simulate(sc)
+
+
+def test_super_twisting_compiled_and_its_python_prototype_agree_on_a_closed_loop():
+    sc = rotorsmc.paper_scenario("pd").replace(duration=1.0, log_every=50)
+    fast = load_attribute(f"{EXAMPLES / 'super_twisting.py'}:SuperTwisting")()
+    slow = load_attribute(f"{EXAMPLES / 'super_twisting_prototype.py'}:SuperTwistingPrototype")()
+    a = rotorsmc.simulate(sc.replace(controller=fast))
+    b = rotorsmc.simulate(sc.replace(controller=slow), backend="reference")
+    assert a.status == b.status == "completed"
+    scale = np.abs(a.states).max()
+    assert np.abs(a.states - b.states).max() <= 1e-9 * scale
+    assert np.abs(a.controller_states - b.controller_states).max() <= 1e-9 * max(
+        1.0, np.abs(a.controller_states).max()
+    )
+    assert _worst_relative(b.metrics, a.metrics) <= 1e-6
+
+
+def test_the_generated_kernel_is_the_kernel_with_only_its_hook_replaced():
+    cls = type(_plugin("UserPD"))
+    text = generated_source(cls)
+    kernel_text = Path(rotorsmc.kernel.__file__).read_text()
+    outside = kernel_text.split("# >>> plug-in hook")[0].replace("from .", "from rotorsmc.")
+    assert outside.split("\n", 1)[1] in text  # everything before the hook, verbatim
+    tail = kernel_text.split("# <<< plug-in hook")[1].replace("from .", "from rotorsmc.")
+    assert tail in text
+    assert "CONTROLLER_HOOK = SUBSYSTEM_PLUGIN" in text and "subsystem_law = _plugin.law" in text
+
+
+def test_the_kernel_key_follows_the_plugin_file(tmp_path):
+    src = (EXAMPLES / "super_twisting.py").read_text()
+    first = tmp_path / "a" / "st_key_test.py"
+    first.parent.mkdir()
+    first.write_text(src)
+    cls = load_attribute(f"{first}:SuperTwisting")
+    key = kernel_key(cls)
+    assert kernel_key(cls) == key  # unchanged file, same kernel (numba's cache then loads it)
+    first.write_text(src.replace("k2 * sign_s", "k2 * sign_s * 1.0"))
+    assert kernel_key(cls) != key  # an edit of the law names a new kernel
+
+
+def test_lti_pd_of_order_zero_gives_the_built_in_pd(paper_runs):
+    lti = SubsystemLTI(systems=LTI_PD)
+    sc = rotorsmc.load_scenario(PAPER_TOML).replace(controller=lti)
+    r = rotorsmc.simulate(sc, log_every=0)
+    assert _worst_relative(r.metrics, paper_runs["pd"].metrics) <= 1e-9
+
+
+def test_lti_matrices_are_data_one_kernel_for_every_order():
+    pid = SubsystemLTI.pid({s: (kp, 0.2, kd) for s, (kp, kd) in PAPER_GAINS.items()})
+    pd = SubsystemLTI(systems=LTI_PD)
+    assert kernel_for(pid) is kernel_for(pd)
+    sc = rotorsmc.paper_scenario("pd").replace(duration=2.0, log_every=100)
+    a = rotorsmc.simulate(sc.replace(controller=pid))
+    b = rotorsmc.simulate(sc.replace(controller=pid), backend="reference")
+    assert a.controller_states.shape[1] == 8  # order 2 per subsystem
+    assert np.abs(a.states - b.states).max() <= 1e-9 * np.abs(a.states).max()
+
+
+def test_pid_transfer_function_from_python_control_equals_the_built_in_pid():
+    control = pytest.importorskip("control")
+    kp, ki, kd, tau = 2.5, 0.2, 1.0, 0.01
+    s = control.tf("s")
+    # u = -C(s) e with C = kp + ki/s + kd s/(τ s + 1): the derivative filtered on e
+    tf = kp + ki / s + kd * s / (tau * s + 1)
+    lti = SubsystemLTI.from_systems({k: tf for k in PAPER_GAINS})
+    sc = rotorsmc.paper_scenario("pd").replace(duration=2.0, log_every=100)
+    r = rotorsmc.simulate(sc.replace(controller=lti))
+    assert r.status == "completed"
+    # at DC the realisation's static gain is C(0⁺) ~ ki/s: check the realisation numerically
+    a, b, c, d = (np.array(m) for m in lti.systems["z"])
+    w = 3.0
+    resp = (c @ np.linalg.solve(1j * w * np.eye(a.shape[0]) - a, b) + d)[0, 0]
+    assert resp == pytest.approx(-complex(tf(1j * w)), rel=1e-9)
+
+
+def test_an_lqr_from_python_control_flies_the_paper_scenario():
+    control = pytest.importorskip("control")
+    sc = rotorsmc.paper_scenario("pd")
+    lin = rotorsmc.linearize(sc)  # hover, inputs (ū_z, τφ, τθ, τψ)
+    Q = np.diag([10, 1, 10, 1, 10, 1, 100, 10, 100, 10, 100, 10])
+    K, _, poles = control.lqr(lin.A, lin.B, Q, np.eye(4))
+    assert np.all(np.real(poles) < 0)
+    lqr = StateSpaceController.from_gain(K)
+    r = rotorsmc.simulate(sc.replace(controller=lqr), log_every=0)
+    assert r.status == "completed"
+    assert r.metrics["iae"] < rotorsmc.simulate(sc, log_every=0).metrics["iae"]  # beats PD
+    ss = StateSpaceController.from_system(control.ss([], [], [], -K))
+    assert np.allclose(ss.D, lqr.D)
+
+
+def test_python_control_system_of_the_wrong_size_is_refused():
+    control = pytest.importorskip("control")
+    with pytest.raises(ConfigError, match="must have 4 outputs"):
+        StateSpaceController.from_system(control.ss([], [], [], np.zeros((4, 6))))
+    with pytest.raises(ConfigError, match="1 output and 1 input"):
+        SubsystemLTI.from_systems({"z": control.tf([1], [1, 1, 1]) * np.ones((2, 1))})
+    with pytest.raises(ConfigError, match="must be 4 x 12"):
+        StateSpaceController.from_gain(np.zeros((4, 11)))
+
+
+def test_a_plugin_in_a_scenario_file(tmp_path):
+    text = PAPER_TOML.read_text() + (
+        '\n[controller]\nkind = "plugin"\npath = "st.py"\nname = "SuperTwisting"\n'
+        "[controller.params]\nk2 = { z = 1.0, phi = 15.0, theta = 15.0, psi = 5.0 }\n"
+    )
+    (tmp_path / "st.py").write_text((EXAMPLES / "super_twisting.py").read_text())
+    scen = tmp_path / "scenario.toml"
+    scen.write_text(text.replace("duration = 100.0", "duration = 2.0"))
+    sc = rotorsmc.load_scenario(scen)
+    assert type(sc.controller).__name__ == "SuperTwisting" and sc.controller.k2["z"] == 1.0
+    out = tmp_path / "out"
+    assert main(["simulate", str(scen), "--out", str(out)]) == 0
+    data = json.loads((out / "metrics.json").read_text())
+    assert data["status"] == "completed"
+
+
+BAD_CASES = [
+    ("missing.py:Thing", "no such plug-in file"),
+    (f"{BAD}:Nope", "has no attribute 'Nope'"),
+    (f"{BAD}:NotAPlugin", "is not a plug-in controller"),
+    (f"{BAD}:WrongSignature", "takes (t, error, state)"),
+    (f"{BAD}:ReturnsArray", "must return one number"),
+    (f"{BAD}:NaNOutput", "non-finite output at zero error"),
+    (f"{BAD}:Raises", "raised ValueError at zero error: gain table is empty"),
+    (f"{BAD}:NoLaw", "law = .*is missing"),
+    (f"{BAD}:FullStateReturns", "must write the action array and return None"),
+]
+
+
+@pytest.mark.parametrize(("spec", "reason"), BAD_CASES, ids=[c[0].split(":")[1] for c in BAD_CASES])
+def test_bad_plugins_give_one_line_naming_the_plugin(spec, reason):
+    with pytest.raises(ConfigError, match=reason) as err:
+        rotorsmc.paper_scenario(spec)
+    assert "\n" not in str(err.value)
+
+
+def test_bad_plugins_through_the_cli_exit_2_with_one_line(tmp_path):
+    for spec, _ in BAD_CASES[:2] + BAD_CASES[4:5]:
+        proc = subprocess.run(
+            [sys.executable, "-m", "rotorsmc", "simulate", str(PAPER_TOML), "--out",
+             str(tmp_path / "o"), "--controller", spec],
+            capture_output=True, text=True, cwd=tmp_path,
+        )  # fmt: skip
+        assert proc.returncode == 2, proc.stderr
+        lines = proc.stderr.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith("rotorsmc: error:"), proc.stderr
+        assert "Traceback" not in proc.stderr
+
+
+def test_a_nan_at_run_time_is_a_diverged_run_with_its_time(tmp_path):
+    sc = rotorsmc.paper_scenario(f"{BAD}:NaNLater").replace(duration=2.0, log_every=10)
+    r = rotorsmc.simulate(sc)
+    assert r.status == "diverged" and "non-finite" in r.message
+    assert 0.25 <= r.t_end <= 0.26 and np.all(np.isfinite(r.states))
+
+
+def test_mixed_batch_of_plugins_and_built_ins_gives_the_single_runs():
+    from rotorsmc.batch import simulate_batch
+
+    base = rotorsmc.paper_scenario("pd").replace(duration=2.0)
+    scs = [base, base.replace(controller=_plugin("UserISMC")), rotorsmc.paper_scenario("ismc")
+           .replace(duration=2.0), base.replace(controller=_plugin("UserPD"))]  # fmt: skip
+    res = simulate_batch(scs, seed=3)
+    singles = [rotorsmc.simulate(sc, seed=s, log_every=0) for sc, s in
+               zip(scs, rotorsmc.batch.spawn_seeds(3, 4), strict=True)]  # fmt: skip
+    for m, r in zip(res.metrics, singles, strict=True):
+        assert m == r.metrics
+    assert res.metrics[1] == res.metrics[2] and res.metrics[0] == res.metrics[3]
+
+
+def test_study_with_a_user_super_twisting_controller(tmp_path):
+    out = tmp_path / "study"
+    spec = f"{EXAMPLES / 'super_twisting.py'}:SuperTwisting"
+    proc = subprocess.run(
+        [sys.executable, "-m", "rotorsmc", "study", "paper", "--out", str(out), "--controllers",
+         f"pd,ismc,{spec}", "--no-progress"],
+        capture_output=True, text=True,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    rows = (out / "metrics.csv").read_text().splitlines()
+    assert [r.split(",")[0] for r in rows[1:]] == ["pd", "ismc", "SuperTwisting"]
+    st = rows[3].split(",")
+    assert st[1] == "completed"
+    assert "SuperTwisting" in (out / "table3.md").read_text()
+    assert "SuperTwisting" in (out / "report.md").read_text()
+    assert (out / "runs" / "SuperTwisting.parquet").exists()
+    study = json.loads((out / "study.json").read_text())
+    assert study["controllers"] == ["pd", "ismc", "SuperTwisting"]
+    for fig in ("fig2", "fig6"):
+        assert (out / "figures" / f"{fig}.png").stat().st_size > 10_000
+
+
+def test_sweep_with_a_compiled_plugin_on_a_two_worker_dask_cluster(tmp_path):
+    import pyarrow.parquet as pq
+
+    (tmp_path / "st_sweep.py").write_text((EXAMPLES / "super_twisting.py").read_text())
+    sweep = tmp_path / "sweep.toml"
+    sweep.write_text(
+        'name = "plugin"\nbase = "paper"\nchunk_size = 2\n[simulation]\nduration = 3.0\n'
+        '[grid]\ncontroller = ["pd", "st_sweep.py:SuperTwisting"]\nmass_error = [-0.1, 0.0, 0.1]\n'
+    )
+    tables = {}
+    for workers in ("0", "2"):
+        out = tmp_path / f"w{workers}"
+        assert main(["sweep", str(sweep), "--out", str(out), "--workers", workers,
+                     "--no-progress"]) == 0  # fmt: skip
+        t = pq.read_table(out / "results.parquet")
+        tables[workers] = {r["run_id"]: r for r in t.to_pylist()}
+    assert set(tables["0"]) == set(tables["2"]) and len(tables["0"]) == 6
+    assert {r["controller"] for r in tables["2"].values()} == {"pd", "SuperTwisting"}
+    for rid, row in tables["0"].items():
+        assert row == tables["2"][rid]
