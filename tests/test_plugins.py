@@ -161,7 +161,7 @@ def test_an_lqr_from_python_control_flies_the_paper_scenario():
     r = rotorsmc.simulate(sc.replace(controller=lqr), log_every=0)
     assert r.status == "completed"
     assert r.metrics["iae"] < rotorsmc.simulate(sc, log_every=0).metrics["iae"]  # beats PD
-    ss = StateSpaceController.from_system(control.ss([], [], [], -K))
+    ss = StateSpaceController.from_system(control.ss([], [], [], K))  # u = -K e
     assert np.allclose(ss.D, lqr.D)
 
 
