@@ -3,9 +3,14 @@
 A disturbance *term* acts on one channel of :data:`rotorsmc.conventions.CHANNELS`: one of the six
 acceleration rows of eq 2 (ξx .. ξψ, in m/s^2 or rad/s^2) or one of the four control signals
 (ū_z in m/s^2 before the feedback linearisation of eq 41, the torques in N m). Terms compose by
-summation (:class:`Disturbances`). Each term compiles to one row of a float array read by the
+summation (:class:`Disturbances`). Each term compiles to rows of a float array read by the
 kernel :func:`disturbance_eval`; random terms draw their values once, from an explicit seed,
-into a table, so a run stays a pure function of time and seed.
+into a table, so a run stays a pure function of time and seed. A tabulated term
+(:class:`Tabulated`) puts its recorded samples into that table.
+
+A term on an acceleration channel may be given as a force or a torque (``unit = "N"`` on
+``accel_x/y/z``, ``"N m"`` on ``accel_phi/theta/psi``): :func:`unit_gains` converts it with the
+true plant's mass and inverse inertia when the run is laid out (docs/tabulated-signals.md).
 
 A user adds their own by composing the building blocks (cosine, sawtooth, held random values,
 band-limited noise, constants, pulses such as a gust), or by subclassing :class:`Term` and
@@ -15,16 +20,24 @@ returning a table-driven ``RandomHold``-style row.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numba import njit
 
+from . import tabulated as _tab
 from .conventions import CHANNELS, N_CHANNELS
 from .errors import ConfigError
+from .tabulated import ZERO as _OUTSIDE_ZERO
+from .tabulated import ZOH as _ZOH
 from .validation import number as _num
+from .validation import under as _under
 
-NONE, COSINE, SAWTOOTH, RANDOM_HOLD, CONSTANT, PULSE, BAND_LIMITED = range(7)
+if TYPE_CHECKING:
+    from .vehicle import Vehicle
+
+NONE, COSINE, SAWTOOTH, RANDOM_HOLD, CONSTANT, PULSE, BAND_LIMITED, TABULATED = range(8)
 # Row layout of a compiled term.
 D_KIND, D_CHANNEL, D_P0, D_P1, D_P2, D_P3, D_TABLE_START, D_TABLE_LEN = range(8)
 N_TERM_COLS = 8
@@ -35,16 +48,89 @@ RANDOM_READINGS = ("zoh", "per_step", "band_limited")
 See docs/paper-notes.md, R6."""
 
 
+NATIVE_UNITS = {
+    "accel_x": "m/s^2",
+    "accel_y": "m/s^2",
+    "accel_z": "m/s^2",
+    "accel_phi": "rad/s^2",
+    "accel_theta": "rad/s^2",
+    "accel_psi": "rad/s^2",
+    "control_uz_bar": "m/s^2",
+    "control_tau_phi": "N m",
+    "control_tau_theta": "N m",
+    "control_tau_psi": "N m",
+}
+"""The unit of each channel: what a term's values are in unless its ``unit`` says otherwise."""
+FORCE_UNITS = {c: "N" for c in ("accel_x", "accel_y", "accel_z")} | {
+    c: "N m" for c in ("accel_phi", "accel_theta", "accel_psi")
+}
+"""The other unit an acceleration channel accepts: a force (N) on the translational rows, a
+body torque (N m) on the angular ones. The control channels' units are fixed."""
+
+
 def _channel(value: object) -> str:
     if value not in CHANNELS:
         raise ConfigError("disturbance.channel", value, f"must be one of {list(CHANNELS)}")
     return str(value)
 
 
+def _unit(channel: str, unit: object) -> str:
+    """``unit`` checked against ``channel`` (None: the channel's own unit)."""
+    if unit is None:
+        return NATIVE_UNITS[channel]
+    valid = [NATIVE_UNITS[channel]] + ([FORCE_UNITS[channel]] if channel in FORCE_UNITS else [])
+    if unit not in valid:
+        raise ConfigError("disturbance.unit", unit, f"on channel {channel} must be one of {valid}")
+    return str(unit)
+
+
+def unit_gains(channel: str, unit: str, plant: Vehicle | None) -> tuple[tuple[str, float], ...]:
+    """(channel, gain) pairs that turn a value in ``unit`` on ``channel`` into the channels'
+    own units: the value times each gain adds to that channel.
+
+    A force F (N) on ``accel_x/y/z`` adds F/m to the acceleration (eq 2's ``m V̇ = R e3 u_z -
+    m g e3 + F``, m the true plant's mass). A body torque (N m) on ``accel_phi/theta/psi`` adds
+    where the control torques enter eq 2-3 of the paper plant: with a1 = Ixx Izz - Ixz²,
+    τφ adds Izz/a1 to φ̈ and -Ixz/a1 to ψ̈, τθ adds 1/Iyy to θ̈, τψ adds Ixx/a1 to ψ̈ and
+    -Ixz/a1 to φ̈ (the plant's inverse inertia; a zero coupling gives no row). The rigid-body
+    plant (eq 1) maps a body torque to the Euler accelerations through W(η)⁻¹, which depends
+    on the attitude: it is refused there (a body torque on that plant is a ``control_tau_*``
+    term without rotors).
+    """
+    if unit == NATIVE_UNITS[channel]:
+        return ((channel, 1.0),)
+    if plant is None:
+        raise ConfigError(
+            "disturbance.unit", unit, "needs the plant vehicle to convert (lay the run out with it)"
+        )
+    if unit == "N":
+        return ((channel, 1.0 / plant.mass),)
+    if plant.model != "paper":
+        raise ConfigError(
+            "disturbance.unit",
+            unit,
+            f"a body torque on {channel} is exact only on the paper plant (vehicle.model = "
+            f"{plant.model!r}); use the control_tau_* channels for a torque in N m",
+        )
+    ixx, iyy, izz, ixz = plant.Ixx, plant.Iyy, plant.Izz, plant.Ixz
+    a1 = ixx * izz - ixz * ixz
+    gains = {
+        "accel_phi": (("accel_phi", izz / a1), ("accel_psi", -ixz / a1)),
+        "accel_theta": (("accel_theta", 1.0 / iyy),),
+        "accel_psi": (("accel_psi", ixx / a1), ("accel_phi", -ixz / a1)),
+    }[channel]
+    return tuple((c, g) for c, g in gains if g != 0.0)
+
+
 class Term:
-    """Interface of a disturbance term: one channel, a bound, and a compiled row."""
+    """Interface of a disturbance term: one channel, a unit, a bound, and a compiled row."""
 
     channel: str
+    unit: str | None = None
+
+    def _check_channel_and_unit(self) -> None:
+        object.__setattr__(self, "channel", _channel(self.channel))
+        object.__setattr__(self, "unit", _unit(self.channel, self.unit))
 
     @property
     def stochastic(self) -> bool:
@@ -82,9 +168,10 @@ class Cosine(Term):
     angular_frequency: float
     phase: float = 0.0
     offset: float = 0.0
+    unit: str | None = None
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "channel", _channel(self.channel))
+        self._check_channel_and_unit()
         for f in ("amplitude", "angular_frequency", "phase", "offset"):
             object.__setattr__(self, f, _num(f"disturbance.{f}", getattr(self, f)))
 
@@ -114,9 +201,10 @@ class Sawtooth(Term):
     amplitude: float
     frequency: float
     bipolar: bool = True
+    unit: str | None = None
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "channel", _channel(self.channel))
+        self._check_channel_and_unit()
         object.__setattr__(self, "amplitude", _num("disturbance.amplitude", self.amplitude))
         object.__setattr__(
             self, "frequency", _num("disturbance.frequency", self.frequency, positive=True)
@@ -146,9 +234,10 @@ class RandomHold(Term):
     channel: str
     amplitude: float
     frequency: float | None = 2.0
+    unit: str | None = None
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "channel", _channel(self.channel))
+        self._check_channel_and_unit()
         object.__setattr__(self, "amplitude", _num("disturbance.amplitude", self.amplitude))
         if self.frequency is not None:
             object.__setattr__(
@@ -192,9 +281,10 @@ class BandLimitedNoise(Term):
     amplitude: float
     cutoff: float = 2.0
     components: int = 32
+    unit: str | None = None
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "channel", _channel(self.channel))
+        self._check_channel_and_unit()
         object.__setattr__(self, "amplitude", _num("disturbance.amplitude", self.amplitude))
         object.__setattr__(self, "cutoff", _num("disturbance.cutoff", self.cutoff, positive=True))
         if not isinstance(self.components, int) or self.components < 1:
@@ -230,9 +320,10 @@ class Constant(Term):
 
     channel: str
     value: float
+    unit: str | None = None
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "channel", _channel(self.channel))
+        self._check_channel_and_unit()
         object.__setattr__(self, "value", _num("disturbance.value", self.value))
 
     def bound(self) -> float:
@@ -253,9 +344,10 @@ class Pulse(Term):
     value: float
     start: float
     stop: float
+    unit: str | None = None
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "channel", _channel(self.channel))
+        self._check_channel_and_unit()
         for f in ("value", "start", "stop"):
             object.__setattr__(self, f, _num(f"disturbance.{f}", getattr(self, f)))
         if self.stop < self.start:
@@ -271,6 +363,84 @@ class Pulse(Term):
         return self._row(PULSE, scale * self.value, self.start, self.stop), np.zeros(0)
 
 
+@dataclass(frozen=True)
+class Tabulated(Term):
+    """A recorded signal: column ``column`` of the CSV or Parquet ``file`` against its
+    ``time_column`` (s), times ``scale``, in ``unit`` (default the channel's).
+
+    The table is read and checked when the term is built (:mod:`rotorsmc.tabulated`): a file
+    that is missing, a column that is not in it, fewer than 2 rows, times that are not finite
+    or not strictly increasing, or a NaN value is a ConfigError naming the field. Between
+    samples the value is ``linear``-interpolated or held (``zoh``); the table's time
+    ``t + time_offset`` plays at simulation time t. Outside the table's span ``outside``
+    gives the end value (``hold``), 0 (``zero``), or refuses a run that reaches past it
+    (``error``, checked when the run is laid out). The samples are :attr:`times` (s, already
+    shifted by ``time_offset``) and :attr:`values` (unscaled, in ``unit``).
+    """
+
+    channel: str
+    file: str
+    column: str
+    time_column: str = "t"
+    interpolation: str = "linear"
+    scale: float = 1.0
+    time_offset: float = 0.0
+    outside: str = "hold"
+    unit: str | None = None
+    times: np.ndarray = field(init=False, repr=False, compare=False)
+    values: np.ndarray = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        self._check_channel_and_unit()
+        for f in ("file", "column", "time_column"):
+            if not isinstance(getattr(self, f), str) or not getattr(self, f):
+                raise ConfigError(
+                    f"disturbance.{f}", getattr(self, f), "must be a non-empty string"
+                )
+        _tab.choice("disturbance.interpolation", self.interpolation, _tab.INTERPOLATIONS)
+        _tab.choice("disturbance.outside", self.outside, _tab.OUTSIDE_MODES)
+        object.__setattr__(self, "scale", _num("disturbance.scale", self.scale))
+        object.__setattr__(self, "time_offset", _num("disturbance.time_offset", self.time_offset))
+        samples = _tab.load_samples(
+            self.file,
+            self.time_column,
+            {"column": self.column},
+            prefix="disturbance",
+            time_offset=self.time_offset,
+        )
+        object.__setattr__(self, "times", samples.times)
+        object.__setattr__(self, "values", samples.columns["column"])
+
+    def bound(self) -> float:
+        return abs(self.scale) * float(np.max(np.abs(self.values)))
+
+    def rate_bound(self) -> float:
+        if self.interpolation == "zoh" or (self.outside == "zero" and self.values[[0, -1]].any()):
+            return math.inf
+        return abs(self.scale) * float(np.max(np.abs(np.diff(self.values) / np.diff(self.times))))
+
+    def check_span(self, duration: float) -> None:
+        """With ``outside = "error"``, refuse a run of ``duration`` s the table does not span."""
+        if self.outside == "error" and (self.times[0] > 0.0 or self.times[-1] < duration):
+            raise ConfigError(
+                "disturbance.outside",
+                self.outside,
+                f"the table spans {self.times[0]!r} .. {self.times[-1]!r} s of simulation time "
+                f"(after time_offset), the run 0 .. {duration!r} s",
+            )
+
+    def compile(self, scale, duration, step, rng):
+        self.check_span(duration)
+        row = self._row(
+            TABULATED,
+            scale * self.scale,
+            _tab.INTERPOLATIONS.index(self.interpolation),
+            _tab.OUTSIDE_MODES.index(self.outside),
+            self.times.size,
+        )
+        return row, np.concatenate([self.times, self.values])
+
+
 TERM_TYPES = {
     "cosine": Cosine,
     "sawtooth": Sawtooth,
@@ -278,6 +448,7 @@ TERM_TYPES = {
     "band_limited": BandLimitedNoise,
     "constant": Constant,
     "pulse": Pulse,
+    "tabulated": Tabulated,
 }
 
 
@@ -318,23 +489,42 @@ class Disturbances:
             raise ConfigError("disturbances.seed", self.seed, "must be >= 0")
 
     def compile(
-        self, duration: float, step: float, seed: int | np.random.SeedSequence | None = None
+        self,
+        duration: float,
+        step: float,
+        seed: int | np.random.SeedSequence | None = None,
+        *,
+        plant: Vehicle | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
-        """Rows (n_terms, N_TERM_COLS) and one flat table for :func:`disturbance_eval`.
+        """Rows (n_rows, N_TERM_COLS) and one flat table for :func:`disturbance_eval`.
 
-        ``seed`` overrides ``self.seed`` (a batch passes a spawned SeedSequence).
+        ``seed`` overrides ``self.seed`` (a batch passes a spawned SeedSequence). ``plant``,
+        the true vehicle, converts the terms given as a force or torque (:func:`unit_gains`);
+        such a term becomes one row per channel it reaches, all reading one copy of its
+        draws. Without such terms the rows are one per term, as they always were.
         """
         ss = self.seed_sequence(seed)
-        rows = np.zeros((max(len(self.terms), 1), N_TERM_COLS))
-        tables = []
+        rows_list, tables = [], []
         start = 0
         for i, term in enumerate(self.terms):
-            row, table = term.compile(self.scale, duration, step, self.term_rng(ss, i))
-            row[D_TABLE_START] = start
-            row[D_TABLE_LEN] = table.size
-            start += table.size
-            rows[i] = row
-            tables.append(table)
+            with _under(f"disturbances.terms[{i}]", "disturbance"):
+                gains = unit_gains(term.channel, term.unit, plant)
+                first_start = start
+                for n, (channel, gain) in enumerate(gains):
+                    # A fresh generator from the same child seed: the same draws for each row.
+                    row, table = term.compile(
+                        self.scale * gain, duration, step, self.term_rng(ss, i)
+                    )
+                    row[D_CHANNEL] = CHANNELS.index(channel)
+                    row[D_TABLE_START] = first_start
+                    row[D_TABLE_LEN] = table.size
+                    if n == 0:
+                        start += table.size
+                        tables.append(table)
+                    rows_list.append(row)
+        rows = np.zeros((max(len(rows_list), 1), N_TERM_COLS))
+        for k, row in enumerate(rows_list):
+            rows[k] = row
         table = np.concatenate(tables) if tables else np.zeros(0)
         # Adjacent equal cosines share one evaluation in the kernel (stable sort: the order,
         # and so the floating-point sum, is a function of the terms alone).
@@ -354,18 +544,30 @@ class Disturbances:
             return None
         return np.random.default_rng(_child_seed(seed, i))
 
-    def channel_bounds(self) -> dict[str, tuple[float, float]]:
-        """(bound, rate bound) of the summed disturbance per channel, scaled."""
+    def channel_bounds(self, plant: Vehicle | None = None) -> dict[str, tuple[float, float]]:
+        """(bound, rate bound) of the summed disturbance per channel, scaled, in the channels'
+        units (``plant`` converts the terms given as a force or torque)."""
         out = {c: (0.0, 0.0) for c in CHANNELS}
-        for t in self.terms:
-            b, r = out[t.channel]
-            out[t.channel] = (b + self.scale * t.bound(), r + self.scale * t.rate_bound())
+        for i, t in enumerate(self.terms):
+            with _under(f"disturbances.terms[{i}]", "disturbance"):
+                gains = unit_gains(t.channel, t.unit, plant)
+            for channel, gain in gains:
+                b, r = out[channel]
+                k = self.scale * abs(gain)
+                out[channel] = (b + k * t.bound(), r + k * t.rate_bound())
         return out
 
-    def evaluate(self, t: np.ndarray, step: float = 1e-3, seed: int | None = None) -> np.ndarray:
+    def evaluate(
+        self,
+        t: np.ndarray,
+        step: float = 1e-3,
+        seed: int | None = None,
+        *,
+        plant: Vehicle | None = None,
+    ) -> np.ndarray:
         """Values (len(t), N_CHANNELS) at times ``t`` in s (for plots and tests)."""
         t = np.atleast_1d(np.asarray(t, dtype=float))
-        rows, table = self.compile(float(t.max()) + step, step, seed)
+        rows, table = self.compile(float(t.max()) + step, step, seed, plant=plant)
         out = np.zeros((t.size, N_CHANNELS))
         _eval_many(rows, table, t, out)
         return out
@@ -419,6 +621,54 @@ def _held_over(rate, t_first, t_last):
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False, inline="always")
+def segment(table, s0, n, t, hint):
+    """j in [0, n-2] with ``times[j] <= t < times[j+1]`` for ``times = table[s0:s0+n]``
+    (0 before the table, n-2 from its last time on). ``hint`` and the segment after it are
+    tried first (O(1) for times that advance by less than a sample), else a binary search."""
+    j = min(max(hint, 0), n - 2)
+    if table[s0 + j] <= t:
+        if j == n - 2 or t < table[s0 + j + 1]:
+            return j
+        if j + 1 == n - 2 or t < table[s0 + j + 2]:
+            return j + 1
+    elif j == 0:
+        return 0
+    if t < table[s0]:
+        return 0
+    lo, hi = 0, n - 1
+    if t >= table[s0 + hi]:
+        return n - 2
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if table[s0 + mid] <= t:
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+@njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False, inline="always")
+def _tabulated_value(rows, k, table, t, j):
+    """Tabulated row k at time t (s) on its segment j (see :func:`segment`)."""
+    n = int(rows[k, D_P3])
+    s0 = int(rows[k, D_TABLE_START])
+    v0 = s0 + n
+    a = rows[k, D_P0]
+    t_first, t_last = table[s0], table[s0 + n - 1]
+    if t < t_first or t > t_last:
+        if rows[k, D_P2] == _OUTSIDE_ZERO:
+            return 0.0
+        return a * (table[v0] if t < t_first else table[v0 + n - 1])
+    if t == t_last:
+        return a * table[v0 + n - 1]
+    if rows[k, D_P1] == _ZOH:
+        return a * table[v0 + j]
+    t0 = table[s0 + j]
+    slope = (table[v0 + j + 1] - table[v0 + j]) / (table[s0 + j + 1] - t0)
+    return a * (slope * (t - t0) + table[v0 + j])
+
+
+@njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False, inline="always")
 def _term_value(kind, rows, k, table, t):
     """Value of the non-cosine term ``k`` at time ``t`` (cosines are handled by the callers)."""
     a = rows[k, D_P0]
@@ -445,6 +695,9 @@ def _term_value(kind, rows, k, table, t):
         for j in range(m):
             acc += math.cos(table[s0 + 2 * j] * t + table[s0 + 2 * j + 1])
         return a * acc
+    if kind == TABULATED:
+        j = segment(table, int(rows[k, D_TABLE_START]), int(rows[k, D_P3]), t, 0)
+        return _tabulated_value(rows, k, table, t, j)
     return 0.0
 
 
@@ -526,10 +779,11 @@ def _carry(w, ph, t, trig, phase, k, ns, anchor):
 def disturbance_eval_stages(rows, table, t, offsets, trig, phase, anchor, out, o, stride):
     """The terms at every stage time ``t + offsets[s]`` into ``out[o + s*stride + channel]``.
 
-    For the steps of one run, called at consecutive steps. The phase ``(cos a, sin a)`` of a
-    cosine, and of each component of band-limited noise, at ``t`` is carried in ``phase``
-    (slots as in :func:`stage_rotations`) from the previous step by one rotation of ``ω h``
-    and evaluated afresh whenever ``anchor`` is true (the stepper anchors every
+    For the steps of one run, called at consecutive steps. A tabulated row carries the table
+    segment of ``t`` in its phase slot, so finding it is O(1) per step. The phase
+    ``(cos a, sin a)`` of a cosine, and of each component of band-limited noise, at ``t`` is
+    carried in ``phase`` (slots as in :func:`stage_rotations`) from the previous step by one
+    rotation of ``ω h`` and evaluated afresh whenever ``anchor`` is true (the stepper anchors every
     :data:`ANCHOR_STEPS` steps, so the rounding a rotation adds cannot grow past ~1e-13);
     the stage values follow from ``cos(a + ω δ) = cos a cos ωδ - sin a sin ωδ``. So a cosine
     costs a few multiplications per step instead of a libm call per stage.
@@ -577,6 +831,16 @@ def disturbance_eval_stages(rows, table, t, offsets, trig, phase, anchor, out, o
                 out[ch + 2 * stride] += a * acc2
             if ns > 3:
                 out[ch + 3 * stride] += a * acc3
+        elif kind == TABULATED:
+            # The segment of t is carried in the row's phase slot: the stages advance with t.
+            s0, n = int(rows[k, D_TABLE_START]), int(rows[k, D_P3])
+            j = segment(table, s0, n, t, int(phase[k, 0]))
+            phase[k, 0] = j
+            for s in range(ns):
+                ts = t + offsets[s]
+                out[ch + s * stride] += _tabulated_value(
+                    rows, k, table, ts, segment(table, s0, n, ts, j)
+                )
         elif kind == RANDOM_HOLD and _held_over(rows[k, D_P1], t, t_last):
             # One value for every stage (the usual case: a hold outlasts a step).
             v = _term_value(kind, rows, k, table, t)

@@ -27,9 +27,13 @@ from ..disturbance import (
     Pulse,
     RandomHold,
     Sawtooth,
+    Tabulated,
+    unit_gains,
 )
 from ..errors import ConfigError
 from ..reference import Circle, Helix, Hover, Lissajous, PaperTrajectory, Reference, Step
+from ..validation import under
+from ..vehicle import Vehicle
 
 
 class ReferenceSample(NamedTuple):
@@ -238,6 +242,21 @@ def pulse_value(term: Pulse, scale: float, t: float) -> float:
     return scale * term.value if term.start <= t < term.stop else 0.0
 
 
+def tabulated_value(term: Tabulated, scale: float, t: float) -> float:
+    """``scale · scale_term`` times the table at t: ``numpy.interp`` for ``linear``, the
+    sample at or before t for ``zoh``; outside the table the end value (``hold``, and
+    ``error``, whose span the layout checked) or 0 (``zero``)."""
+    times, values = term.times, term.values
+    a = scale * term.scale
+    if t < times[0] or t > times[-1]:
+        if term.outside == "zero":
+            return 0.0
+        return a * float(values[0] if t < times[0] else values[-1])
+    if term.interpolation == "zoh":
+        return a * float(values[int(np.searchsorted(times, t, side="right")) - 1])
+    return a * float(np.interp(t, times, values))
+
+
 class DisturbanceSample(NamedTuple):
     """The summed disturbance on every channel at one time (conventions.CHANNELS order)."""
 
@@ -269,36 +288,55 @@ def disturbance_terms(
     duration: float,
     step: float,
     seed: int | np.random.SeedSequence | None = None,
+    *,
+    plant: Vehicle | None = None,
 ) -> list[DisturbanceTerm]:
-    """The terms of one run, random values drawn as the compiled layout draws them."""
+    """The terms of one run, random values drawn as the compiled layout draws them.
+
+    A term given as a force or torque is converted with ``plant``, the true vehicle
+    (:func:`rotorsmc.disturbance.unit_gains`): one term per channel it reaches, each its
+    gain times the same values.
+    """
     ss = disturbances.seed_sequence(seed)
-    k = disturbances.scale
     out = []
     for i, term in enumerate(disturbances.terms):
-        rng = disturbances.term_rng(ss, i)
+        with under(f"disturbances.terms[{i}]", "disturbance"):
+            gains = unit_gains(term.channel, term.unit, plant)
         kind = type(term)
-        if kind is Cosine:
-            fn = partial(cosine_value, term, k)
-        elif kind is Sawtooth:
-            fn = partial(sawtooth_value, term, k)
-        elif kind is RandomHold:
-            values = term.draw(rng, duration, step).tolist()
-            fn = partial(random_hold_value, term.amplitude * k, term.hold_rate(step), values)
-        elif kind is BandLimitedNoise:
-            draws = tuple(a.tolist() for a in term.draw(rng, duration, step))
-            fn = partial(band_limited_value, term, k, draws)
-        elif kind is Constant:
-            fn = partial(constant_value, term, k)
-        elif kind is Pulse:
-            fn = partial(pulse_value, term, k)
-        else:  # a subclass included: what it overrides would be ignored
+        if kind not in (Cosine, Sawtooth, RandomHold, BandLimitedNoise, Constant, Pulse, Tabulated):
+            # a subclass included: what it overrides would be ignored
             raise ConfigError(
                 f"disturbances.terms[{i}]",
                 kind.__name__,
                 "is not a disturbance term rotorsmc knows; known: Cosine, Sawtooth, RandomHold, "
-                "BandLimitedNoise, Constant, Pulse",
+                "BandLimitedNoise, Constant, Pulse, Tabulated",
             )
-        out.append(DisturbanceTerm(CHANNELS.index(term.channel), fn))
+        if kind is Tabulated:
+            with under(f"disturbances.terms[{i}]", "disturbance"):
+                term.check_span(duration)
+        rng = disturbances.term_rng(ss, i)
+        draws = None
+        if kind is RandomHold:
+            draws = term.draw(rng, duration, step).tolist()
+        elif kind is BandLimitedNoise:
+            draws = tuple(a.tolist() for a in term.draw(rng, duration, step))
+        for channel, gain in gains:
+            k = disturbances.scale * gain
+            if kind is Cosine:
+                fn = partial(cosine_value, term, k)
+            elif kind is Sawtooth:
+                fn = partial(sawtooth_value, term, k)
+            elif kind is RandomHold:
+                fn = partial(random_hold_value, k * term.amplitude, term.hold_rate(step), draws)
+            elif kind is BandLimitedNoise:
+                fn = partial(band_limited_value, term, k, draws)
+            elif kind is Constant:
+                fn = partial(constant_value, term, k)
+            elif kind is Pulse:
+                fn = partial(pulse_value, term, k)
+            else:
+                fn = partial(tabulated_value, term, k)
+            out.append(DisturbanceTerm(CHANNELS.index(channel), fn))
     return out
 
 
