@@ -129,6 +129,11 @@ def _stack(runs: list[CompiledRun]) -> tuple[np.ndarray, kernel.RunModel]:
     for i, r in enumerate(runs):
         drows[i, : r.drows.shape[0]] = r.drows
         dtable[i, : r.dtable.size] = r.dtable
+    # A tabulated reference's parameters are as long as its table; zeros past a run's own
+    # parameters are never read.
+    reference = np.zeros((b, max(r.rp.size for r in runs)))
+    for i, r in enumerate(runs):
+        reference[i, : r.rp.size] = r.rp
     models = kernel.RunModel(
         plant_kind=np.array([r.plant_kind for r in runs], dtype=np.int64),
         plant=np.stack([r.vp for r in runs]),
@@ -137,7 +142,7 @@ def _stack(runs: list[CompiledRun]) -> tuple[np.ndarray, kernel.RunModel]:
         controller=np.stack([r.cp for r in runs]),
         outer_loop=np.stack([r.arch for r in runs]),
         reference_kind=np.array([r.ref_kind for r in runs], dtype=np.int64),
-        reference=np.stack([r.rp for r in runs]),
+        reference=reference,
         disturbance_rows=drows,
         disturbance_table=dtable,
         rotor=np.stack([r.rot for r in rots]),

@@ -31,6 +31,7 @@ from .conventions import CHANNELS, N_CHANNELS
 from .errors import ConfigError
 from .tabulated import ZERO as _OUTSIDE_ZERO
 from .tabulated import ZOH as _ZOH
+from .tabulated import segment
 from .validation import number as _num
 from .validation import under as _under
 
@@ -618,33 +619,6 @@ def _hold_index(rate, t):
 def _held_over(rate, t_first, t_last):
     """True if a hold of ``rate`` Hz shows one value from t_first to t_last (s)."""
     return _hold_index(rate, t_first) == _hold_index(rate, t_last)
-
-
-@njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False, inline="always")
-def segment(table, s0, n, t, hint):
-    """j in [0, n-2] with ``times[j] <= t < times[j+1]`` for ``times = table[s0:s0+n]``
-    (0 before the table, n-2 from its last time on). ``hint`` and the segment after it are
-    tried first (O(1) for times that advance by less than a sample), else a binary search."""
-    j = min(max(hint, 0), n - 2)
-    if table[s0 + j] <= t:
-        if j == n - 2 or t < table[s0 + j + 1]:
-            return j
-        if j + 1 == n - 2 or t < table[s0 + j + 2]:
-            return j + 1
-    elif j == 0:
-        return 0
-    if t < table[s0]:
-        return 0
-    lo, hi = 0, n - 1
-    if t >= table[s0 + hi]:
-        return n - 2
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        if table[s0 + mid] <= t:
-            lo = mid
-        else:
-            hi = mid
-    return lo
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False, inline="always")

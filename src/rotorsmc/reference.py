@@ -1,22 +1,26 @@
-"""Reference trajectories: the paper's Table 2 and the usual test references.
+"""Reference trajectories: the paper's Table 2, the usual test references and a recorded one.
 
 Every reference is a frozen dataclass with a ``kind`` code and a flat parameter array, and is
 evaluated by one compiled kernel, :func:`reference_eval`, which returns position, velocity and
-acceleration analytically (eq 47-48 need ẍ_ref and ÿ_ref) and the yaw reference.
+acceleration (eq 47-48 need ẍ_ref and ÿ_ref) and the yaw reference: analytically, or for
+:class:`TabulatedReference` from the table's interpolant.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 
 import numpy as np
 from numba import njit
 
+from . import tabulated as _tab
 from .errors import ConfigError
+from .tabulated import segment
 from .validation import number as _num
 
-HOVER, STEP, CIRCLE, HELIX, TABLE2, LISSAJOUS = range(6)
+HOVER, STEP, CIRCLE, HELIX, TABLE2, LISSAJOUS, TABULATED = range(7)
 N_REF_PARAMS = 12
 
 # Output layout of reference_eval.
@@ -197,6 +201,138 @@ class PaperTrajectory(Reference):
         return p
 
 
+REFERENCE_COLUMNS = (
+    "x", "vx", "ax", "y", "vy", "ay", "z", "vz", "az", "yaw", "yaw_rate", "yaw_acceleration",
+)  # fmt: skip
+"""The outputs a tabulated reference's ``columns`` may name, in the R_* order."""
+TAB_HEADER = 2 + N_REF_OUT  # rows, interpolation, then the column slot of each output (-1: none)
+
+
+@dataclass(frozen=True)
+class TabulatedReference(Reference):
+    """A recorded trajectory: the columns of a CSV or Parquet ``file`` against its
+    ``time_column`` (s); the table's time ``t + time_offset`` plays at simulation time t.
+
+    ``columns`` maps outputs to file columns: ``x``, ``y``, ``z`` (m) are required; ``yaw``
+    (rad, 0 when absent) and the derivatives ``vx, vy, vz`` (m/s), ``ax, ay, az`` (m/s²),
+    ``yaw_rate`` (rad/s), ``yaw_acceleration`` (rad/s²) are optional. Every given column is
+    interpolated (``linear`` or ``zoh``). A derivative that is not given is the derivative of
+    the interpolant one level up: with ``linear``, the velocity is the slope of the position's
+    segment (piecewise constant, the right-hand slope at a sample) and the acceleration the
+    slope of a given velocity's segment, or 0 where the velocity is itself a slope (the
+    piecewise-linear position has zero second derivative between samples); with ``zoh`` they
+    are 0. So a table sampled from a line is tracked exactly; give the derivative columns for a
+    smooth recorded trajectory. Outside the table's span the position and yaw hold their end
+    values and every rate is 0. Data are read and checked when the reference is built.
+    """
+
+    file: str = ""
+    columns: Mapping[str, str] | tuple[tuple[str, str], ...] = (("x", "x"), ("y", "y"), ("z", "z"))
+    time_column: str = "t"
+    interpolation: str = "linear"
+    time_offset: float = 0.0
+    kind = TABULATED
+    times: np.ndarray = field(init=False, repr=False, compare=False)
+    values: dict = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        for f in ("file", "time_column"):
+            if not isinstance(getattr(self, f), str) or not getattr(self, f):
+                raise ConfigError(f"reference.{f}", getattr(self, f), "must be a non-empty name")
+        cols = self.columns
+        if not isinstance(cols, Mapping):
+            try:
+                cols = dict(cols)  # (output, column) pairs, as this class stores them
+            except (TypeError, ValueError):
+                raise ConfigError(
+                    "reference.columns", self.columns, "must be a table output = column name"
+                ) from None
+        for k, v in cols.items():
+            if k not in REFERENCE_COLUMNS:
+                raise ConfigError(
+                    f"reference.columns.{k}", v, f"unknown output; valid: {list(REFERENCE_COLUMNS)}"
+                )
+            if not isinstance(v, str) or not v:
+                raise ConfigError(f"reference.columns.{k}", v, "must be a column name")
+        for k in ("x", "y", "z"):
+            if k not in cols:
+                raise ConfigError("reference.columns", dict(cols), f"must name the {k} column")
+        # Hashable (a Scenario is) and canonical: (output, column) pairs in the R_* order.
+        pairs = tuple((k, cols[k]) for k in REFERENCE_COLUMNS if k in cols)
+        object.__setattr__(self, "columns", pairs)
+        _tab.choice("reference.interpolation", self.interpolation, _tab.INTERPOLATIONS)
+        object.__setattr__(self, "time_offset", _num("reference.time_offset", self.time_offset))
+        samples = _tab.load_samples(
+            self.file,
+            self.time_column,
+            dict(self.columns),
+            prefix="reference.columns",
+            time_offset=self.time_offset,
+        )
+        object.__setattr__(self, "times", samples.times)
+        object.__setattr__(self, "values", samples.columns)
+
+    def to_array(self) -> np.ndarray:
+        """``[n, interpolation, slot of each R_* output (-1: not given), times, columns]``."""
+        n = self.times.size
+        header = np.full(TAB_HEADER, -1.0)
+        header[0], header[1] = n, _tab.INTERPOLATIONS.index(self.interpolation)
+        data = [self.times]
+        for r, name in enumerate(REFERENCE_COLUMNS):
+            if name in self.values:
+                header[2 + r] = len(data) - 1
+                data.append(self.values[name])
+        return np.concatenate([header, *data])
+
+
+@njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False, inline="always")
+def _column_at(p, n, c, t, j, linear):
+    """Column slot ``c`` of a tabulated reference at t, inside the table, on segment j."""
+    s0 = TAB_HEADER + (1 + c) * n
+    if t == p[TAB_HEADER + n - 1]:
+        return p[s0 + n - 1]
+    if not linear:
+        return p[s0 + j]
+    t0 = p[TAB_HEADER + j]
+    slope = (p[s0 + j + 1] - p[s0 + j]) / (p[TAB_HEADER + j + 1] - t0)
+    return slope * (t - t0) + p[s0 + j]
+
+
+@njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False, inline="always")
+def _column_slope(p, n, c, j):
+    """Slope of column slot ``c`` on segment j (per s)."""
+    s0 = TAB_HEADER + (1 + c) * n
+    return (p[s0 + j + 1] - p[s0 + j]) / (p[TAB_HEADER + j + 1] - p[TAB_HEADER + j])
+
+
+@njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False)
+def _tabulated_reference(p, t, hint, out, o):
+    """A :class:`TabulatedReference` at t into ``out[o:o+12]``; returns t's segment (the next
+    call's ``hint``)."""
+    n = int(p[0])
+    linear = p[1] == _tab.LINEAR
+    j = segment(p, TAB_HEADER, n, t, hint)
+    inside = p[TAB_HEADER] <= t <= p[TAB_HEADER + n - 1]
+    for r in (R_X, R_Y, R_Z, R_PSI):
+        cp, cv, ca = int(p[2 + r]), int(p[3 + r]), int(p[4 + r])
+        if cp >= 0:
+            if inside:
+                out[o + r] = _column_at(p, n, cp, t, j, linear)
+            else:
+                out[o + r] = p[TAB_HEADER + (1 + cp) * n + (0 if t < p[TAB_HEADER] else n - 1)]
+        if not inside:
+            continue
+        if cv >= 0:
+            out[o + r + 1] = _column_at(p, n, cv, t, j, linear)
+        elif linear and cp >= 0:
+            out[o + r + 1] = _column_slope(p, n, cp, j)
+        if ca >= 0:
+            out[o + r + 2] = _column_at(p, n, ca, t, j, linear)
+        elif linear and cv >= 0:
+            out[o + r + 2] = _column_slope(p, n, cv, j)
+    return j
+
+
 @njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False, inline="always")
 def _table2_z(seg, b1, b2, c1, w, s, c, e):
     """(z, ż, z̈) of Table 2 on segment ``seg`` (0..5), given s = sin(t/ω), c = cos(t/ω) and
@@ -310,6 +446,8 @@ def reference_eval(kind, p, t, out, o):
         )
         out[o + R_Z] = p[2]
         out[o + R_PSI] = p[8]
+    elif kind == TABULATED:
+        _tabulated_reference(p, t, 0, out, o)
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False)
@@ -331,7 +469,8 @@ def reference_eval_stages(kind, p, t, offsets, trig, phase, anchor, out, o, stri
 
     Called at consecutive steps of one run: Table 2's ``(sin, cos)(t/ω)`` is carried in
     ``phase`` by one rotation per step and evaluated afresh when ``anchor`` is true (as
-    :func:`rotorsmc.disturbance.disturbance_eval_stages` does for the cosines).
+    :func:`rotorsmc.disturbance.disturbance_eval_stages` does for the cosines). A tabulated
+    reference carries the table segment of ``t`` in ``phase[0]`` instead.
     """
     if kind == TABLE2:
         ns = offsets.size
@@ -348,6 +487,15 @@ def reference_eval_stages(kind, p, t, offsets, trig, phase, anchor, out, o, stri
             ct, st = trig[s, 0], trig[s, 1]
             e = e0 * trig[s, 2]
             _table2(p, t + offsets[s], s0 * ct + c0 * st, c0 * ct - s0 * st, e, out, o + s * stride)
+    elif kind == TABULATED:
+        j = int(phase[0])
+        for s in range(offsets.size):
+            for i in range(N_REF_OUT):
+                out[o + s * stride + i] = 0.0
+            js = _tabulated_reference(p, t + offsets[s], j, out, o + s * stride)
+            if s == 0:
+                phase[0] = js
+                j = js
     else:
         for s in range(offsets.size):
             reference_eval(kind, p, t + offsets[s], out, o + s * stride)
@@ -368,4 +516,5 @@ REFERENCES = {
     "circle": Circle,
     "helix": Helix,
     "lissajous": Lissajous,
+    "tabulated": TabulatedReference,
 }

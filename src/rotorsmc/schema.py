@@ -313,14 +313,32 @@ _TERM_DOC = {
     ),
     "constant": "A constant `value` (a constant force per unit mass, or a constant torque).",
     "pulse": "`value` from `start` to `stop` s, else 0: a gust.",
+    "tabulated": (
+        "A recorded signal: column `column` of a CSV or Parquet `file` against its "
+        "`time_column`, interpolated (`linear` or held, `zoh`), times `scale`; the table's "
+        "time t + `time_offset` plays at simulation time t. Read and checked when the "
+        "scenario loads (docs/tabulated-signals.md)."
+    ),
 }
 _TERM_EXAMPLE = {
-    "cosine": 'channel = "accel_z"\namplitude = 0.1\nangular_frequency = 3.3\nphase = 0.5\n',
-    "sawtooth": 'channel = "control_uz_bar"\namplitude = 1.2\nfrequency = 1.5\nbipolar = true\n',
-    "random_hold": 'channel = "control_tau_psi"\namplitude = 0.3\nfrequency = 2.0\n',
-    "band_limited": 'channel = "control_tau_phi"\namplitude = 0.3\ncutoff = 2.0\ncomponents = 16\n',
-    "constant": 'channel = "accel_x"\nvalue = 0.2\n',
-    "pulse": 'channel = "accel_y"\nvalue = 1.5\nstart = 20.0\nstop = 22.0\n',
+    "cosine": (
+        'channel = "accel_z"\namplitude = 0.1\nangular_frequency = 3.3\nphase = 0.5\n'
+        'unit = "m/s^2"\n'
+    ),
+    "sawtooth": (
+        'channel = "control_uz_bar"\namplitude = 1.2\nfrequency = 1.5\nbipolar = true\n'
+        'unit = "m/s^2"\n'
+    ),
+    "random_hold": 'channel = "control_tau_psi"\namplitude = 0.3\nfrequency = 2.0\nunit = "N m"\n',
+    "band_limited": (
+        'channel = "accel_phi"\namplitude = 0.1\ncutoff = 2.0\ncomponents = 16\nunit = "N m"\n'
+    ),
+    "constant": 'channel = "accel_x"\nvalue = 0.6\nunit = "N"\n',
+    "pulse": 'channel = "accel_y"\nvalue = 1.5\nstart = 20.0\nstop = 22.0\nunit = "m/s^2"\n',
+    "tabulated": (
+        'channel = "accel_x"\nfile = "scenarios/data/recorded_wind.csv"\ncolumn = "force_x"\n'
+        'time_column = "t"\nunit = "N"\ninterpolation = "linear"\noutside = "hold"\n'
+    ),
 }
 _REFERENCE_DOC = {
     "paper": (
@@ -332,6 +350,14 @@ _REFERENCE_DOC = {
     "circle": ("x = cx + r cos(Ω t + phase), y = cy + r sin(Ω t + phase), z = cz + climb_rate t."),
     "helix": "A circle that climbs (as `circle`, `climb_rate` default 0.1 m/s).",
     "lissajous": "x = cx + ax sin(Ωx t), y = cy + ay sin(Ωy t + phase), constant height.",
+    "tabulated": (
+        "A recorded trajectory: columns of a CSV or Parquet `file` against its `time_column`. "
+        "A derivative not given is the derivative of the interpolant one level up: with "
+        "`linear`, the velocity is the slope of the position's segment and the acceleration "
+        "the slope of a given velocity (else 0); with `zoh`, 0. Outside the table the "
+        "position and yaw hold their end values, the rates are 0 "
+        "(docs/tabulated-signals.md)."
+    ),
 }
 _REFERENCE_EXAMPLE = {
     "paper": "z_transition = 2.0\n",
@@ -340,6 +366,11 @@ _REFERENCE_EXAMPLE = {
     "circle": "center = [0.0, 0.0, 1.5]\nradius = 2.0\nangular_rate = 0.3\n",
     "helix": "radius = 1.0\nangular_rate = 0.5\nclimb_rate = 0.05\n",
     "lissajous": "amplitude_x = 2.0\namplitude_y = 1.0\nrate_x = 0.2\nrate_y = 0.4\n",
+    "tabulated": (
+        'file = "scenarios/data/recorded_flight.csv"\n'
+        'columns = { x = "x", y = "y", z = "z", yaw = "yaw", vx = "vx", vy = "vy", vz = "vz" }\n'
+        'interpolation = "linear"\n'
+    ),
 }
 
 
@@ -369,6 +400,7 @@ def _simulation_keys() -> list[Key]:
 
 def _reference_sections() -> list[Section]:
     from .reference import REFERENCES
+    from .tabulated import INTERPOLATIONS
 
     pos = "[x, y, z]"
     shared = {
@@ -416,6 +448,31 @@ def _reference_sections() -> list[Section]:
             Key("rate_x", "number", "Angular rate Ωx.", "rad/s"),
             Key("rate_y", "number", "Angular rate Ωy.", "rad/s"),
             Key("phase", "number", "Phase of y.", "rad"),
+        ],
+        "tabulated": [
+            Key(
+                "file",
+                "string",
+                "CSV or Parquet file; a relative path is read from the scenario file's directory.",
+                "path",
+                default=REQUIRED,
+            ),
+            Key(
+                "columns",
+                "table",
+                "Output = column name: `x`, `y`, `z` (m) required; `yaw` (rad, else 0), `vx`, "
+                "`vy`, `vz` (m/s), `ax`, `ay`, `az` (m/s²), `yaw_rate` (rad/s), "
+                "`yaw_acceleration` (rad/s²) optional.",
+                default_text='{ x = "x", y = "y", z = "z" }',
+            ),
+            Key("time_column", "string", "The time column.", "s"),
+            Key(
+                "interpolation",
+                "string",
+                "Between samples: `linear` or held (`zoh`).",
+                choices=INTERPOLATIONS,
+            ),
+            Key("time_offset", "number", "The table's time t + time_offset plays at t.", "s"),
         ],
     }
     own["helix"] = own["circle"]
@@ -648,10 +705,22 @@ def _controller_sections() -> list[Section]:
 
 def _disturbance_sections() -> list[Section]:
     from .conventions import CHANNELS
-    from .disturbance import RANDOM_READINGS, TERM_TYPES, Disturbances
+    from .disturbance import FORCE_UNITS, NATIVE_UNITS, RANDOM_READINGS, TERM_TYPES, Disturbances
+    from .tabulated import INTERPOLATIONS, OUTSIDE_MODES
 
     dist = Disturbances()
     channel = Key("channel", "string", "Where the term adds (see above).", choices=CHANNELS)
+    unit = Key(
+        "unit",
+        "string",
+        "Unit of the term's values: the channel's own (`m/s^2` on `accel_x/y/z` and "
+        "`control_uz_bar`, `rad/s^2` on `accel_phi/theta/psi`, `N m` on `control_tau_*`), or "
+        "on `accel_x/y/z` a force `N` (divided by the true plant's mass), on "
+        "`accel_phi/theta/psi` a body torque `N m` (through the paper plant's inverse "
+        "inertia, eq 3: it reaches φ̈ and ψ̈ when Ixz ≠ 0).",
+        choices=tuple(dict.fromkeys([*NATIVE_UNITS.values(), *FORCE_UNITS.values()])),
+        default_text="the channel's",
+    )
     term_keys = {
         "cosine": [
             Key("amplitude", "number", "Amplitude.", _CHANNEL_UNIT),
@@ -682,6 +751,33 @@ def _disturbance_sections() -> list[Section]:
             Key("value", "number", "Value during the pulse.", _CHANNEL_UNIT),
             Key("start", "number", "Start of the pulse.", "s"),
             Key("stop", "number", "End of the pulse.", "s", ">= start"),
+        ],
+        "tabulated": [
+            Key(
+                "file",
+                "string",
+                "CSV (a header row of column names; `#` lines are comments) or Parquet file; "
+                "a relative path is read from the scenario file's directory.",
+                "path",
+                default=REQUIRED,
+            ),
+            Key("column", "string", "The column of values.", "`unit`", default=REQUIRED),
+            Key("time_column", "string", "The time column.", "s"),
+            Key(
+                "interpolation",
+                "string",
+                "Between samples: `linear` or held (`zoh`).",
+                choices=INTERPOLATIONS,
+            ),
+            Key("scale", "number", "Multiplies the column.", "factor"),
+            Key("time_offset", "number", "The table's time t + time_offset plays at t.", "s"),
+            Key(
+                "outside",
+                "string",
+                "Outside the table's span: the end value (`hold`), 0 (`zero`), or refuse a run "
+                "that reaches past it (`error`).",
+                choices=OUTSIDE_MODES,
+            ),
         ],
     }
     sections = [
@@ -750,7 +846,8 @@ def _disturbance_sections() -> list[Section]:
             "`accel_z` (m/s²), `accel_phi`, `accel_theta`, `accel_psi` (rad/s²), or the "
             "control signals `control_uz_bar` (m/s², before the feedback linearisation), "
             "`control_tau_phi`, `control_tau_theta`, `control_tau_psi` (N m); the unit of an "
-            "amplitude or value is its channel's.",
+            "amplitude or value is its channel's unless the term's `unit` gives a force (N) "
+            "or a body torque (N m) on an acceleration channel.",
             (
                 Key(
                     "type",
@@ -773,7 +870,7 @@ def _disturbance_sections() -> list[Section]:
             Section(
                 "disturbances.terms",
                 _TERM_DOC[name],
-                _fields(cls, [channel, *term_keys[name]]),
+                _fields(cls, [channel, *term_keys[name], unit]),
                 f'[[disturbances.terms]]\ntype = "{name}"\n{_TERM_EXAMPLE[name]}',
                 variant=name,
                 dispatch="type",

@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from numba import njit
 
 from .errors import ConfigError
 
@@ -189,6 +190,33 @@ def load_samples(
             raise ConfigError(f, name, f"has a NaN or infinite value in row {int(bad[0]) + 1}")
         out[key] = np.array(values, dtype=float)
     return Samples(np.array(times - time_offset, dtype=float), out)
+
+
+@njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False, inline="always")
+def segment(table, s0, n, t, hint):
+    """j in [0, n-2] with ``times[j] <= t < times[j+1]`` for ``times = table[s0:s0+n]``
+    (0 before the table, n-2 from its last time on). ``hint`` and the segment after it are
+    tried first (O(1) for times that advance by less than a sample), else a binary search."""
+    j = min(max(hint, 0), n - 2)
+    if table[s0 + j] <= t:
+        if j == n - 2 or t < table[s0 + j + 1]:
+            return j
+        if j + 1 == n - 2 or t < table[s0 + j + 2]:
+            return j + 1
+    elif j == 0:
+        return 0
+    if t < table[s0]:
+        return 0
+    lo, hi = 0, n - 1
+    if t >= table[s0 + hi]:
+        return n - 2
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if table[s0 + mid] <= t:
+            lo = mid
+        else:
+            hi = mid
+    return lo
 
 
 def resolve_data_paths(document: dict, base_dir: str | Path) -> dict:

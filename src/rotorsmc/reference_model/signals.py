@@ -31,7 +31,16 @@ from ..disturbance import (
     unit_gains,
 )
 from ..errors import ConfigError
-from ..reference import Circle, Helix, Hover, Lissajous, PaperTrajectory, Reference, Step
+from ..reference import (
+    Circle,
+    Helix,
+    Hover,
+    Lissajous,
+    PaperTrajectory,
+    Reference,
+    Step,
+    TabulatedReference,
+)
 from ..validation import under
 from ..vehicle import Vehicle
 
@@ -173,6 +182,45 @@ def table2_reference(ref: PaperTrajectory, t: float) -> ReferenceSample:
     )
 
 
+def tabulated_reference(ref: TabulatedReference, t: float) -> ReferenceSample:
+    """The table at t (see :class:`rotorsmc.reference.TabulatedReference`): given columns by
+    ``numpy.interp`` (``linear``) or the sample at or before t (``zoh``); a derivative not
+    given is the slope of the column one level up on t's segment (``linear``) or 0."""
+    times, cols = ref.times, ref.values
+    linear = ref.interpolation == "linear"
+    n = times.size
+    inside = times[0] <= t <= times[-1]
+    at = int(np.searchsorted(times, t, side="right")) - 1  # the sample at or before t
+    j = min(max(at, 0), n - 2)  # its segment
+
+    def level(name: str) -> float:
+        if linear:
+            return float(np.interp(t, times, cols[name]))
+        return float(cols[name][at])
+
+    def slope(name: str) -> float:
+        c = cols[name]
+        return float((c[j + 1] - c[j]) / (times[j + 1] - times[j]))
+
+    axes = []
+    for pos, vel, acc in (
+        ("x", "vx", "ax"),
+        ("y", "vy", "ay"),
+        ("z", "vz", "az"),
+        ("yaw", "yaw_rate", "yaw_acceleration"),
+    ):
+        if not inside:
+            end = 0 if t < times[0] else -1
+            axes.append((float(cols[pos][end]) if pos in cols else 0.0, 0.0, 0.0))
+            continue
+        p = level(pos) if pos in cols else 0.0
+        v = level(vel) if vel in cols else (slope(pos) if linear and pos in cols else 0.0)
+        a = level(acc) if acc in cols else (slope(vel) if linear and vel in cols else 0.0)
+        axes.append((p, v, a))
+    (x, vx, ax), (y, vy, ay), (z, vz, az), (yaw, yaw_rate, yaw_acc) = axes
+    return ReferenceSample((x, y, z), (vx, vy, vz), (ax, ay, az), yaw, yaw_rate, yaw_acc)
+
+
 REFERENCE_FUNCTIONS: dict[type, Callable[[Reference, float], ReferenceSample]] = {
     Hover: hover_reference,
     Step: step_reference,
@@ -180,6 +228,7 @@ REFERENCE_FUNCTIONS: dict[type, Callable[[Reference, float], ReferenceSample]] =
     Helix: circle_reference,
     Lissajous: lissajous_reference,
     PaperTrajectory: table2_reference,
+    TabulatedReference: tabulated_reference,
 }
 """The reference classes the reference model knows (a Helix is a climbing Circle)."""
 
