@@ -426,8 +426,8 @@ class Tabulated(Term):
             raise ConfigError(
                 "disturbance.outside",
                 self.outside,
-                f"the table spans {self.times[0]!r} .. {self.times[-1]!r} s of simulation time "
-                f"(after time_offset), the run 0 .. {duration!r} s",
+                f"the table spans {float(self.times[0])!r} .. {float(self.times[-1])!r} s of "
+                f"simulation time (after time_offset), the run 0 .. {duration!r} s",
             )
 
     def compile(self, scale, duration, step, rng):

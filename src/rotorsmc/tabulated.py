@@ -178,8 +178,8 @@ def load_samples(
         raise ConfigError(
             f"{prefix}.time_column",
             time_column,
-            f"must increase strictly; row {r} ({times[r - 1]!r} s) does not exceed the one "
-            f"before it ({times[r - 2]!r} s)",
+            f"must increase strictly; row {r} ({float(times[r - 1])!r} s) does not exceed the "
+            f"one before it ({float(times[r - 2])!r} s)",
         )
     out = {}
     for key, name in columns.items():

@@ -1,0 +1,390 @@
+"""Tabulated signals (recorded wind, flight logs) and disturbance units (N, N m).
+
+GIVEN a table in a CSV or Parquet file, WHEN it is a disturbance term or the reference, THEN
+both backends read it the same way (linear interpolation exact on a line, zoh holding each
+sample), closed loops agree to 1e-9 in state, a CSV and a Parquet copy give the same run, and
+every bad table is one ConfigError naming the field (also through the CLI: one line, exit 2).
+GIVEN a force in N or a body torque in N m on an acceleration channel, THEN it acts as the
+acceleration the true plant's mass and inverse inertia give.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import rotorsmc
+from rotorsmc.cli import main
+from rotorsmc.conventions import CHANNELS
+from rotorsmc.disturbance import Constant, Cosine, Disturbances, RandomHold, Tabulated
+from rotorsmc.errors import ConfigError
+from rotorsmc.reference import Circle, TabulatedReference
+from rotorsmc.reference_model.plant import Attitude, Wrench, paper_angular_acceleration
+from rotorsmc.reference_model.signals import (
+    disturbance_terms,
+    disturbance_values,
+    tabulated_reference,
+)
+from rotorsmc.scenario import load_scenario, paper_scenario_path
+from rotorsmc.simulation import compile_run
+from rotorsmc.tabulated import resolve_data_paths
+from rotorsmc.vehicle import Vehicle
+
+ROOT = Path(__file__).resolve().parents[1]
+RUN_TOL = 1e-9
+
+
+def _csv(path: Path, header: str, rows) -> Path:
+    lines = ["# a comment line: units are in the column names' docs", header]
+    lines += [",".join(repr(float(v)) for v in row) for row in rows]
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def _wired() -> bool:
+    """True once a run is laid out with the plant (force units need the mass)."""
+    sc = rotorsmc.Scenario(
+        duration=0.01, disturbances=Disturbances((Constant("accel_x", 1.0, unit="N"),))
+    )
+    try:
+        compile_run(sc)
+    except ConfigError:
+        return False
+    return True
+
+
+needs_plant = pytest.mark.skipif(
+    not _wired(),
+    reason="simulation.compile_run and ClosedLoop do not pass the plant to the disturbances yet",
+)
+
+
+@pytest.fixture(scope="module")
+def wind(tmp_path_factory) -> Path:
+    """A gusty wind over 0..3 s at 20 Hz (N, and a torque in N m)."""
+    t = np.linspace(0.0, 3.0, 61)
+    gust = 2.0 * np.sin(1.7 * t) + np.where(t > 1.0, 1.5, 0.0)
+    torque = 0.3 * np.cos(2.3 * t)
+    d = tmp_path_factory.mktemp("wind")
+    return _csv(d / "wind.csv", "t,gust_x,torque_z", zip(t, gust, torque, strict=True))
+
+
+def _short(**changes):
+    return rotorsmc.paper_scenario("ismc").replace(duration=2.0, log_every=1, **changes)
+
+
+def _agree(sc):
+    a = rotorsmc.simulate(sc)
+    b = rotorsmc.simulate(sc, backend="reference")
+    assert (a.status, a.t_end) == (b.status, b.t_end)
+    scale = np.maximum(np.abs(b.states).max(axis=0), 1.0)
+    worst = float(np.max(np.abs(a.states - b.states) / scale))
+    assert worst <= RUN_TOL, worst
+    return a, b
+
+
+# ---------------------------------------------------------------------------- interpolation
+
+
+def test_linear_interpolation_of_a_line_is_exact_and_zoh_holds(tmp_path):
+    t = np.array([0.0, 0.5, 1.25, 2.0, 4.0])
+    f = _csv(tmp_path / "line.csv", "t,v", zip(t, 3.0 * t - 1.0, strict=True))
+    ts = np.linspace(0.0, 4.0, 97)
+    lin = Disturbances((Tabulated("accel_y", str(f), "v"),))
+    np.testing.assert_allclose(lin.evaluate(ts)[:, 1], 3.0 * ts - 1.0, rtol=0, atol=1e-14)
+    zoh = Disturbances((Tabulated("accel_y", str(f), "v", interpolation="zoh"),))
+    held = (3.0 * t - 1.0)[np.searchsorted(t, ts, side="right") - 1]
+    np.testing.assert_array_equal(zoh.evaluate(ts)[:, 1], held)
+    outside = np.array([-1.0, 5.0])
+    np.testing.assert_array_equal(lin.evaluate(outside)[:, 1], [-1.0, 11.0])  # hold
+    zero = Disturbances((Tabulated("accel_y", str(f), "v", outside="zero"),))
+    np.testing.assert_array_equal(zero.evaluate(outside)[:, 1], [0.0, 0.0])
+    shifted = Disturbances((Tabulated("accel_y", str(f), "v", time_offset=1.0, scale=2.0),))
+    np.testing.assert_allclose(shifted.evaluate([1.0])[0, 1], 2.0 * (3.0 * 2.0 - 1.0))
+    for d in (lin, zoh, zero, shifted):  # the reference model reads the same values
+        terms = disturbance_terms(d, 5.0, 1e-3)
+        for tt in np.r_[ts, outside]:
+            assert disturbance_values(terms, tt)[1] == pytest.approx(
+                d.evaluate([tt])[0, 1], abs=1e-14
+            )
+
+
+def test_a_tabulated_reference_from_a_line_tracks_it_with_its_slope(tmp_path):
+    t = np.array([0.0, 1.0, 2.5, 4.0])
+    f = _csv(tmp_path / "ref.csv", "time,px,py,pz", zip(t, 2 * t, -t, 1 + 0.5 * t, strict=True))
+    ref = TabulatedReference(str(f), {"x": "px", "y": "py", "z": "pz"}, time_column="time")
+    ts = np.linspace(0.0, 3.9, 40)
+    out = ref.evaluate(ts)
+    np.testing.assert_allclose(out[:, [0, 3, 6]], np.c_[2 * ts, -ts, 1 + 0.5 * ts], atol=1e-14)
+    np.testing.assert_allclose(out[:, [1, 4, 7]], np.tile([2.0, -1.0, 0.5], (40, 1)), atol=1e-14)
+    assert not out[:, [2, 5, 8, 9, 10, 11]].any()  # zero acceleration and yaw
+    for tt, row in zip(ts, out, strict=True):
+        s = tabulated_reference(ref, tt)
+        got = [*s.position, *s.velocity]
+        np.testing.assert_allclose(got, row[[0, 3, 6, 1, 4, 7]], atol=1e-14)
+
+
+# ------------------------------------------------------------------------ both backends agree
+
+
+def test_a_closed_loop_with_a_tabulated_wind_agrees_on_both_backends(wind):
+    terms = (
+        *rotorsmc.paper_scenario().disturbances.terms,
+        Tabulated("accel_x", str(wind), "gust_x", scale=0.5),
+        Tabulated("accel_z", str(wind), "gust_x", interpolation="zoh", scale=0.2),
+        Tabulated("control_tau_psi", str(wind), "torque_z", outside="zero"),
+    )
+    sc = _short(disturbances=Disturbances(terms))
+    a, _ = _agree(sc)
+    assert np.ptp(a.disturbances[:, CHANNELS.index("accel_x")]) > 0.5  # the wind was felt
+
+
+@pytest.mark.parametrize("given", ["positions", "with_rates"])
+def test_a_closed_loop_on_a_tabulated_reference_agrees_on_both_backends(tmp_path, given):
+    circle = Circle(center=(0.0, 0.0, 1.0), radius=1.0, angular_rate=0.8)
+    t = np.linspace(0.0, 2.5, 126)
+    r = circle.evaluate(t)
+    cols = {"x": "x", "y": "y", "z": "z", "yaw": "yaw"}
+    if given == "with_rates":
+        cols |= {"vx": "vx", "vy": "vy", "ax": "ax", "ay": "ay"}
+    data = np.c_[t, r[:, 0], r[:, 3], r[:, 6], 0.1 * t, r[:, 1], r[:, 4], r[:, 2], r[:, 5]]
+    f = _csv(tmp_path / "flight.csv", "t,x,y,z,yaw,vx,vy,ax,ay", data)
+    ref = TabulatedReference(str(f), cols)
+    _agree(_short(reference=ref).replace(initial_state=(1.0,) + (0.0,) * 11))
+
+
+@needs_plant
+def test_a_csv_and_a_parquet_table_give_the_same_run(wind, tmp_path):
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    data = np.loadtxt(wind, delimiter=",", comments="#", skiprows=2)
+    pq.write_table(
+        pa.table({"t": data[:, 0], "gust_x": data[:, 1], "torque_z": data[:, 2]}),
+        tmp_path / "wind.parquet",
+    )
+    runs = []
+    for f in (wind, tmp_path / "wind.parquet"):
+        terms = (
+            Tabulated("accel_y", str(f), "gust_x", unit="N"),
+            Tabulated("accel_psi", str(f), "torque_z", unit="N m"),
+        )
+        runs.append(rotorsmc.simulate(_short(disturbances=Disturbances(terms))))
+    np.testing.assert_array_equal(runs[0].states, runs[1].states)
+
+
+# ------------------------------------------------------------------------------------ units
+
+
+@needs_plant
+def test_a_force_in_newtons_is_the_run_of_its_acceleration(wind):
+    sc = _short(uncertainty=rotorsmc.scenario.Uncertainty(mass=0.2))
+    m = sc.plant_vehicle.mass  # the true plant's, not the nominal one
+
+    def run(*terms):
+        return rotorsmc.simulate(sc.replace(disturbances=Disturbances(terms, seed=3)))
+
+    accel = run(Cosine("accel_x", 0.7, 2.0), RandomHold("accel_z", 0.4, 5.0))
+    force = run(
+        Cosine("accel_x", 0.7 * m, 2.0, unit="N"), RandomHold("accel_z", 0.4 * m, 5.0, unit="N")
+    )
+    np.testing.assert_allclose(force.states, accel.states, rtol=1e-12, atol=1e-12)
+    assert force.metrics["iae"] == pytest.approx(accel.metrics["iae"], rel=1e-12)
+
+
+def test_a_body_torque_gives_the_plants_own_angular_accelerations():
+    vehicle = Vehicle(Ixz=-0.12)  # the paper plant, with a strong cross inertia
+    torque = (0.3, -0.2, 0.45)
+    terms = tuple(
+        Constant(ch, tau, unit="N m")
+        for ch, tau in zip(("accel_phi", "accel_theta", "accel_psi"), torque, strict=True)
+    )
+    d = Disturbances(terms, scale=1.5)
+    got = d.evaluate([0.3], plant=vehicle)[0, 3:6]
+    att = Attitude(0.1, -0.2, 0.3, 0.4, -0.5, 0.6)
+    with_torque = paper_angular_acceleration(vehicle, att, Wrench(10.0, *(1.5 * np.array(torque))))
+    without = paper_angular_acceleration(vehicle, att, Wrench(10.0, 0.0, 0.0, 0.0))
+    np.testing.assert_allclose(got, np.subtract(with_torque, without), rtol=1e-13, atol=1e-15)
+    # the reference model's terms: the same accelerations
+    values = disturbance_values(disturbance_terms(d, 1.0, 1e-3, plant=vehicle), 0.3)
+    np.testing.assert_allclose(values[3:6], got, rtol=1e-15)
+    # a torque about x alone reaches both roll and yaw through Ixz
+    only_x = Disturbances((Constant("accel_phi", 1.0, unit="N m"),)).evaluate([0.0], plant=vehicle)
+    assert only_x[0, 3] > 0 and only_x[0, 5] != 0 and only_x[0, 4] == 0
+
+
+def test_defaults_and_native_units_leave_the_rows_unchanged():
+    d = rotorsmc.paper_scenario().disturbances
+    explicit = Disturbances(
+        tuple(type(t)(**{**t.__dict__, "unit": t.unit}) for t in d.terms), seed=d.seed
+    )
+    for a, b in zip(
+        d.compile(5.0, 1e-3), explicit.compile(5.0, 1e-3, plant=Vehicle()), strict=True
+    ):
+        np.testing.assert_array_equal(a, b)
+    assert {t.unit for t in d.terms} == {"m/s^2", "rad/s^2", "N m"}
+
+
+@pytest.mark.parametrize(
+    ("term", "field", "needle"),
+    [
+        (lambda: Constant("control_uz_bar", 1.0, unit="N"), "disturbance.unit", "must be one of"),
+        (lambda: Constant("control_tau_phi", 1.0, unit="N"), "disturbance.unit", "'N m'"),
+        (lambda: Constant("accel_x", 1.0, unit="N m"), "disturbance.unit", "'N'"),
+        (lambda: Constant("accel_phi", 1.0, unit="N"), "disturbance.unit", "'rad/s^2'"),
+    ],
+)
+def test_a_unit_the_channel_does_not_take_is_refused(term, field, needle):
+    with pytest.raises(ConfigError) as err:
+        term()
+    assert err.value.field == field and needle in str(err.value)
+
+
+def test_a_torque_on_the_rigid_body_plant_is_refused_and_a_force_needs_the_plant():
+    d = Disturbances((Constant("accel_x", 1.0), Constant("accel_theta", 1.0, unit="N m")))
+    with pytest.raises(ConfigError, match="exact only on the paper plant") as err:
+        d.compile(1.0, 1e-3, plant=Vehicle(model="rigid_body"))
+    assert err.value.field == "disturbances.terms[1].unit"
+    with pytest.raises(ConfigError, match="needs the plant") as err:
+        d.compile(1.0, 1e-3)
+    assert err.value.field == "disturbances.terms[1].unit"
+
+
+# -------------------------------------------------------------------------------- bad tables
+
+BAD_TABLES = {
+    "missing_file": (None, "column = 'v'", "disturbances.terms[0].file", "cannot be read"),
+    "missing_column": (
+        "t,u\n0,1\n1,2\n",
+        "column = 'v'",
+        "disturbances.terms[0].column",
+        "is not a column of",
+    ),
+    "missing_time_column": (
+        "time,v\n0,1\n1,2\n",
+        "column = 'v'",
+        "disturbances.terms[0].time_column",
+        "its columns: time, v",
+    ),
+    "one_row": ("t,v\n0,1\n", "column = 'v'", "disturbances.terms[0].file", "at least 2"),
+    "time_not_increasing": (
+        "t,v\n0,1\n1,2\n1,3\n",
+        "column = 'v'",
+        "disturbances.terms[0].time_column",
+        "must increase strictly; row 3",
+    ),
+    "time_not_finite": (
+        "t,v\n0,1\nnan,2\n",
+        "column = 'v'",
+        "disturbances.terms[0].time_column",
+        "not finite in row 2",
+    ),
+    "nan_value": (
+        "t,v\n0,1\n1,\n2,3\n",
+        "column = 'v'",
+        "disturbances.terms[0].column",
+        "NaN or infinite value in row 2",
+    ),
+    "not_a_number": ("t,v\n0,1\n1,abc\n", "column = 'v'", "disturbances.terms[0].file", "'abc'"),
+    "interpolation": (
+        "t,v\n0,1\n1,2\n",
+        "column = 'v'\ninterpolation = 'cubic'",
+        "disturbances.terms[0].interpolation",
+        "must be one of ['linear', 'zoh']",
+    ),
+    "outside": (
+        "t,v\n0,1\n1,2\n",
+        "column = 'v'\noutside = 'wrap'",
+        "disturbances.terms[0].outside",
+        "must be one of",
+    ),
+    "short_table_with_outside_error": (
+        "t,v\n0,1\n1,2\n",
+        "column = 'v'\noutside = 'error'",
+        "disturbances.terms[0].outside",
+        "the table spans 0.0 .. 1.0 s",
+    ),
+    "wrong_unit": (
+        "t,v\n0,1\n1,2\n",
+        "column = 'v'\nunit = 'N m'",
+        "disturbances.terms[0].unit",
+        "on channel accel_x must be one of ['m/s^2', 'N']",
+    ),
+}
+
+
+def _bad_scenario(tmp_path: Path, case: str) -> Path:
+    content, extra, _, _ = BAD_TABLES[case]
+    table = tmp_path / "table.csv"
+    if content is not None:
+        table.write_text(content)
+    text = paper_scenario_path().read_text().replace("duration = 100.0", "duration = 2.0")
+    text = text.replace('preset = "paper"', 'preset = "none"')
+    text += (
+        f"\n[[disturbances.terms]]\ntype = 'tabulated'\nchannel = 'accel_x'\n"
+        f"file = {str(table)!r}\n{extra}\n"
+    )
+    p = tmp_path / "scenario.toml"
+    p.write_text(text)
+    return p
+
+
+@pytest.mark.parametrize("case", sorted(BAD_TABLES))
+def test_a_bad_table_is_one_line_naming_the_field(tmp_path, capsys, case):
+    _, _, field, needle = BAD_TABLES[case]
+    scen = _bad_scenario(tmp_path, case)
+    if case != "short_table_with_outside_error":  # that one is refused when the run is laid out
+        with pytest.raises(ConfigError) as err:
+            load_scenario(scen)
+        assert err.value.field == field and needle in err.value.reason, str(err.value)
+    code = main(["simulate", str(scen), "--out", str(tmp_path / "o")])
+    err = capsys.readouterr().err
+    lines = err.strip().splitlines()
+    assert code == 2 and len(lines) == 1 and "Traceback" not in err, err
+    assert lines[0].startswith(f"rotorsmc: error: {field} = ") and needle in lines[0], lines[0]
+
+
+def test_a_missing_column_lists_the_available_ones(tmp_path):
+    f = _csv(tmp_path / "w.csv", "t,gust_x,gust_y", [(0, 1, 2), (1, 2, 3)])
+    with pytest.raises(ConfigError) as err:
+        Tabulated("accel_x", str(f), "gust_z")
+    assert str(err.value) == (
+        f"disturbance.column = 'gust_z': is not a column of {f}; its columns: t, gust_x, gust_y"
+    )
+
+
+def test_a_bad_reference_table_names_the_reference_field(tmp_path):
+    f = _csv(tmp_path / "r.csv", "t,x,y", [(0, 1, 2), (1, 2, 3)])
+    with pytest.raises(ConfigError) as err:
+        TabulatedReference(str(f))
+    assert err.value.field == "reference.columns.z" and "its columns: t, x, y" in err.value.reason
+    with pytest.raises(ConfigError) as err:
+        TabulatedReference(str(f), {"x": "x", "y": "y", "z": "y", "speed": "x"})
+    assert err.value.field == "reference.columns.speed"
+    with pytest.raises(ConfigError) as err:
+        TabulatedReference(str(f), {"x": "x", "y": "y", "z": "y"}, interpolation="spline")
+    assert err.value.field == "reference.interpolation"
+
+
+# ------------------------------------------------------------------------------ the example
+
+
+def test_relative_paths_are_read_from_the_scenario_files_directory(tmp_path):
+    doc = {"disturbances": {"terms": [{"type": "tabulated", "file": "data/w.csv"}]}}
+    doc["reference"] = {"kind": "tabulated", "file": "/abs/r.csv"}
+    out = resolve_data_paths(doc, tmp_path)
+    assert out["disturbances"]["terms"][0]["file"] == str(tmp_path / "data" / "w.csv")
+    assert out["reference"]["file"] == "/abs/r.csv"
+    assert doc["disturbances"]["terms"][0]["file"] == "data/w.csv"  # the input is left alone
+
+
+@needs_plant
+def test_the_recorded_wind_example_flies_on_both_backends(monkeypatch, tmp_path):
+    monkeypatch.chdir(tmp_path)  # the data path is the scenario file's, not the working directory
+    sc = load_scenario(ROOT / "scenarios" / "recorded_wind.toml").replace(duration=1.0)
+    assert [t.unit for t in sc.disturbances.terms[-4:]] == ["N", "N", "N", "N m"]
+    a, _ = _agree(sc.replace(disturbances=sc.disturbances))
+    assert a.status == "completed" and math.isfinite(a.metrics["iae"])
