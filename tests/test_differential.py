@@ -13,7 +13,10 @@ more than these tolerances, so it fails here.
 
 from __future__ import annotations
 
+import dataclasses
 import math
+import tempfile
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -33,9 +36,19 @@ from rotorsmc.disturbance import (
     Pulse,
     RandomHold,
     Sawtooth,
+    Tabulated,
     paper_disturbances,
 )
-from rotorsmc.reference import Circle, Helix, Hover, Lissajous, PaperTrajectory, Step
+from rotorsmc.errors import ConfigError
+from rotorsmc.reference import (
+    Circle,
+    Helix,
+    Hover,
+    Lissajous,
+    PaperTrajectory,
+    Step,
+    TabulatedReference,
+)
 from rotorsmc.reference_model import ClosedLoop
 from rotorsmc.reference_model.runner import initial_state, signal_vector
 from rotorsmc.rotor_config import RotorConfig
@@ -55,6 +68,36 @@ CHECKED_SIGNALS = np.r_[Sig.UZ_BAR : Sig.TAU_PSI + 1, Sig.X_REF : Sig.AZ_REF + 1
 """Control actions, applied inputs and references: compared beside dx/dt."""
 
 # ----------------------------------------------------------------------------- strategies
+
+
+def _tables() -> Path:
+    """Recorded-signal tables for the strategies: irregular times over -1 .. 8 s (the runs'
+    random times reach past both ends), columns for every reference output."""
+    rng = np.random.default_rng(11)
+    folder = Path(tempfile.mkdtemp(prefix="rotorsmc-differential-"))
+    t = np.cumsum(np.r_[-1.0, rng.uniform(0.005, 0.2, 80)])
+    names = ["x", "vx", "ax", "y", "vy", "ay", "z", "vz", "az", "yaw", "yaw_rate", "yaw_acc"]
+    data = np.c_[t, rng.uniform(-2.0, 2.0, (t.size, len(names)))]
+    lines = ["t," + ",".join(names)] + [",".join(repr(float(v)) for v in row) for row in data]
+    (folder / "table.csv").write_text("\n".join(lines) + "\n")
+    return folder / "table.csv"
+
+
+TABLE = _tables()
+TABLE_COLUMNS = ("x", "vx", "ax", "y", "vy", "ay", "z", "vz", "az", "yaw", "yaw_rate", "yaw_acc")
+
+
+def _units_wired() -> bool:
+    """True once runs are laid out with the plant (a force unit needs its mass)."""
+    sc = Scenario(duration=0.01, disturbances=Disturbances((Constant("accel_x", 1.0, unit="N"),)))
+    try:
+        compile_run(sc)
+    except ConfigError:
+        return False
+    return True
+
+
+UNITS_WIRED = _units_wired()
 
 finite = st.floats(-2.0, 2.0, allow_nan=False)
 positive = st.floats(0.2, 5.0)
@@ -118,7 +161,11 @@ def _vec(draw, lo=-3.0, hi=3.0):
 
 @st.composite
 def references(draw):
-    kind = draw(st.sampled_from(["hover", "step", "circle", "helix", "lissajous", "paper"]))
+    kind = draw(
+        st.sampled_from(["hover", "step", "circle", "helix", "lissajous", "paper", "tabulated"])
+    )
+    if kind == "tabulated":
+        return _tabulated_reference(draw)
     yaw = draw(st.floats(-1.0, 1.0))
     if kind == "hover":
         return Hover(_vec(draw), yaw)
@@ -137,6 +184,20 @@ def references(draw):
     return PaperTrajectory(z_transition=draw(st.sampled_from([0.0, 2.0])))
 
 
+def _tabulated_reference(draw):
+    optional = ("yaw", "vx", "ax", "vy", "ay", "vz", "az", "yaw_rate", "yaw_acceleration")
+    columns = {"x": "x", "y": "y", "z": "z"}
+    for name in optional:
+        if draw(st.booleans()):
+            columns[name] = "yaw_acc" if name == "yaw_acceleration" else name
+    return TabulatedReference(
+        str(TABLE),
+        columns,
+        interpolation=draw(st.sampled_from(["linear", "zoh"])),
+        time_offset=draw(st.floats(-1.0, 1.0)),
+    )
+
+
 CHANNEL_NAMES = (
     "accel_x", "accel_y", "accel_z", "accel_phi", "accel_theta", "accel_psi",
     "control_uz_bar", "control_tau_phi", "control_tau_theta", "control_tau_psi",
@@ -146,10 +207,27 @@ CHANNEL_NAMES = (
 @st.composite
 def terms(draw):
     kind = draw(
-        st.sampled_from(["cosine", "sawtooth", "hold", "step_hold", "band", "const", "pulse"])
+        st.sampled_from(
+            ["cosine", "sawtooth", "hold", "step_hold", "band", "const", "pulse", "tabulated"]
+        )
     )
     ch = draw(st.sampled_from(CHANNEL_NAMES))
     a = draw(st.floats(-1.5, 1.5))
+    unit = None
+    if UNITS_WIRED and ch.startswith("accel_") and draw(st.booleans()):
+        unit = "N" if ch in ("accel_x", "accel_y", "accel_z") else "N m"
+    if kind == "tabulated":
+        return Tabulated(
+            ch, str(TABLE), draw(st.sampled_from(TABLE_COLUMNS)),
+            interpolation=draw(st.sampled_from(["linear", "zoh"])), scale=a,
+            time_offset=draw(st.floats(-1.0, 1.0)),
+            outside=draw(st.sampled_from(["hold", "zero"])), unit=unit,
+        )  # fmt: skip
+    term = _plain_term(draw, kind, ch, a)
+    return dataclasses.replace(term, unit=unit) if unit else term
+
+
+def _plain_term(draw, kind, ch, a):
     if kind == "cosine":
         return Cosine(ch, a, draw(st.floats(0.0, 20.0)), draw(finite), draw(finite))
     if kind == "sawtooth":
@@ -210,7 +288,13 @@ def scenarios(draw, rotors=True):
             filter_time_constant=draw(st.floats(0.01, 0.1)),
         ),  # fmt: skip
         disturbances=Disturbances(
-            tuple(draw(st.lists(terms(), max_size=6))),
+            tuple(
+                # a body torque on an acceleration row is exact (and accepted) on the paper plant
+                dataclasses.replace(t, unit=None)
+                if t.unit == "N m" and t.channel.startswith("accel_") and vehicle.model != "paper"
+                else t
+                for t in draw(st.lists(terms(), max_size=6))
+            ),
             scale=draw(st.floats(0.0, 2.0)),
             seed=draw(st.integers(0, 2**31)),
         ),
@@ -320,7 +404,35 @@ SHORT_RUNS = {
     "rotors-failure": dict(
         rotors=RotorConfig(hexa_x(), failure=RotorFailure(2, 0.8, 0.3, True)),
     ),
+    "tabulated-wind-ismc": dict(
+        controller=ISMC(),
+        disturbances=Disturbances(
+            (
+                *paper_disturbances().terms,
+                Tabulated("accel_x", str(TABLE), "vx", scale=0.3),
+                Tabulated("accel_z", str(TABLE), "ay", interpolation="zoh", scale=0.2),
+                Tabulated("control_tau_theta", str(TABLE), "az", outside="zero", scale=0.1),
+            )
+        ),
+    ),
+    "tabulated-reference-pd": dict(
+        reference=TabulatedReference(
+            str(TABLE), {"x": "yaw", "y": "yaw_rate", "z": "yaw_acc", "vx": "vx"}
+        ),
+    ),
 }
+if UNITS_WIRED:
+    SHORT_RUNS["wind-in-newtons-rc"] = dict(
+        controller=_rc(),
+        disturbances=Disturbances(
+            (
+                *paper_disturbances().terms,
+                Tabulated("accel_y", str(TABLE), "vy", unit="N"),
+                Tabulated("accel_phi", str(TABLE), "ax", unit="N m", scale=0.2),
+                RandomHold("accel_psi", 0.1, 3.0, unit="N m"),
+            )
+        ),
+    )
 
 
 @pytest.mark.parametrize("case", sorted(SHORT_RUNS))
