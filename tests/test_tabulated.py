@@ -388,3 +388,15 @@ def test_the_recorded_wind_example_flies_on_both_backends(monkeypatch, tmp_path)
     assert [t.unit for t in sc.disturbances.terms[-4:]] == ["N", "N", "N", "N m"]
     a, _ = _agree(sc.replace(disturbances=sc.disturbances))
     assert a.status == "completed" and math.isfinite(a.metrics["iae"])
+
+
+def test_the_designed_rcs_disturbance_bound_converts_a_torque_as_the_plant_does():
+    from rotorsmc.rc_design import subsystem_disturbance
+
+    sc = rotorsmc.Scenario(disturbances=Disturbances((Constant("accel_phi", 0.4, unit="N m"),)))
+    v = sc.plant_vehicle
+    a1 = v.Ixx * v.Izz - v.Ixz**2
+    phi = subsystem_disturbance(sc, "phi").contributions
+    psi = subsystem_disturbance(sc, "psi").contributions
+    assert phi["accel_phi"] == pytest.approx(0.4 * v.Izz / a1, rel=1e-15)
+    assert psi["accel_psi"] == pytest.approx(0.4 * abs(v.Ixz) / a1, rel=1e-15)

@@ -116,6 +116,7 @@ import numpy as np
 
 from .controllers import SWITCHING, RobustController
 from .conventions import SUBSYSTEMS
+from .disturbance import unit_gains
 from .ellipsoid_lmi import LmiDesign, design_lmi, ultimate_bound
 from .errors import ConfigError, DesignError
 from .integrator import get_integrator
@@ -155,6 +156,7 @@ from .sliding_bounds import (
 )
 from .surface_filter import surface_gains
 from .validation import number as _checked_number
+from .validation import under
 
 __all__ = [
     "CLOSED_LOOP_CHECK_DURATION",
@@ -267,18 +269,21 @@ def subsystem_disturbance(
     rate = 0.0
     jumps = []
     for i, term in enumerate(dist.terms):
-        g = gains.get(term.channel, 0.0)
-        if g == 0.0:
-            continue
-        label = f"{type(term).__name__}({term.channel})[{i}]"
-        contributions[term.channel] = (
-            contributions.get(term.channel, 0.0) + g * dist.scale * term.bound()
-        )
-        term_rate = term.rate_bound()
-        if math.isfinite(term_rate):
-            rate += g * dist.scale * term_rate
-        else:
-            jumps.append(label)
+        # A force or torque term reaches its channels through the plant's mass and inertia.
+        with under(f"disturbances.terms[{i}]", "disturbance"):
+            parts = unit_gains(term.channel, term.unit, scenario.plant_vehicle)
+        for channel, unit_gain in parts:
+            g = gains.get(channel, 0.0)
+            if g == 0.0:
+                continue
+            label = f"{type(term).__name__}({channel})[{i}]"
+            k = g * dist.scale * abs(unit_gain)
+            contributions[channel] = contributions.get(channel, 0.0) + k * term.bound()
+            term_rate = term.rate_bound()
+            if math.isfinite(term_rate):
+                rate += k * term_rate
+            else:
+                jumps.append(label)
     if subsystem == "z":
         # A mass error leaves (m/m_true - 1)(g + ū_z) after eq 41; its gravity part is known.
         ratio = scenario.vehicle.mass / scenario.plant_vehicle.mass
