@@ -27,9 +27,22 @@ from ..disturbance import (
     Pulse,
     RandomHold,
     Sawtooth,
+    Tabulated,
+    unit_gains,
 )
 from ..errors import ConfigError
-from ..reference import Circle, Helix, Hover, Lissajous, PaperTrajectory, Reference, Step
+from ..reference import (
+    Circle,
+    Helix,
+    Hover,
+    Lissajous,
+    PaperTrajectory,
+    Reference,
+    Step,
+    TabulatedReference,
+)
+from ..validation import under
+from ..vehicle import Vehicle
 
 
 class ReferenceSample(NamedTuple):
@@ -169,6 +182,45 @@ def table2_reference(ref: PaperTrajectory, t: float) -> ReferenceSample:
     )
 
 
+def tabulated_reference(ref: TabulatedReference, t: float) -> ReferenceSample:
+    """The table at t (see :class:`rotorsmc.reference.TabulatedReference`): given columns by
+    ``numpy.interp`` (``linear``) or the sample at or before t (``zoh``); a derivative not
+    given is the slope of the column one level up on t's segment (``linear``) or 0."""
+    times, cols = ref.times, ref.values
+    linear = ref.interpolation == "linear"
+    n = times.size
+    inside = times[0] <= t <= times[-1]
+    at = int(np.searchsorted(times, t, side="right")) - 1  # the sample at or before t
+    j = min(max(at, 0), n - 2)  # its segment
+
+    def level(name: str) -> float:
+        if linear:
+            return float(np.interp(t, times, cols[name]))
+        return float(cols[name][at])
+
+    def slope(name: str) -> float:
+        c = cols[name]
+        return float((c[j + 1] - c[j]) / (times[j + 1] - times[j]))
+
+    axes = []
+    for pos, vel, acc in (
+        ("x", "vx", "ax"),
+        ("y", "vy", "ay"),
+        ("z", "vz", "az"),
+        ("yaw", "yaw_rate", "yaw_acceleration"),
+    ):
+        if not inside:
+            end = 0 if t < times[0] else -1
+            axes.append((float(cols[pos][end]) if pos in cols else 0.0, 0.0, 0.0))
+            continue
+        p = level(pos) if pos in cols else 0.0
+        v = level(vel) if vel in cols else (slope(pos) if linear and pos in cols else 0.0)
+        a = level(acc) if acc in cols else (slope(vel) if linear and vel in cols else 0.0)
+        axes.append((p, v, a))
+    (x, vx, ax), (y, vy, ay), (z, vz, az), (yaw, yaw_rate, yaw_acc) = axes
+    return ReferenceSample((x, y, z), (vx, vy, vz), (ax, ay, az), yaw, yaw_rate, yaw_acc)
+
+
 REFERENCE_FUNCTIONS: dict[type, Callable[[Reference, float], ReferenceSample]] = {
     Hover: hover_reference,
     Step: step_reference,
@@ -176,6 +228,7 @@ REFERENCE_FUNCTIONS: dict[type, Callable[[Reference, float], ReferenceSample]] =
     Helix: circle_reference,
     Lissajous: lissajous_reference,
     PaperTrajectory: table2_reference,
+    TabulatedReference: tabulated_reference,
 }
 """The reference classes the reference model knows (a Helix is a climbing Circle)."""
 
@@ -238,6 +291,21 @@ def pulse_value(term: Pulse, scale: float, t: float) -> float:
     return scale * term.value if term.start <= t < term.stop else 0.0
 
 
+def tabulated_value(term: Tabulated, scale: float, t: float) -> float:
+    """``scale · scale_term`` times the table at t: ``numpy.interp`` for ``linear``, the
+    sample at or before t for ``zoh``; outside the table the end value (``hold``, and
+    ``error``, whose span the layout checked) or 0 (``zero``)."""
+    times, values = term.times, term.values
+    a = scale * term.scale
+    if t < times[0] or t > times[-1]:
+        if term.outside == "zero":
+            return 0.0
+        return a * float(values[0] if t < times[0] else values[-1])
+    if term.interpolation == "zoh":
+        return a * float(values[int(np.searchsorted(times, t, side="right")) - 1])
+    return a * float(np.interp(t, times, values))
+
+
 class DisturbanceSample(NamedTuple):
     """The summed disturbance on every channel at one time (conventions.CHANNELS order)."""
 
@@ -269,36 +337,55 @@ def disturbance_terms(
     duration: float,
     step: float,
     seed: int | np.random.SeedSequence | None = None,
+    *,
+    plant: Vehicle | None = None,
 ) -> list[DisturbanceTerm]:
-    """The terms of one run, random values drawn as the compiled layout draws them."""
+    """The terms of one run, random values drawn as the compiled layout draws them.
+
+    A term given as a force or torque is converted with ``plant``, the true vehicle
+    (:func:`rotorsmc.disturbance.unit_gains`): one term per channel it reaches, each its
+    gain times the same values.
+    """
     ss = disturbances.seed_sequence(seed)
-    k = disturbances.scale
     out = []
     for i, term in enumerate(disturbances.terms):
-        rng = disturbances.term_rng(ss, i)
+        with under(f"disturbances.terms[{i}]", "disturbance"):
+            gains = unit_gains(term.channel, term.unit, plant)
         kind = type(term)
-        if kind is Cosine:
-            fn = partial(cosine_value, term, k)
-        elif kind is Sawtooth:
-            fn = partial(sawtooth_value, term, k)
-        elif kind is RandomHold:
-            values = term.draw(rng, duration, step).tolist()
-            fn = partial(random_hold_value, term.amplitude * k, term.hold_rate(step), values)
-        elif kind is BandLimitedNoise:
-            draws = tuple(a.tolist() for a in term.draw(rng, duration, step))
-            fn = partial(band_limited_value, term, k, draws)
-        elif kind is Constant:
-            fn = partial(constant_value, term, k)
-        elif kind is Pulse:
-            fn = partial(pulse_value, term, k)
-        else:  # a subclass included: what it overrides would be ignored
+        if kind not in (Cosine, Sawtooth, RandomHold, BandLimitedNoise, Constant, Pulse, Tabulated):
+            # a subclass included: what it overrides would be ignored
             raise ConfigError(
                 f"disturbances.terms[{i}]",
                 kind.__name__,
                 "is not a disturbance term rotorsmc knows; known: Cosine, Sawtooth, RandomHold, "
-                "BandLimitedNoise, Constant, Pulse",
+                "BandLimitedNoise, Constant, Pulse, Tabulated",
             )
-        out.append(DisturbanceTerm(CHANNELS.index(term.channel), fn))
+        if kind is Tabulated:
+            with under(f"disturbances.terms[{i}]", "disturbance"):
+                term.check_span(duration)
+        rng = disturbances.term_rng(ss, i)
+        draws = None
+        if kind is RandomHold:
+            draws = term.draw(rng, duration, step).tolist()
+        elif kind is BandLimitedNoise:
+            draws = tuple(a.tolist() for a in term.draw(rng, duration, step))
+        for channel, gain in gains:
+            k = disturbances.scale * gain
+            if kind is Cosine:
+                fn = partial(cosine_value, term, k)
+            elif kind is Sawtooth:
+                fn = partial(sawtooth_value, term, k)
+            elif kind is RandomHold:
+                fn = partial(random_hold_value, k * term.amplitude, term.hold_rate(step), draws)
+            elif kind is BandLimitedNoise:
+                fn = partial(band_limited_value, term, k, draws)
+            elif kind is Constant:
+                fn = partial(constant_value, term, k)
+            elif kind is Pulse:
+                fn = partial(pulse_value, term, k)
+            else:
+                fn = partial(tabulated_value, term, k)
+            out.append(DisturbanceTerm(CHANNELS.index(channel), fn))
     return out
 
 
