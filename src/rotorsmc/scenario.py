@@ -424,8 +424,10 @@ def scenario_from_dict(data: dict, *, source: str = "<dict>") -> Scenario:
 def load_scenario(path: str | Path) -> Scenario:
     """Read and validate a scenario TOML file."""
     from .io import read_toml
+    from .tabulated import resolve_data_paths
 
-    return scenario_from_dict(read_toml(path, "scenario"), source=str(path))
+    document = resolve_data_paths(read_toml(path, "scenario"), Path(path).parent)
+    return scenario_from_dict(document, source=str(path))
 
 
 def paper_scenario_path() -> Path:

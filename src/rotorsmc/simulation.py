@@ -130,7 +130,9 @@ def compile_run(
     x0 = initial_state(scenario)  # the reference model's: one definition of the start
     controller = scenario.controller
     plant = scenario.plant_vehicle
-    drows, dtable = scenario.disturbances.compile(scenario.duration, scenario.step, seed)
+    drows, dtable = scenario.disturbances.compile(
+        scenario.duration, scenario.step, seed, plant=plant
+    )
     if scenario.rotors is not None:
         rotors = scenario.rotors.to_arrays(scenario.vehicle)
     else:

@@ -128,7 +128,9 @@ class ClosedLoop:
         else:
             self.laws = subsystem_laws(controller, sc.vehicle)
         self.reference = reference_function(sc.reference)
-        self.terms = disturbance_terms(sc.disturbances, sc.duration, sc.step, self.seed)
+        self.terms = disturbance_terms(
+            sc.disturbances, sc.duration, sc.step, self.seed, plant=self.plant
+        )
         self.rotors = sc.rotors
         self.n_rotors = 0 if sc.rotors is None else sc.rotors.geometry.n_rotors
         self.initial_errors: dict[str, tuple[float, float]] | None = None
