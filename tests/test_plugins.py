@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import json
 import math
+import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -170,18 +172,26 @@ def test_python_control_system_of_the_wrong_size_is_refused():
     with pytest.raises(ConfigError, match="must have 4 outputs"):
         StateSpaceController.from_system(control.ss([], [], [], np.zeros((4, 6))))
     with pytest.raises(ConfigError, match="1 output and 1 input"):
-        SubsystemLTI.from_systems({"z": control.tf([1], [1, 1, 1]) * np.ones((2, 1))})
+        SubsystemLTI.from_systems(
+            {"z": control.ss([[-1.0]], [[1.0]], [[1.0], [1.0]], [[0.0], [0.0]])}
+        )
     with pytest.raises(ConfigError, match="must be 4 x 12"):
         StateSpaceController.from_gain(np.zeros((4, 11)))
 
 
 def test_a_plugin_in_a_scenario_file(tmp_path):
-    text = PAPER_TOML.read_text() + (
-        '\n[controller]\nkind = "plugin"\npath = "st.py"\nname = "SuperTwisting"\n'
+    # the path is relative to the scenario file's folder (the examples' kernel is reused)
+    (tmp_path / "sub").mkdir()
+    rel = Path(os.path.relpath(EXAMPLES / "super_twisting.py", tmp_path / "sub"))
+    paper = PAPER_TOML.read_text()
+    if "\n[controller]" in paper:  # keep the paper's scenario, change its controller
+        head, _, rest = paper.partition("\n[controller]")
+        paper = head + ("\n[" + rest.split("\n[", 1)[1] if "\n[" in rest else "")
+    text = paper + (
+        f'\n[controller]\nkind = "plugin"\npath = "{rel.as_posix()}"\nname = "SuperTwisting"\n'
         "[controller.params]\nk2 = { z = 1.0, phi = 15.0, theta = 15.0, psi = 5.0 }\n"
     )
-    (tmp_path / "st.py").write_text((EXAMPLES / "super_twisting.py").read_text())
-    scen = tmp_path / "scenario.toml"
+    scen = tmp_path / "sub" / "scenario.toml"
     scen.write_text(text.replace("duration = 100.0", "duration = 2.0"))
     sc = rotorsmc.load_scenario(scen)
     assert type(sc.controller).__name__ == "SuperTwisting" and sc.controller.k2["z"] == 1.0
@@ -206,7 +216,7 @@ BAD_CASES = [
 
 @pytest.mark.parametrize(("spec", "reason"), BAD_CASES, ids=[c[0].split(":")[1] for c in BAD_CASES])
 def test_bad_plugins_give_one_line_naming_the_plugin(spec, reason):
-    with pytest.raises(ConfigError, match=reason) as err:
+    with pytest.raises(ConfigError, match=re.escape(reason) if "(" in reason else reason) as err:
         rotorsmc.paper_scenario(spec)
     assert "\n" not in str(err.value)
 
@@ -237,9 +247,8 @@ def test_mixed_batch_of_plugins_and_built_ins_gives_the_single_runs():
     base = rotorsmc.paper_scenario("pd").replace(duration=2.0)
     scs = [base, base.replace(controller=_plugin("UserISMC")), rotorsmc.paper_scenario("ismc")
            .replace(duration=2.0), base.replace(controller=_plugin("UserPD"))]  # fmt: skip
-    res = simulate_batch(scs, seed=3)
-    singles = [rotorsmc.simulate(sc, seed=s, log_every=0) for sc, s in
-               zip(scs, rotorsmc.batch.spawn_seeds(3, 4), strict=True)]  # fmt: skip
+    res = simulate_batch(scs, seeds=[3] * 4)
+    singles = [rotorsmc.simulate(sc, seed=3, log_every=0) for sc in scs]
     for m, r in zip(res.metrics, singles, strict=True):
         assert m == r.metrics
     assert res.metrics[1] == res.metrics[2] and res.metrics[0] == res.metrics[3]
@@ -270,11 +279,11 @@ def test_study_with_a_user_super_twisting_controller(tmp_path):
 def test_sweep_with_a_compiled_plugin_on_a_two_worker_dask_cluster(tmp_path):
     import pyarrow.parquet as pq
 
-    (tmp_path / "st_sweep.py").write_text((EXAMPLES / "super_twisting.py").read_text())
     sweep = tmp_path / "sweep.toml"
     sweep.write_text(
         'name = "plugin"\nbase = "paper"\nchunk_size = 2\n[simulation]\nduration = 3.0\n'
-        '[grid]\ncontroller = ["pd", "st_sweep.py:SuperTwisting"]\nmass_error = [-0.1, 0.0, 0.1]\n'
+        f'[grid]\ncontroller = ["pd", "{EXAMPLES.as_posix()}/super_twisting.py:SuperTwisting"]\n'
+        "mass_error = [-0.1, 0.0, 0.1]\n"
     )
     tables = {}
     for workers in ("0", "2"):
