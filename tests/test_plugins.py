@@ -296,3 +296,91 @@ def test_sweep_with_a_compiled_plugin_on_a_two_worker_dask_cluster(tmp_path):
     assert {r["controller"] for r in tables["2"].values()} == {"pd", "SuperTwisting"}
     for rid, row in tables["0"].items():
         assert row == tables["2"][rid]
+
+
+# ------------------------------------------------------------------------------ signals
+
+
+def _signals_scenario(**changes):
+    from rotorsmc.disturbance import Disturbances
+    from rotorsmc.plugins import PluginTerm
+
+    gust = load_attribute(f"{EXAMPLES / 'signals.py'}:Gust")
+    eight = load_attribute(f"{EXAMPLES / 'signals.py'}:FigureEight")
+    sc = rotorsmc.paper_scenario("ismc")
+    terms = (
+        *sc.disturbances.terms,
+        PluginTerm(gust(amplitude=3.0), "accel_x", "N"),  # a force, divided by the mass
+        PluginTerm(gust(amplitude=0.01, start=0.5), "accel_phi", "N m"),  # a body torque
+    )
+    return sc.replace(disturbances=Disturbances(terms, seed=0), reference=eight(), duration=3.0,
+                      log_every=50, **changes)  # fmt: skip
+
+
+def test_user_disturbance_and_reference_agree_on_both_backends():
+    sc = _signals_scenario()
+    a = rotorsmc.simulate(sc)
+    b = rotorsmc.simulate(sc, backend="reference")
+    assert a.status == b.status == "completed"
+    assert np.abs(a.states - b.states).max() <= 1e-9 * np.abs(a.states).max()
+    assert np.abs(a.signals - b.signals).max() <= 1e-9 * np.abs(a.signals).max()
+    # the reference is the figure eight: x_ref = a sin(ω t)
+    assert a.signals[:, 0] == pytest.approx(np.sin(0.3 * a.time), abs=1e-12)
+    # the force of 3 N at the gust's peak (t = 2 s) arrives as 3/m on accel_x
+    k = int(np.argmin(np.abs(a.time - 2.0)))
+    gust_only = (
+        a.disturbances[k, 0]
+        - rotorsmc.simulate(
+            _signals_scenario().replace(disturbances=rotorsmc.paper_scenario("ismc").disturbances)
+        ).disturbances[k, 0]
+    )
+    assert gust_only == pytest.approx(3.0 / sc.plant_vehicle.mass, rel=1e-12)
+
+
+def test_a_python_signal_is_refused_by_the_compiled_backend():
+    from rotorsmc.disturbance import Disturbances
+    from rotorsmc.plugins import PluginTerm
+
+    slow = load_attribute(f"{EXAMPLES / 'signals.py'}:PythonGust")()
+    sc = rotorsmc.paper_scenario("pd").replace(
+        disturbances=Disturbances((PluginTerm(slow, "accel_x"),)), duration=0.5
+    )
+    with pytest.raises(ConfigError, match="plain Python.*numba.njit"):
+        rotorsmc.simulate(sc)
+    assert rotorsmc.simulate(sc, backend="reference").status == "completed"
+
+
+def test_user_signals_in_a_scenario_file(tmp_path):
+    sig = EXAMPLES / "signals.py"
+    scen = tmp_path / "signals.toml"
+    scen.write_text(
+        'name = "signals"\n[simulation]\nduration = 1.0\n'
+        f'[reference]\nkind = "plugin"\npath = "{sig.as_posix()}"\nname = "FigureEight"\n'
+        "params = { a = 2.0 }\n"
+        "[[disturbances.terms]]\n"
+        f'type = "plugin"\nchannel = "accel_y"\npath = "{sig.as_posix()}"\nname = "Gust"\n'
+        "params = { amplitude = 0.5, start = 0.2, duration = 0.5 }\n"
+    )
+    sc = rotorsmc.load_scenario(scen)
+    assert sc.reference.a == 2.0 and sc.disturbances.terms[0].signal.amplitude == 0.5
+    assert main(["simulate", str(scen), "--out", str(tmp_path / "o")]) == 0
+
+
+@pytest.mark.parametrize(
+    ("table", "reason"),
+    [
+        ('kind = "plugin"\npath = "nothere.py"\nname = "X"', "no such plug-in file"),
+        (f'kind = "plugin"\npath = "{BAD.as_posix()}"\nname = "NoLaw"', "not a plug-in signal"),
+        (
+            f'kind = "plugin"\npath = "{(EXAMPLES / "signals.py").as_posix()}"\nname = '
+            '"FigureEight"\nparams = { radius = 1.0 }',
+            "is not a parameter of FigureEight",
+        ),
+    ],  # fmt: skip
+)
+def test_bad_plugin_references_give_one_line(tmp_path, table, reason):
+    scen = tmp_path / "bad.toml"
+    scen.write_text(f"[reference]\n{table}\n")
+    with pytest.raises(ConfigError, match=reason) as err:
+        rotorsmc.load_scenario(scen)
+    assert "\n" not in str(err.value)

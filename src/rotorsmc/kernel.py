@@ -116,6 +116,8 @@ class RunModel(NamedTuple):
     rotor_basis_inv: np.ndarray
     rotor_vertex_offsets: np.ndarray
     plugin_sizes: np.ndarray  # int64 (4,): PLUGIN_* sizes of a plug-in's states and diagnostics
+    plugin_terms: np.ndarray  # (rows, 3 + m): plug-in disturbance terms (slot, channel, gain, p)
+    plugin_reference: np.ndarray  # (m,): a plug-in reference's parameters
 
 
 MODEL_FIELDS = RunModel._fields
@@ -166,12 +168,26 @@ def _no_full_state_start(plant_state, reference, params, state):
     return None
 
 
+@njit(cache=True)
+def _no_plugin_reference(t, params, out):
+    return None
+
+
+@njit(cache=True)
+def _no_plugin_disturbances(t, rows, out, o):
+    return None
+
+
 # >>> plug-in hook (kernel_variants.py replaces these lines in a generated kernel)
 CONTROLLER_HOOK = BUILTIN_LAWS
 subsystem_law = _no_subsystem_law
 subsystem_start = _no_subsystem_start
 full_state_law = _no_full_state_law
 full_state_start = _no_full_state_start
+REFERENCE_HOOK = 0  # 1: a plug-in reference writes the reference
+plugin_reference = _no_plugin_reference
+DISTURBANCE_HOOK = 0  # 1: plug-in disturbance terms add to the channels
+plugin_disturbances = _no_plugin_disturbances
 # <<< plug-in hook
 
 # Disturbance channels inside a time block (conventions.CHANNELS order).
@@ -542,8 +558,16 @@ def _envelope(env, sig, fresh):
 @njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False)
 def _time_signals(t, model, ws):
     """The reference and disturbances at one time ``t`` into the first time block of ``ws``."""
-    reference_eval(model.reference_kind, model.reference, t, ws, W_TIME + T_REFERENCE)
+    if REFERENCE_HOOK != 0:
+        o = W_TIME + T_REFERENCE
+        for i in range(12):
+            ws[o + i] = 0.0
+        plugin_reference(t, model.plugin_reference, ws[o : o + 12])
+    else:
+        reference_eval(model.reference_kind, model.reference, t, ws, W_TIME + T_REFERENCE)
     disturbance_eval(model.disturbance_rows, model.disturbance_table, t, ws, W_TIME + T_DISTURBANCE)
+    if DISTURBANCE_HOOK != 0:
+        plugin_disturbances(t, model.plugin_terms, ws, W_TIME + T_DISTURBANCE)
 
 
 # Counters of a run that advances in chunks (``out`` of run_one, int64).
@@ -622,14 +646,25 @@ def run_one(x0, h, n, k_stop, tableau, model, log_every, hp_alpha, logs, acc, ou
         # The time-only signals of every stage of this step, sharing their trigonometry.
         anchor = until_anchor == 0
         until_anchor = ANCHOR_STEPS - 1 if anchor else until_anchor - 1
-        reference_eval_stages(
-            ref_kind, rp, t, offsets, ref_trig, phase[-1], anchor, ws, W_TIME + T_REFERENCE,
-            TIME_BLOCK,
-        )  # fmt: skip
+        if REFERENCE_HOOK != 0:
+            for s in range(ns):
+                o = W_TIME + s * TIME_BLOCK + T_REFERENCE
+                for i in range(12):
+                    ws[o + i] = 0.0
+                plugin_reference(t + offsets[s], model.plugin_reference, ws[o : o + 12])
+        else:
+            reference_eval_stages(
+                ref_kind, rp, t, offsets, ref_trig, phase[-1], anchor, ws, W_TIME + T_REFERENCE,
+                TIME_BLOCK,
+            )  # fmt: skip
         disturbance_eval_stages(
             drows, dtable, t, offsets, dist_trig, phase, anchor, ws, W_TIME + T_DISTURBANCE,
             TIME_BLOCK,
         )  # fmt: skip
+        if DISTURBANCE_HOOK != 0:
+            for s in range(ns):
+                o = W_TIME + s * TIME_BLOCK + T_DISTURBANCE
+                plugin_disturbances(t + offsets[s], model.plugin_terms, ws, o)
         # One call site for the right-hand side (it is inlined): stage 0 is the sample at t_k.
         # At k = 0 a start-up pass (s = -1) comes first: with ws[W_INIT] set, the right-hand
         # side records the initial errors and sets the filter states (in y, then in x). Going
@@ -755,6 +790,8 @@ def _model_at(models, b):
         models.rotor_basis_inv[b],
         models.rotor_vertex_offsets[b],
         models.plugin_sizes[b],
+        models.plugin_terms[b],
+        models.plugin_reference[b],
     )
 
 

@@ -44,6 +44,7 @@ import importlib.util
 import inspect
 import math
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -51,7 +52,10 @@ import numpy as np
 
 from .controllers import Controller
 from .conventions import SUBSYSTEMS
+from .disturbance import NONE as NO_TERM
+from .disturbance import Term
 from .errors import ConfigError
+from .reference import Reference
 from .vehicle import Vehicle
 
 PLUGIN_KIND = 100
@@ -464,3 +468,182 @@ def make_controller(cls: object, params: dict | None, field: str = "controller")
     except Exception as exc:  # noqa: BLE001 - the user's constructor
         line = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         raise ConfigError(f"{field}.params", params, f"{cls.__name__}: {line}") from None
+
+
+# --------------------------------------------------------------------- signals (plug-ins)
+
+
+def _signal_params(obj, field: str) -> np.ndarray:
+    out: list[float] = []
+    if dataclasses.is_dataclass(obj):
+        for f in dataclasses.fields(obj):
+            value = getattr(obj, f.name)
+            if isinstance(value, dict):
+                raise ConfigError(f"{field}.params.{f.name}", value, "must be numbers")
+            out.extend(_row_values(f.name, value, SUBSYSTEMS[0]))
+    return np.array(out if out else [0.0], dtype=float)
+
+
+class DisturbanceSignal:
+    """Base of a user's disturbance signal: a frozen dataclass of its parameters (numbers or
+    sequences, flattened in field order into ``params``) with a function::
+
+        signal(t, params) -> value
+
+    in the unit of the term's channel (or of its ``unit``: N, N m), plain Python for the
+    reference backend, ``numba.njit`` for both. It is put on a channel by :class:`PluginTerm`
+    (``[[disturbances.terms]] type = "plugin"`` in a scenario file). ``bound`` and
+    ``rate_bound`` (class attributes; default unknown, inf) feed the RC design's disturbance
+    bound."""
+
+    signal: ClassVar[Any] = None
+    bound: ClassVar[float] = math.inf
+    rate_bound: ClassVar[float] = math.inf
+
+    @property
+    def plugin(self) -> str:
+        cls = type(self)
+        return f"{cls.__module__}:{cls.__qualname__}"
+
+    def parameters(self) -> np.ndarray:
+        return _signal_params(self, "disturbance")
+
+    def signal_function(self):
+        return class_attribute(type(self), "signal")
+
+    def check(self, field: str = "disturbance") -> None:
+        fn = self.signal_function()
+        if fn is None or not callable(fn):
+            raise ConfigError(f"{field} {type(self).__name__}.signal", self.plugin,
+                              "is missing: define signal(t, params)")  # fmt: skip
+        _check_args(field, self, fn, ("t", "params"))
+        try:
+            value = _python_function(fn)(0.0, self.parameters())
+            value = float(value)
+        except Exception as exc:  # noqa: BLE001 - the user's code, one line
+            reason = f"failed at t = 0: {type(exc).__name__}: {exc}"
+            raise ConfigError(f"{field} {type(self).__name__}.signal", self.plugin,
+                              reason) from None  # fmt: skip
+        if not math.isfinite(value):
+            raise ConfigError(f"{field} {type(self).__name__}.signal", self.plugin,
+                              "is not finite at t = 0")  # fmt: skip
+
+
+class ReferenceSignal(Reference):
+    """Base of a user's reference: a frozen dataclass of its parameters with a function::
+
+        signal(t, params, out) -> None
+
+    writing ``out`` (12,) in the order of :data:`REFERENCE_FIELDS` (position, velocity and
+    acceleration per axis, yaw and its two derivatives; m, m/s, m/s², rad, rad/s, rad/s²).
+    ``[reference] kind = "plugin"`` in a scenario file."""
+
+    signal: ClassVar[Any] = None
+    kind = 0  # the built-in kernel's code for a hover (never flown: a plug-in kernel reads it)
+
+    @property
+    def plugin(self) -> str:
+        cls = type(self)
+        return f"{cls.__module__}:{cls.__qualname__}"
+
+    def parameters(self) -> np.ndarray:
+        return _signal_params(self, "reference")
+
+    def signal_function(self):
+        return class_attribute(type(self), "signal")
+
+    def to_array(self) -> np.ndarray:
+        return np.zeros(8)
+
+    def check(self, field: str = "reference") -> None:
+        fn = self.signal_function()
+        if fn is None or not callable(fn):
+            raise ConfigError(f"{field} {type(self).__name__}.signal", self.plugin,
+                              "is missing: define signal(t, params, out)")  # fmt: skip
+        _check_args(field, self, fn, ("t", "params", "out"))
+        out = np.zeros(len(REFERENCE_FIELDS))
+        try:
+            result = _python_function(fn)(0.0, self.parameters(), out)
+        except Exception as exc:  # noqa: BLE001 - the user's code, one line
+            reason = f"failed at t = 0: {type(exc).__name__}: {exc}"
+            raise ConfigError(f"{field} {type(self).__name__}.signal", self.plugin,
+                              reason) from None  # fmt: skip
+        if result is not None:
+            raise ConfigError(f"{field} {type(self).__name__}.signal", self.plugin,
+                              "must write out (12,) and return None")  # fmt: skip
+        if not np.all(np.isfinite(out)):
+            raise ConfigError(f"{field} {type(self).__name__}.signal", self.plugin,
+                              "is not finite at t = 0")  # fmt: skip
+
+
+def _check_args(field: str, obj, fn, expected: tuple[str, ...]) -> None:
+    try:
+        params = inspect.signature(_python_function(fn)).parameters
+    except (TypeError, ValueError):
+        return
+    positional = [
+        p for p in params.values() if p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD)
+    ]
+    if len(positional) != len(expected):
+        got = ", ".join(p.name for p in positional)
+        raise ConfigError(
+            f"{field} {type(obj).__name__}.signal",
+            obj.plugin,
+            f"takes ({got}); a signal takes ({', '.join(expected)})",
+        )
+
+
+def make_signal(cls: object, params: dict | None, base: type, field: str):
+    """An instance of the signal plug-in class ``cls`` (a subclass of ``base``) with ``params``."""
+    if isinstance(cls, base):
+        return dataclasses.replace(cls, **params) if params else cls
+    if not (isinstance(cls, type) and issubclass(cls, base)):
+        raise ConfigError(
+            field,
+            getattr(cls, "__name__", repr(cls)),
+            f"is not a plug-in signal: subclass rotorsmc.plugins.{base.__name__}",
+        )
+    params = dict(params or {})
+    if dataclasses.is_dataclass(cls):
+        names = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(params) - names)
+        if unknown:
+            known = sorted(names)
+            raise ConfigError(f"{field}.params.{unknown[0]}", params[unknown[0]],
+                              f"is not a parameter of {cls.__name__}; known: {known}")  # fmt: skip
+    try:
+        obj = cls(**params)
+    except ConfigError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - the user's constructor
+        raise ConfigError(f"{field}.params", params, f"{cls.__name__}: {exc}") from None
+    obj.check(field)
+    return obj
+
+
+@dataclass(frozen=True)
+class PluginTerm(Term):
+    """A disturbance term whose values come from a user's :class:`DisturbanceSignal` on
+    ``channel`` (conventions.CHANNELS), in the channel's unit or ``unit`` (N on accel_x/y/z,
+    N m on accel_phi/theta/psi: converted by the true vehicle as the built-in terms are)."""
+
+    signal: DisturbanceSignal
+    channel: str = "accel_x"
+    unit: str | None = None
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.signal, DisturbanceSignal):
+            raise ConfigError("disturbance.signal", type(self.signal).__name__,
+                              "must be a rotorsmc.plugins.DisturbanceSignal")  # fmt: skip
+        self._check_channel_and_unit()
+
+    def bound(self) -> float:
+        return float(type(self.signal).bound)
+
+    def rate_bound(self) -> float:
+        return float(type(self.signal).rate_bound)
+
+    def compile(self, scale, duration, step, rng):
+        # The built-in rows get an empty one; the plug-in kernel evaluates the signal itself
+        # from RunModel.plugin_terms (simulation.plugin_term_rows).
+        return self._row(NO_TERM), np.zeros(0)

@@ -305,13 +305,18 @@ def _initial_state(table: dict) -> tuple[float, ...]:
     return tuple(table.get(n, 0.0) for n in STATE_NAMES)
 
 
-def _reference(table: dict) -> Reference:
+def _reference(table: dict, base_dir: Path | None = None) -> Reference:
     kind = _schema().variant("reference", table)
     kw = _without(_checked("reference", table, kind), "kind")
+    if kind == "plugin":
+        from .plugins import ReferenceSignal, load_attribute, make_signal
+
+        cls = load_attribute(f"{kw['path']}:{kw['name']}", base_dir, field="reference.path")
+        return make_signal(cls, kw.get("params"), ReferenceSignal, "reference")
     return REFERENCES[kind](**kw)
 
 
-def _disturbances(table: dict) -> Disturbances:
+def _disturbances(table: dict, base_dir: Path | None = None) -> Disturbances:
     _checked("disturbances", table)
     preset = table.get("preset", "none")
     scale = table.get("scale", 1.0)
@@ -334,6 +339,14 @@ def _disturbances(table: dict) -> Disturbances:
         f = f"disturbances.terms[{i}]"
         ttype = _schema().variant("disturbances.terms", term, at=f)
         kw = _without(_checked("disturbances.terms", term, ttype, at=f), "type")
+        if ttype == "plugin":
+            from .plugins import DisturbanceSignal, PluginTerm, load_attribute, make_signal
+
+            cls = load_attribute(f"{kw['path']}:{kw['name']}", base_dir, field=f"{f}.path")
+            signal = make_signal(cls, kw.get("params"), DisturbanceSignal, f)
+            with _under(f, "disturbance"):
+                terms.append(PluginTerm(signal, kw["channel"], kw.get("unit")))
+            continue
         with _under(f, "disturbance"):  # a term names its fields disturbance.<key>
             terms.append(TERM_TYPES[ttype](**kw))
     label = f"paper-{reading}" if preset == "paper" else "custom"
@@ -397,12 +410,13 @@ def scenario_from_dict(data: dict, *, source: str = "<dict>") -> Scenario:
         kw["uncertainty"] = Uncertainty(**_checked("uncertainty", data["uncertainty"]))
     if "initial_state" in data:
         kw["initial_state"] = _initial_state(data["initial_state"])
+    base_dir = Path(source).parent if source != "<dict>" else None
     if "reference" in data:
-        kw["reference"] = _reference(data["reference"])
+        kw["reference"] = _reference(data["reference"], base_dir)
     if "architecture" in data:
         kw["architecture"] = OuterLoop(**_checked("architecture", data["architecture"]))
     if "disturbances" in data:
-        kw["disturbances"] = _disturbances(data["disturbances"])
+        kw["disturbances"] = _disturbances(data["disturbances"], base_dir)
     if "rotors" in data:
         from .rotor_config import rotor_config_from_dict
 
@@ -416,7 +430,6 @@ def scenario_from_dict(data: dict, *, source: str = "<dict>") -> Scenario:
         kw["design"] = DesignOptions.from_dict(_checked("design", data["design"]))
     partial = Scenario(**kw)
     if "controller" in data:
-        base_dir = Path(source).parent if source != "<dict>" else None
         return partial.replace(controller=_controller(data["controller"], partial, base_dir))
     return partial
 

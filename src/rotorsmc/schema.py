@@ -485,7 +485,15 @@ def _reference_sections() -> list[Section]:
             "The trajectory to track (position, velocity and acceleration are analytic). "
             "Without the section the vehicle hovers at [0, 0, 1] m. The other keys depend on "
             "`kind`, below.",
-            (Key("kind", "string", "The reference.", choices=tuple(REFERENCES), default="paper"),),
+            (
+                Key(
+                    "kind",
+                    "string",
+                    "The reference.",
+                    choices=(*REFERENCES, "plugin"),
+                    default="paper",
+                ),
+            ),
             '[reference]\nkind = "circle"\nradius = 2.0\n',
             dispatch="kind",
             unknown="unknown reference",
@@ -504,7 +512,37 @@ def _reference_sections() -> list[Section]:
                 source=cls,
             )
         )
+    sections.append(
+        Section(
+            "reference",
+            "A user's reference (docs/extending.md): a subclass of "
+            "`rotorsmc.plugins.ReferenceSignal` in a Python file or module, its `signal(t, "
+            "params, out)` writing position, velocity, acceleration per axis and yaw with its "
+            "two derivatives.",
+            (_PLUGIN_PATH, _PLUGIN_NAME, _PLUGIN_PARAMS),
+            '[reference]\nkind = "plugin"\npath = "my_signals.py"\nname = "FigureEight"\n',
+            variant="plugin",
+            dispatch="kind",
+        )
+    )
     return sections
+
+
+_PLUGIN_PATH = Key(
+    "path",
+    "string",
+    "The plug-in's file (relative to the scenario file's directory) or an importable module.",
+    valid="a .py file or a module name",
+    default=REQUIRED,
+)
+_PLUGIN_NAME = Key("name", "string", "The plug-in class in that file or module.", default=REQUIRED)
+_PLUGIN_PARAMS = Key(
+    "params",
+    "table",
+    "Values of the class's fields (its parameters); fields not given keep their defaults.",
+    shape="{field = value}",
+    default_text="the class's defaults",
+)
 
 
 def _controller_sections() -> list[Section]:
@@ -888,7 +926,7 @@ def _disturbance_sections() -> list[Section]:
                     "type",
                     "string",
                     "The kind of term.",
-                    choices=tuple(TERM_TYPES),
+                    choices=(*TERM_TYPES, "plugin"),
                     default=REQUIRED,
                 ),
             ),
@@ -913,6 +951,20 @@ def _disturbance_sections() -> list[Section]:
                 array=True,
             )
         )
+    sections.append(
+        Section(
+            "disturbances.terms",
+            "A user's disturbance signal (docs/extending.md): a subclass of "
+            "`rotorsmc.plugins.DisturbanceSignal` in a Python file or module, its `signal(t, "
+            "params)` giving the value on `channel` (in the channel's unit or `unit`).",
+            (channel, _PLUGIN_PATH, _PLUGIN_NAME, _PLUGIN_PARAMS, unit),
+            '[[disturbances.terms]]\ntype = "plugin"\nchannel = "accel_x"\nunit = "N"\n'
+            'path = "my_signals.py"\nname = "Gust"\nparams = { amplitude = 2.0 }\n',
+            variant="plugin",
+            dispatch="type",
+            array=True,
+        )
+    )
     return sections
 
 

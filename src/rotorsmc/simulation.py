@@ -18,6 +18,7 @@ import numpy as np
 from . import kernel
 from .controllers import ISMC, PD, RobustController
 from .conventions import (
+    CHANNELS,
     N_PLANT,
     N_STATE,
     ROTOR_OFFSET,
@@ -29,7 +30,7 @@ from .errors import ConfigError
 from .integrator import get_integrator
 from .kernel_variants import kernel_for
 from .metrics import N_ACC, high_pass_alpha, summarize
-from .plugins import is_plugin
+from .plugins import PluginTerm, ReferenceSignal, is_plugin
 from .reference import REFERENCES
 from .reference_model.runner import initial_state, simulate_reference
 from .results import STATUS_INTERRUPTED, STATUS_NAMES, SimulationResult, status_message
@@ -58,6 +59,8 @@ class CompiledRun:
     dtable: np.ndarray
     rotors: RotorArrays
     plugin_sizes: np.ndarray = field(default_factory=lambda: kernel.NO_PLUGIN.copy())
+    plugin_terms: np.ndarray = field(default_factory=lambda: np.zeros((1, 4)))
+    plugin_reference: np.ndarray = field(default_factory=lambda: np.zeros(1))
     kernel_module: ModuleType = kernel  # what flies it (a generated kernel for a plug-in)
 
     @property
@@ -84,6 +87,8 @@ class CompiledRun:
             self.dtable,
             *self.rotors.as_tuple(),
             self.plugin_sizes,
+            self.plugin_terms,
+            self.plugin_reference,
         )
 
 
@@ -107,13 +112,14 @@ def _known(kind: str, value: object, known: tuple[type, ...]) -> None:
 
 def check_compilable(scenario: Scenario) -> None:
     """Raise ConfigError (one line, naming the part) if the kernel cannot fly ``scenario``."""
-    if is_plugin(scenario.controller):
-        kernel_for(scenario.controller)  # refuses a plain Python law
-    else:
+    if not is_plugin(scenario.controller):
         _known("controller", scenario.controller, KERNEL_CONTROLLERS)
-    _known("reference", scenario.reference, KERNEL_REFERENCES)
+    if not isinstance(scenario.reference, ReferenceSignal):
+        _known("reference", scenario.reference, KERNEL_REFERENCES)
     for i, term in enumerate(scenario.disturbances.terms):
-        _known(f"disturbances.terms[{i}]", term, KERNEL_TERMS)
+        if not isinstance(term, PluginTerm):
+            _known(f"disturbances.terms[{i}]", term, KERNEL_TERMS)
+    kernel_for(scenario)  # refuses a plug-in of plain Python
     for vehicle in (scenario.vehicle, scenario.plant_vehicle):
         if vehicle.model not in PLANT_MODELS:
             raise ConfigError("vehicle.model", vehicle.model, f"must be one of {PLANT_MODELS}")
@@ -151,8 +157,38 @@ def compile_run(
         dtable=dtable,
         rotors=rotors,
         plugin_sizes=plugin_sizes(controller),
-        kernel_module=kernel_for(controller),
+        plugin_terms=plugin_term_rows(scenario, plant),
+        plugin_reference=(
+            scenario.reference.parameters()
+            if isinstance(scenario.reference, ReferenceSignal)
+            else np.zeros(1)
+        ),
+        kernel_module=kernel_for(scenario),
     )
+
+
+def plugin_term_rows(scenario: Scenario, plant) -> np.ndarray:
+    """RunModel.plugin_terms: one row (slot, channel, gain, params...) per channel a plug-in
+    disturbance term reaches (its unit converted by the true vehicle, like the built-in
+    terms); slot is the signal class's index in the kernel's plug-in parts."""
+    from .disturbance import unit_gains
+    from .kernel_variants import plugin_parts
+
+    terms = [t for t in scenario.disturbances.terms if isinstance(t, PluginTerm)]
+    if not terms:
+        return np.zeros((1, 4))
+    slots = plugin_parts(scenario).terms
+    rows = []
+    for t in terms:
+        params = t.signal.parameters()
+        for channel, gain in unit_gains(t.channel, t.unit, plant):
+            head = [slots.index(type(t.signal)), CHANNELS.index(channel)]
+            rows.append(np.concatenate([head, [scenario.disturbances.scale * gain], params]))
+    width = max(r.size for r in rows)
+    out = np.zeros((len(rows), width))
+    for i, r in enumerate(rows):
+        out[i, : r.size] = r
+    return out
 
 
 def plugin_sizes(controller) -> np.ndarray:

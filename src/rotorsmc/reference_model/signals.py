@@ -233,9 +233,23 @@ REFERENCE_FUNCTIONS: dict[type, Callable[[Reference, float], ReferenceSample]] =
 """The reference classes the reference model knows (a Helix is a climbing Circle)."""
 
 
+def plugin_reference(reference, t: float) -> ReferenceSample:
+    """A user's reference (rotorsmc.plugins.ReferenceSignal), its signal run as plain Python
+    (a numba function as its ``py_func``)."""
+    out = np.zeros(12)
+    fn = reference.signal_function()
+    getattr(fn, "py_func", fn)(t, reference.parameters(), out)
+    x, vx, ax, y, vy, ay, z, vz, az, yaw, yaw_rate, yaw_acceleration = out.tolist()
+    return ReferenceSample((x, y, z), (vx, vy, vz), (ax, ay, az), yaw, yaw_rate, yaw_acceleration)
+
+
 def reference_function(reference: Reference) -> Callable[[float], ReferenceSample]:
     """``t -> ReferenceSample`` of ``reference``; refuses a class it does not know (a
     subclass included: what it overrides would be ignored)."""
+    from ..plugins import ReferenceSignal
+
+    if isinstance(reference, ReferenceSignal):
+        return partial(plugin_reference, reference)
     fn = REFERENCE_FUNCTIONS.get(type(reference))
     if fn is None:
         known = ", ".join(c.__name__ for c in REFERENCE_FUNCTIONS)
@@ -346,12 +360,23 @@ def disturbance_terms(
     (:func:`rotorsmc.disturbance.unit_gains`): one term per channel it reaches, each its
     gain times the same values.
     """
+    from ..plugins import PluginTerm
+
     ss = disturbances.seed_sequence(seed)
     out = []
     for i, term in enumerate(disturbances.terms):
         with under(f"disturbances.terms[{i}]", "disturbance"):
             gains = unit_gains(term.channel, term.unit, plant)
         kind = type(term)
+        if isinstance(term, PluginTerm):
+            signal = term.signal.signal_function()
+            signal = getattr(signal, "py_func", signal)
+            params = term.signal.parameters()
+            for channel, gain in gains:
+                k = disturbances.scale * gain
+                out.append(DisturbanceTerm(CHANNELS.index(channel), partial(
+                    plugin_value, signal, params, k)))  # fmt: skip
+            continue
         if kind not in (Cosine, Sawtooth, RandomHold, BandLimitedNoise, Constant, Pulse, Tabulated):
             # a subclass included: what it overrides would be ignored
             raise ConfigError(
@@ -387,6 +412,11 @@ def disturbance_terms(
                 fn = partial(tabulated_value, term, k)
             out.append(DisturbanceTerm(CHANNELS.index(channel), fn))
     return out
+
+
+def plugin_value(signal, params, gain: float, t: float) -> float:
+    """``gain`` times a user's disturbance signal (rotorsmc.plugins.DisturbanceSignal)."""
+    return gain * float(signal(t, params))
 
 
 def disturbance_values(terms: list[DisturbanceTerm], t: float) -> DisturbanceSample:
