@@ -384,3 +384,17 @@ def test_bad_plugin_references_give_one_line(tmp_path, table, reason):
     with pytest.raises(ConfigError, match=reason) as err:
         rotorsmc.load_scenario(scen)
     assert "\n" not in str(err.value)
+
+
+def test_the_python_examples_of_docs_extending_run():
+    pytest.importorskip("control")
+    text = (ROOT / "docs" / "extending.md").read_text()
+    blocks = re.findall(r"```python\n(.*?)```", text, flags=re.S)
+    runnable = [b for b in blocks if b.lstrip().startswith("import")]
+    assert runnable
+    for code in runnable:
+        namespace: dict = {}
+        exec(compile(code, "docs/extending.md", "exec"), namespace)
+        if "result" in namespace:
+            assert namespace["result"].status == "completed"
+            assert namespace["result"].metrics["iae"] < 253.1

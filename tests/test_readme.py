@@ -66,10 +66,13 @@ def test_readme_python_example_runs(tmp_path, monkeypatch):
     [
         "architecture.md",
         "conventions.md",
+        "extending.md",
+        "linearize.md",
         "paper-notes.md",
         "performance.md",
         "scenarios.md",
         "sweeps.md",
+        "tabulated-signals.md",
     ],
 )
 def test_docs_exist(doc):
