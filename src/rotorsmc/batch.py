@@ -148,6 +148,8 @@ def _stack(runs: list[CompiledRun]) -> tuple[np.ndarray, kernel.RunModel]:
         rotor=np.stack([r.rot for r in rots]),
         **{field: stacked[attr] for field, attr in _ROTOR_FIELDS.items()},
         plugin_sizes=np.stack([r.plugin_sizes for r in runs]),
+        plugin_terms=_padded([r.plugin_terms for r in runs]),
+        plugin_reference=_padded([r.plugin_reference for r in runs]),
     )
     return _padded([r.x0 for r in runs]), models
 
