@@ -398,3 +398,17 @@ def test_the_python_examples_of_docs_extending_run():
         if "result" in namespace:
             assert namespace["result"].status == "completed"
             assert namespace["result"].metrics["iae"] < 253.1
+
+
+def test_the_closed_loop_linearisation_of_a_plugin_lqr_is_a_minus_bk():
+    control = pytest.importorskip("control")
+    sc = rotorsmc.paper_scenario("pd")
+    plant = rotorsmc.linearize(sc)
+    K = control.lqr(plant.A, plant.B, np.eye(12), np.eye(4))[0]
+    closed = rotorsmc.linearize(sc, controller=StateSpaceController.from_gain(K))
+    # central differences (O(h²) + O(ε/h), entries of order 10): well inside 1e-9
+    assert np.abs(closed.A - (plant.A - plant.B @ K)).max() <= 1e-9
+    assert closed.is_stable()
+    pid = SubsystemLTI.pid({s: (kp, 0.3, kd) for s, (kp, kd) in PAPER_GAINS.items()})
+    with_pid = rotorsmc.linearize(sc, controller=pid)
+    assert with_pid.A.shape == (12 + 8 + 3, 12 + 8 + 3) and with_pid.is_stable()

@@ -44,6 +44,7 @@ from .conventions import (
 )
 from .disturbance import Disturbances
 from .errors import ConfigError, RotorsmcError
+from .plugins import FullStateController, is_plugin
 from .reference import Hover
 from .reference_model import outer_loop
 from .reference_model.closed_loop import ClosedLoop
@@ -502,15 +503,28 @@ def _resolve_controller(scenario: Scenario, controller: Controller | str) -> Con
             "sign",
             "is not differentiable; linearize a copy with switching = 'saturation' or 'tanh'",
         )
-    if type(resolved) not in USED_CONTROLLER_STATES:
+    if type(resolved) not in USED_CONTROLLER_STATES and not is_plugin(resolved):
         raise ConfigError(
-            "controller", type(resolved).__name__, "linearize knows PD, ISMC and RobustController"
+            "controller",
+            type(resolved).__name__,
+            "linearize knows PD, ISMC, RobustController and plug-in controllers",
         )
     return resolved
 
 
 def _closed_loop_indices(controller: Controller) -> tuple[list[int], list[str]]:
     indices, names = list(range(N_PLANT)), list(STATE_NAMES)
+    if is_plugin(controller):
+        # a plug-in's own states follow the built-in layout; a full-state law leaves the
+        # outer-loop filters out of the loop (they would be spurious zero eigenvalues)
+        indices += list(range(N_STATE, N_STATE + controller.state_count()))
+        names += list(controller.state_names())
+        if isinstance(controller, FullStateController):
+            return indices, names
+        for index in sorted(FILTER_STATE_NAMES):
+            indices.append(index)
+            names.append(FILTER_STATE_NAMES[index])
+        return indices, names
     used = USED_CONTROLLER_STATES[type(controller)]
     for i, subsystem in enumerate(SUBSYSTEMS):
         for slot in range(used):
@@ -558,7 +572,7 @@ def _closed_loop_linearization(
     )
     loop = _OffsetClosedLoop(held)
     loop.input_kind = kind
-    full = np.zeros(N_STATE)
+    full = np.zeros(N_STATE + (resolved.state_count() if is_plugin(resolved) else 0))
     full[:N_PLANT] = state
     full = loop.start_up(full)  # records each law's e(0), starts the filters on their inputs
     indices, names = _closed_loop_indices(resolved)
@@ -579,7 +593,7 @@ def _closed_loop_linearization(
 
     v0 = np.concatenate([full[indices], np.zeros(N_INPUTS)])
     scales = np.maximum(np.abs(v0), 1.0)
-    if not isinstance(resolved, PD):
+    if not isinstance(resolved, PD) and not is_plugin(resolved):
         surface_jacobian = central_difference_jacobian(surfaces, v0, relative_step)
         scales = switching_scales(surface_jacobian, resolved.boundary_layer, scales)
     jacobian = central_difference_jacobian(rate, v0, relative_step, scales)
