@@ -412,3 +412,39 @@ def test_the_closed_loop_linearisation_of_a_plugin_lqr_is_a_minus_bk():
     pid = SubsystemLTI.pid({s: (kp, 0.3, kd) for s, (kp, kd) in PAPER_GAINS.items()})
     with_pid = rotorsmc.linearize(sc, controller=pid)
     assert with_pid.A.shape == (12 + 8 + 3, 12 + 8 + 3) and with_pid.is_stable()
+
+
+# ------------------------------------------------------------------------ discrete time
+
+
+def test_a_discrete_lti_controller_holds_its_output_between_samples():
+    from rotorsmc.lti import DiscreteSubsystemLTI
+
+    dpd = DiscreteSubsystemLTI(systems=LTI_PD, sample_period=0.005)  # every 5 steps
+    sc = rotorsmc.paper_scenario("pd").replace(controller=dpd, duration=1.0, log_every=1)
+    a = rotorsmc.simulate(sc)
+    b = rotorsmc.simulate(sc, backend="reference")
+    assert np.abs(a.states - b.states).max() <= 1e-9 * np.abs(a.states).max()
+    for c in range(4):  # each action changes only at the sample instants, k = 0, 5, 10, ...
+        changes = np.nonzero(np.diff(a.actions[:, c]))[0] + 1
+        assert changes.size > 0 and np.all(changes % 5 == 0)
+    # at a sample instant the held output is the PD law on that instant's error
+    k = 500
+    e = a.states[k, 4] - a.signals[k, rotorsmc.conventions.Sig.Z_REF]
+    de = a.states[k, 5] - a.signals[k, rotorsmc.conventions.Sig.VZ_REF]
+    assert a.actions[k, 0] == pytest.approx(-(2.0 * e + 1.0 * de), rel=1e-12, abs=1e-12)
+
+
+def test_a_discrete_controller_from_python_control_and_a_bad_sample_period():
+    control = pytest.importorskip("control")
+    from rotorsmc.lti import DiscreteSubsystemLTI
+
+    s = control.tf("s")
+    discrete = control.c2d(2.5 + 0.2 / s + 1.0 * s / (0.01 * s + 1), 0.005, "tustin")
+    lti = SubsystemLTI.from_systems({k: discrete for k in PAPER_GAINS})
+    assert isinstance(lti, DiscreteSubsystemLTI) and lti.sample_period == 0.005
+    sc = rotorsmc.paper_scenario("pd").replace(controller=lti, duration=2.0)
+    assert rotorsmc.simulate(sc, log_every=0).status == "completed"
+    bad = DiscreteSubsystemLTI(systems=LTI_PD, sample_period=0.0015)
+    with pytest.raises(ConfigError, match="whole number .* integration steps"):
+        rotorsmc.simulate(sc.replace(controller=bad))

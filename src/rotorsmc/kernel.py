@@ -136,12 +136,15 @@ W_WRENCH = W_DIAG + 2  # applied (u_z, τφ, τθ, τψ) after the rotors
 W_ROTOR = W_WRENCH + 4
 W_ERROR = W_ROTOR + W_ROTOR_SCRATCH  # a plug-in law's error (e, ė) of one subsystem
 W_ACTION = W_ERROR + 2  # a full-state plug-in's actions (ū_z, τφ, τθ, τψ)
-N_WORK = W_ACTION + 4
+W_SAMPLE = W_ACTION + 4  # 1 during a sample pass: a sampled plug-in updates its states
+N_WORK = W_SAMPLE + 1
 
 # RunModel.plugin_sizes: a plug-in's states and diagnostics per subsystem (subsystem laws; for
 # a full-state law the totals), and their totals, which follow the built-in state and signals.
-PLUGIN_STATES, PLUGIN_DIAGNOSTICS, PLUGIN_TOTAL_STATES, PLUGIN_TOTAL_DIAGNOSTICS = range(4)
-NO_PLUGIN = np.zeros(4, dtype=np.int64)
+# PLUGIN_SAMPLE_STEPS: steps between a sampled plug-in's updates (0: continuous time).
+(PLUGIN_STATES, PLUGIN_DIAGNOSTICS, PLUGIN_TOTAL_STATES, PLUGIN_TOTAL_DIAGNOSTICS,
+ PLUGIN_SAMPLE_STEPS) = range(5)  # fmt: skip
+NO_PLUGIN = np.zeros(5, dtype=np.int64)
 
 # Which laws the closed loop runs (CONTROLLER_HOOK): the built-in ones selected by kind code,
 # a plug-in's law per subsystem, or a plug-in's full-state law.
@@ -169,6 +172,16 @@ def _no_full_state_start(plant_state, reference, params, state):
 
 
 @njit(cache=True)
+def _no_subsystem_update(t, error, state, params, subsystem):
+    return None
+
+
+@njit(cache=True)
+def _no_full_state_update(t, plant_state, reference, params, state):
+    return None
+
+
+@njit(cache=True)
 def _no_plugin_reference(t, params, out):
     return None
 
@@ -184,6 +197,8 @@ subsystem_law = _no_subsystem_law
 subsystem_start = _no_subsystem_start
 full_state_law = _no_full_state_law
 full_state_start = _no_full_state_start
+subsystem_update = _no_subsystem_update
+full_state_update = _no_full_state_update
 REFERENCE_HOOK = 0  # 1: a plug-in reference writes the reference
 plugin_reference = _no_plugin_reference
 DISTURBANCE_HOOK = 0  # 1: plug-in disturbance terms add to the channels
@@ -216,6 +231,8 @@ def _subsystem(t, model, i, e1, e2, x, ws, dx, row, sig):
         error = ws[W_ERROR : W_ERROR + 2]
         if ws[W_INIT] != 0.0:
             subsystem_start(error, cp[i], i, x[c : c + n])
+        if ws[W_SAMPLE] != 0.0:
+            subsystem_update(t, error, x[c : c + n], cp[i], i)
         return subsystem_law(t, error, x[c : c + n], cp[i], i, dx[row, c : c + n], sig[d : d + nd])
     kind = model.controller_kind
     if ws[W_INIT] != 0.0:
@@ -298,6 +315,8 @@ def _full_state(t, x, model, ws, rf, dx, row, sig):
     state = x[N_STATE : N_STATE + n]
     if ws[W_INIT] != 0.0:
         full_state_start(x[:N_PLANT], reference, params, state)
+    if ws[W_SAMPLE] != 0.0:
+        full_state_update(t, x[:N_PLANT], reference, params, state)
     action = ws[W_ACTION : W_ACTION + 4]
     full_state_law(
         t,
@@ -615,6 +634,7 @@ def run_one(x0, h, n, k_stop, tableau, model, log_every, hp_alpha, logs, acc, ou
     # Rotor states are integrated only when the rotor model is on (or a plug-in's follow them).
     nx = x.size if n_rot > 0 or x.size > N_STATE else ROTOR_OFFSET
     pos_bound = arch[A_POS_BOUND]
+    sample_steps = model.plugin_sizes[PLUGIN_SAMPLE_STEPS]
     j = 0
     out[O_LOGGED] = 0
     if out[O_FINISHED] != 0:
@@ -669,7 +689,11 @@ def run_one(x0, h, n, k_stop, tableau, model, log_every, hp_alpha, logs, acc, ou
         # At k = 0 a start-up pass (s = -1) comes first: with ws[W_INIT] set, the right-hand
         # side records the initial errors and sets the filter states (in y, then in x). Going
         # through this call site rather than a second compiled copy saves ~8 s of compile.
-        for s in range(-1 if k == 0 else 0, ns):
+        # A sampled plug-in's sample instants get the same pass, with ws[W_SAMPLE] set.
+        sampling = sample_steps > 0 and k % sample_steps == 0
+        if sampling:
+            ws[W_SAMPLE] = 1.0
+        for s in range(-1 if k == 0 or sampling else 0, ns):
             st = s if s > 0 else 0
             _stage_state(st, x, hta, kst, y, nx)
             closed_loop_rhs(
@@ -686,6 +710,7 @@ def run_one(x0, h, n, k_stop, tableau, model, log_every, hp_alpha, logs, acc, ou
                 for i in range(nx):
                     x[i] = y[i]  # x with what the start-up wrote (the filter states)
                 ws[W_INIT] = 0.0
+                ws[W_SAMPLE] = 0.0
             elif s == 0:
                 _sample(acc, k, t, x, sig, hp_alpha, n_rot, 0.5 * h if k == 0 else h)
                 logged = False

@@ -107,6 +107,7 @@ def _hook(parts: PluginParts) -> str:
     subsystem = cls is not None and issubclass(cls, SubsystemController)
     full = cls is not None and not subsystem
     start = cls is not None and class_attribute(cls, "start") is not None
+    update = cls is not None and class_attribute(cls, "update") is not None
     if cls is not None:
         lines.append(_resolve_line("_controller", cls))
     mode = "SUBSYSTEM_PLUGIN" if subsystem else ("FULL_STATE_PLUGIN" if full else "BUILTIN_LAWS")
@@ -117,6 +118,10 @@ def _hook(parts: PluginParts) -> str:
         + ("_controller.start" if subsystem and start else "_no_subsystem_start"),
         f"full_state_law = {'_controller.law' if full else '_no_full_state_law'}",
         "full_state_start = " + ("_controller.start" if full and start else "_no_full_state_start"),
+        "subsystem_update = "
+        + ("_controller.update" if subsystem and update else "_no_subsystem_update"),
+        "full_state_update = "
+        + ("_controller.update" if full and update else "_no_full_state_update"),
     ]
     if parts.reference is not None:
         lines += [
@@ -228,7 +233,10 @@ def kernel_for(part) -> ModuleType:
     if parts.controller is not None:
         ctrl = part.controller if hasattr(part, "disturbances") else part
         law, start = ctrl.law_function(), ctrl.start_function()
-        if not is_compiled(law) or (start is not None and not is_compiled(start)):
+        update = class_attribute(type(ctrl), "update")
+        if not is_compiled(law) or any(
+            f is not None and not is_compiled(f) for f in (start, update)
+        ):
             raise ConfigError(
                 "controller",
                 ctrl.label,

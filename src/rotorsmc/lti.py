@@ -50,8 +50,13 @@ def _matrix(name: str, value, shape: tuple[int, int]) -> tuple[tuple[float, ...]
 
 def _state_space(system, field_name: str):
     """(A, B, C, D) of a python-control system or of a 4-tuple of arrays."""
+    return _state_space_dt(system, field_name)[:4]
+
+
+def _state_space_dt(system, field_name: str):
+    """(A, B, C, D, dt) of a python-control system (dt None: continuous) or a 4-tuple."""
     if isinstance(system, (tuple, list)) and len(system) == 4:
-        return tuple(np.atleast_2d(np.array(m, dtype=float)) for m in system)
+        return (*(np.atleast_2d(np.array(m, dtype=float)) for m in system), None)
     try:
         import control
     except ImportError:
@@ -64,10 +69,13 @@ def _state_space(system, field_name: str):
         raise ConfigError(
             field_name, type(system).__name__, "must be (A, B, C, D) or a python-control system"
         )
+    dt = None
     if not system.isctime():
-        raise ConfigError(field_name, f"dt = {system.dt}", "must be a continuous-time system")
+        if system.dt is True or not system.dt or system.dt <= 0:
+            raise ConfigError(field_name, f"dt = {system.dt}", "a discrete system needs dt > 0 s")
+        dt = float(system.dt)
     matrices = (system.A, system.B, system.C, system.D)
-    return tuple(np.atleast_2d(np.array(m, dtype=float)) for m in matrices)
+    return (*(np.atleast_2d(np.array(m, dtype=float)) for m in matrices), dt)
 
 
 # ---------------------------------------------------------------------------- per subsystem
@@ -156,8 +164,10 @@ class SubsystemLTI(SubsystemController):
         if not isinstance(systems, dict):
             raise ConfigError("controller.systems", systems, "must be a table by subsystem")
         out = {}
+        periods = set()
         for s, system in systems.items():
-            a, b, c, d = _state_space(system, f"controller.systems.{s}")
+            a, b, c, d, dt = _state_space_dt(system, f"controller.systems.{s}")
+            periods.add(dt)
             n_in = b.shape[1] if b.size else d.shape[1]
             if n_in not in (1, 2) or d.shape[0] != 1 or d.shape[1] != n_in:
                 raise ConfigError(
@@ -169,6 +179,13 @@ class SubsystemLTI(SubsystemController):
                 b = np.hstack([b.reshape(-1, 1), np.zeros((b.shape[0], 1))])
                 d = np.hstack([d, np.zeros((1, 1))])
             out[s] = (a, b, sign * c, sign * d)
+        if len(periods) > 1:
+            raise ConfigError(
+                "controller.systems", sorted(map(str, periods)), "must share one sample period"
+            )
+        (dt,) = periods
+        if dt is not None:
+            return DiscreteSubsystemLTI(systems=out, sample_period=dt)
         return cls(systems=out)
 
     @classmethod
@@ -289,7 +306,7 @@ class StateSpaceController(FullStateController):
         and 4 outputs; ``feedback="negative"``: u = -system(e)."""
         if feedback not in ("negative", "positive"):
             raise ConfigError("feedback", feedback, "must be 'negative' or 'positive'")
-        a, b, c, d = _state_space(system, "controller")
+        a, b, c, d, dt = _state_space_dt(system, "controller")
         if d.shape != (N_ACTIONS, N_PLANT):
             raise ConfigError(
                 "controller",
@@ -299,9 +316,141 @@ class StateSpaceController(FullStateController):
             )
         sign = -1.0 if feedback == "negative" else 1.0
         n = a.shape[0] if a.size else 0
+        if dt is not None:
+            cls, extra = DiscreteStateSpaceController, {"sample_period": dt}
+        else:
+            extra = {}
         return cls(
+            **extra,
             A=a.reshape(n, n).tolist(),
             B=b.reshape(n, N_PLANT).tolist(),
             C=(sign * c.reshape(N_ACTIONS, n)).tolist(),
             D=(sign * d).tolist(),
         )
+
+
+# ----------------------------------------------------------------------------- discrete time
+
+
+def _check_period(value) -> float:
+    try:
+        ts = float(value)
+    except (TypeError, ValueError):
+        raise ConfigError(
+            "controller.sample_period", value, "must be a number of seconds"
+        ) from None
+    if not ts > 0 or not np.isfinite(ts):
+        raise ConfigError("controller.sample_period", value, "must be > 0 s")
+    return ts
+
+
+@njit(cache=True, error_model="numpy")
+def held_output_law(t, error, state, params, subsystem, state_rate, diagnostics):
+    """Between samples the discrete controller's states hold; the output is the held one
+    (state (x (n), held u, scratch (n)))."""
+    for i in range(state.size):
+        state_rate[i] = 0.0
+    return state[(state.size - 1) // 2]
+
+
+@njit(cache=True, error_model="numpy", fastmath={"contract"})
+def discrete_subsystem_update(t, error, state, params, subsystem):
+    """At a sample: ``u_k = C x_k + D e_k`` (held until the next), ``x_{k+1} = A x_k + B e_k``;
+    state = (x (n), held u, x_{k+1} as computed (n): the update's scratch, since the kernel's
+    code allocates nothing), params as :func:`subsystem_lti_law`'s."""
+    n = (state.size - 1) // 2
+    b0 = n * n
+    c0 = b0 + N_ERROR * n
+    d0 = c0 + n
+    e1, e2 = error[0], error[1]
+    u = params[d0] * e1 + params[d0 + 1] * e2
+    for i in range(n):
+        acc = params[b0 + N_ERROR * i] * e1 + params[b0 + N_ERROR * i + 1] * e2
+        for k in range(n):
+            acc += params[n * i + k] * state[k]
+        state[n + 1 + i] = acc
+        u += params[c0 + i] * state[i]
+    for i in range(n):
+        state[i] = state[n + 1 + i]
+    state[n] = u
+
+
+@dataclass(frozen=True)
+class DiscreteSubsystemLTI(SubsystemLTI):
+    """A discrete-time :class:`SubsystemLTI`: ``x_{k+1} = A x_k + B e_k``,
+    ``u_k = C x_k + D e_k`` sampled every ``sample_period`` s (a whole number of integration
+    steps) with a zero-order hold between samples. Its states are x, the held u and the
+    update's scratch copy of x (n + 1 + n)."""
+
+    sample_period: float = 0.01
+    law = held_output_law
+    update = discrete_subsystem_update
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        object.__setattr__(self, "sample_period", _check_period(self.sample_period))
+
+    @property
+    def n_states(self) -> int:  # type: ignore[override]
+        return 2 * self.order + 1
+
+    def __hash__(self) -> int:
+        return hash((tuple(sorted(self.systems.items())), self.sample_period))
+
+
+@njit(cache=True, error_model="numpy")
+def held_actions_law(t, plant_state, reference, params, state, state_rate, diagnostics, action):
+    """Between samples the states hold; the actions are the held ones (state (x (n), held
+    actions (4), scratch (n)))."""
+    n = (state.size - N_ACTIONS) // 2
+    for i in range(state.size):
+        state_rate[i] = 0.0
+    for i in range(N_ACTIONS):
+        action[i] = state[n + i]
+
+
+@njit(cache=True, error_model="numpy", fastmath={"contract"})
+def discrete_state_space_update(t, plant_state, reference, params, state):
+    """At a sample: ``u_k = C x_k + D e_k`` (held), ``x_{k+1} = A x_k + B e_k``, e = x̄ - x̄_ref;
+    state = (x (n), held actions (4), scratch (n)), params as :func:`state_space_law`'s."""
+    n = (state.size - N_ACTIONS) // 2
+    b0 = n * n
+    c0 = b0 + N_PLANT * n
+    d0 = c0 + N_ACTIONS * n
+    new = n + N_ACTIONS  # where x_{k+1} is built (the kernel's code allocates nothing)
+    for i in range(N_ACTIONS):
+        acc = 0.0
+        for k in range(n):
+            acc += params[c0 + n * i + k] * state[k]
+        state[n + i] = acc
+    for i in range(n):
+        acc = 0.0
+        for k in range(n):
+            acc += params[n * i + k] * state[k]
+        state[new + i] = acc
+    for j in range(N_PLANT):
+        e = plant_state[j] - _reference_state(reference, j)
+        for i in range(n):
+            state[new + i] += params[b0 + N_PLANT * i + j] * e
+        for i in range(N_ACTIONS):
+            state[n + i] += params[d0 + N_PLANT * i + j] * e
+    for i in range(n):
+        state[i] = state[new + i]
+
+
+@dataclass(frozen=True)
+class DiscreteStateSpaceController(StateSpaceController):
+    """A discrete-time :class:`StateSpaceController` sampled every ``sample_period`` s with a
+    zero-order hold; its states are x, the 4 held actions and the update's scratch (n)."""
+
+    sample_period: float = 0.01
+    law = held_actions_law
+    update = discrete_state_space_update
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        object.__setattr__(self, "sample_period", _check_period(self.sample_period))
+
+    @property
+    def n_states(self) -> int:  # type: ignore[override]
+        return 2 * len(self.A) + N_ACTIONS

@@ -25,7 +25,13 @@ A plug-in controller is a frozen dataclass of its parameters that subclasses one
 
 Both may define ``start`` (same arguments as ``law`` up to ``state``, without ``t`` and the
 outputs), called once at t = 0 to set the initial states (e.g. to record the initial error,
-as ISMC does). The signature follows python-control's ``updfcn(t, x, u, params)`` blocks, with
+as ISMC does). A sampled (discrete-time) plug-in also sets ``sample_period`` (s, a whole number
+of integration steps) and defines ``update(t, error, state, params, subsystem)`` (full state:
+``update(t, plant_state, reference, params, state)``), which changes its states in place at
+t = 0, Ts, 2 Ts, ... before that step's stages; between samples its states hold (their rates
+are whatever ``law`` writes, normally 0).
+
+The signature follows python-control's ``updfcn(t, x, u, params)`` blocks, with
 the outputs written into arrays so that the same function, decorated with ``numba.njit``, runs
 in the compiled kernel (rotorsmc generates and disk-caches a kernel with it inlined,
 :mod:`rotorsmc.kernel_variants`). A plain Python law runs on the reference backend only.
@@ -68,10 +74,12 @@ REFERENCE_FIELDS = (
 
 SUBSYSTEM_LAW_ARGS = ("t", "error", "state", "params", "subsystem", "state_rate", "diagnostics")
 SUBSYSTEM_START_ARGS = ("error", "params", "subsystem", "state")
+SUBSYSTEM_UPDATE_ARGS = ("t", "error", "state", "params", "subsystem")
 FULL_STATE_LAW_ARGS = (
     "t", "plant_state", "reference", "params", "state", "state_rate", "diagnostics", "action",
 )  # fmt: skip
 FULL_STATE_START_ARGS = ("plant_state", "reference", "params", "state")
+FULL_STATE_UPDATE_ARGS = ("t", "plant_state", "reference", "params", "state")
 
 
 def _python_function(fn):
@@ -92,8 +100,11 @@ class PluginController(Controller):
     diagnostics: ClassVar[tuple[str, ...]] = ()
     law: ClassVar[Any] = None
     start: ClassVar[Any] = None
+    update: ClassVar[Any] = None
+    sample_period: ClassVar[float | None] = None
     LAW_ARGS: ClassVar[tuple[str, ...]] = ()
     START_ARGS: ClassVar[tuple[str, ...]] = ()
+    UPDATE_ARGS: ClassVar[tuple[str, ...]] = ()
 
     @property
     def name(self) -> str:  # type: ignore[override]
@@ -115,6 +126,23 @@ class PluginController(Controller):
     def start_function(self):
         return class_attribute(type(self), "start")
 
+    def update_function(self):
+        return class_attribute(type(self), "update")
+
+    def sample_steps(self, step: float) -> int:
+        """Integration steps between the samples of a sampled (discrete-time) plug-in: its
+        ``update`` runs at t = 0, Ts, 2 Ts, ... (0: continuous time, no update)."""
+        ts = self.sample_period
+        if ts is None or self.update_function() is None:
+            return 0
+        k = round(float(ts) / step)
+        if not (ts > 0) or k < 1 or abs(k * step - ts) > 1e-9 * ts:
+            raise ConfigError(
+                f"controller {self.label}.sample_period", ts,
+                f"must be a whole number (>= 1) of integration steps of {step:g} s",
+            )  # fmt: skip
+        return k
+
     def state_count(self) -> int:
         """Plug-in states in the closed-loop state (all subsystems)."""
         raise NotImplementedError  # pragma: no cover
@@ -135,6 +163,7 @@ class PluginController(Controller):
         the wrong thing or gives NaN at zero error (one line naming the plug-in)."""
         _check_signature(self, "law", self.law_function(), self.LAW_ARGS, required=True)
         _check_signature(self, "start", self.start_function(), self.START_ARGS, required=False)
+        _check_signature(self, "update", self.update_function(), self.UPDATE_ARGS, required=False)
         n = self.n_states
         if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
             raise ConfigError(f"controller {self.label}.n_states", n, "must be an integer >= 0")
@@ -224,6 +253,7 @@ class SubsystemController(PluginController):
 
     LAW_ARGS = SUBSYSTEM_LAW_ARGS
     START_ARGS = SUBSYSTEM_START_ARGS
+    UPDATE_ARGS = SUBSYSTEM_UPDATE_ARGS
 
     def parameter_rows(self, nominal: Vehicle) -> np.ndarray:
         """(4, m) parameters, one row per subsystem: the fields in declaration order (a
@@ -290,6 +320,7 @@ class FullStateController(PluginController):
 
     LAW_ARGS = FULL_STATE_LAW_ARGS
     START_ARGS = FULL_STATE_START_ARGS
+    UPDATE_ARGS = FULL_STATE_UPDATE_ARGS
 
     def parameter_vector(self, nominal: Vehicle) -> np.ndarray:
         """(m,) parameters: the fields in declaration order, sequences flattened."""

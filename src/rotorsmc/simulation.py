@@ -156,7 +156,7 @@ def compile_run(
         drows=drows,
         dtable=dtable,
         rotors=rotors,
-        plugin_sizes=plugin_sizes(controller),
+        plugin_sizes=plugin_sizes(controller, scenario.step),
         plugin_terms=plugin_term_rows(scenario, plant),
         plugin_reference=(
             scenario.reference.parameters()
@@ -191,14 +191,16 @@ def plugin_term_rows(scenario: Scenario, plant) -> np.ndarray:
     return out
 
 
-def plugin_sizes(controller) -> np.ndarray:
-    """RunModel.plugin_sizes of ``controller`` (zeros for the built-in laws)."""
-    sizes = np.zeros(4, dtype=np.int64)
+def plugin_sizes(controller, step: float) -> np.ndarray:
+    """RunModel.plugin_sizes of ``controller`` at integration step ``step`` s (zeros for the
+    built-in laws)."""
+    sizes = kernel.NO_PLUGIN.copy()
     if is_plugin(controller):
         sizes[kernel.PLUGIN_STATES] = int(controller.n_states)
         sizes[kernel.PLUGIN_DIAGNOSTICS] = len(controller.diagnostics)
         sizes[kernel.PLUGIN_TOTAL_STATES] = controller.state_count()
         sizes[kernel.PLUGIN_TOTAL_DIAGNOSTICS] = len(controller.diagnostic_names())
+        sizes[kernel.PLUGIN_SAMPLE_STEPS] = controller.sample_steps(step)
     return sizes
 
 

@@ -134,6 +134,11 @@ class ClosedLoop:
         self.rotors = sc.rotors
         self.n_rotors = 0 if sc.rotors is None else sc.rotors.geometry.n_rotors
         self.initial_errors: dict[str, tuple[float, float]] | None = None
+        self.sample_steps = (
+            controller.sample_steps(sc.step)
+            if isinstance(controller, (SubsystemController, FullStateController))
+            else 0
+        )
 
     # ------------------------------------------------------------------ the pieces in order
 
@@ -193,9 +198,20 @@ class ClosedLoop:
         x = [float(v) for v in x0]
         p = PlantState._make(x[:N_PLANT])
         ref = self.reference(0.0)
+        # A sampled plug-in's first sample is part of the start-up (the kernel's start-up pass
+        # is its first sample pass): the filters start on its first held output.
+        self._sampling = self.sample_steps > 0
+        try:
+            return self._start_up(x, p, ref)
+        finally:
+            self._sampling = False
+
+    def _start_up(self, x: list, p: PlantState, ref) -> np.ndarray:
         if self.full_state is not None:
             state = np.zeros(self.n_plugin_states)
             self.full_state.start(x[:N_PLANT], reference_vector(ref), state)
+            if self._sampling:
+                self.full_state.update(0.0, x[:N_PLANT], reference_vector(ref), state)
             x[N_STATE:] = state.tolist()
             self.initial_errors = {}
             return np.array(x)
@@ -209,6 +225,8 @@ class ClosedLoop:
         errors.update(phi=e_phi, theta=e_theta, psi=e_psi)
         for i, e in enumerate((e_phi, e_theta, e_psi), start=1):
             self.plugin_start(i, e, x)
+            if self._sampling and isinstance(self.laws[SUBSYSTEMS[i]], PluginSubsystemLaw):
+                self.law(i, e, x)  # its update, in place
         self.initial_errors = errors
         return np.array(x)
 
@@ -226,10 +244,26 @@ class ClosedLoop:
             law.start(error, state)
             x[where] = state.tolist()
 
+    def sample(self, t: float, state: np.ndarray) -> np.ndarray:
+        """The closed-loop state after a sampled plug-in's update at the sample instant t:
+        the errors as the right-hand side computes them, each law's ``update`` in subsystem
+        order before its output (the compiled kernel's sample pass)."""
+        self._sampling = True
+        try:
+            self.derivative(t, state)
+        finally:
+            self._sampling = False
+        return np.array(self._last_x)
+
     def law(self, index: int, error, x, t: float = 0.0, errors_now=None) -> LawOutput:
         name = SUBSYSTEMS[index]
         law = self.laws[name]
         if isinstance(law, PluginSubsystemLaw):
+            if getattr(self, "_sampling", False):
+                where = self.plugin_slice(index)
+                state = np.array(x[where], dtype=float)
+                law.update(t, error, state)
+                x[where] = state.tolist()
             return law(t, error, x[self.plugin_slice(index)])
         initial = self.initial_errors[name] if errors_now is None else errors_now[name]
         return law(error, initial, controller_states(x, index))
@@ -237,11 +271,16 @@ class ClosedLoop:
     def derivative(self, t: float, state: np.ndarray) -> tuple[np.ndarray, Sample]:
         """(dx/dt, the sample) at time t (s). :meth:`start_up` must have run."""
         x = state.tolist()
+        self._last_x = x  # what a sample pass updated (sample)
         p = PlantState._make(x[:N_PLANT])
         loop = self.loop
         ref = self.reference(t)
         dist = disturbance_values(self.terms, t)
         dx = [0.0] * len(x)
+        if self.full_state is not None and getattr(self, "_sampling", False):
+            plugin_state = np.array(x[N_STATE:], dtype=float)
+            self.full_state.update(t, x[:N_PLANT], reference_vector(ref), plugin_state)
+            x[N_STATE:] = plugin_state.tolist()
         if self.full_state is not None:
             actions, rates, diagnostics = self.full_state(
                 t, x[:N_PLANT], reference_vector(ref), x[N_STATE:]

@@ -227,10 +227,17 @@ class PluginSubsystemLaw:
         self._law = _python_function(controller.law_function())
         start = controller.start_function()
         self._start = None if start is None else _python_function(start)
+        update = controller.update_function()
+        self._update = None if update is None else _python_function(update)
 
     def start(self, error, state: np.ndarray) -> None:
         if self._start is not None:
             self._start(np.array(error, dtype=float), self.params.copy(), self.index, state)
+
+    def update(self, t: float, error, state: np.ndarray) -> None:
+        """A sampled plug-in's update of its states at a sample instant (in place)."""
+        if self._update is not None:
+            self._update(t, np.array(error, dtype=float), state, self.params.copy(), self.index)
 
     def __call__(self, t: float, error, state) -> LawOutput:
         rates = np.zeros(self.n_states)
@@ -260,10 +267,17 @@ class PluginFullStateLaw:
         self._law = _python_function(controller.law_function())
         start = controller.start_function()
         self._start = None if start is None else _python_function(start)
+        update = controller.update_function()
+        self._update = None if update is None else _python_function(update)
 
     def start(self, plant_state, reference, state: np.ndarray) -> None:
         if self._start is not None:
             self._start(np.array(plant_state), np.array(reference), self.params.copy(), state)
+
+    def update(self, t: float, plant_state, reference, state: np.ndarray) -> None:
+        """A sampled plug-in's update of its states at a sample instant (in place)."""
+        if self._update is not None:
+            self._update(t, np.array(plant_state), np.array(reference), self.params.copy(), state)
 
     def __call__(self, t, plant_state, reference, state):
         """(actions (ū_z, τφ, τθ, τψ), state rates, diagnostics)."""

@@ -102,6 +102,8 @@ def simulate_reference(
     slopes = np.zeros((stages, x.size))
     while True:
         t = k * h
+        if loop.sample_steps and k > 0 and k % loop.sample_steps == 0:
+            x = loop.sample(t, x)  # a sampled plug-in's update (at k = 0: in the start-up)
         for s in range(stages):
             y = x.copy()
             if s > 0:
