@@ -102,7 +102,9 @@ def test_the_generated_kernel_is_the_kernel_with_only_its_hook_replaced():
     assert outside.split("\n", 1)[1] in text  # everything before the hook, verbatim
     tail = kernel_text.split("# <<< plug-in hook")[1].replace("from .", "from rotorsmc.")
     assert tail in text
-    assert "CONTROLLER_HOOK = SUBSYSTEM_PLUGIN" in text and "subsystem_law = _controller.law" in text
+    assert (
+        "CONTROLLER_HOOK = SUBSYSTEM_PLUGIN" in text and "subsystem_law = _controller.law" in text
+    )
 
 
 def test_the_kernel_key_follows_the_plugin_file(tmp_path):

@@ -354,7 +354,10 @@ def test_kernel_matches_wrapper_and_wrench_kernel():
     assert flag == int(saturated)
     wrench = np.empty(4)
     rotors.wrench_from_thrusts(alloc.effectiveness, f, wrench)
-    np.testing.assert_allclose(wrench, alloc.effectiveness @ f, rtol=1e-15)
+    # Two summation orders of the same 6-term sums (the compiled loop may contract to FMA,
+    # numpy's matmul may use SIMD): they differ by rounding, a few ulps of the largest term.
+    scale = np.abs(alloc.effectiveness * f).max()
+    np.testing.assert_allclose(wrench, alloc.effectiveness @ f, rtol=0, atol=16 * 2.2e-16 * scale)
 
 
 # ------------------------------------------------------------------------------------------

@@ -155,13 +155,14 @@ def test_key_lists_and_choices_match_the_registries():
     from rotorsmc.vehicle import PLANT_MODELS
 
     choices = lambda path, key, variant="": SCENARIO.section(path, variant).key(key).choices  # noqa: E731
-    assert choices("reference", "kind") == tuple(REFERENCES)
-    assert set(SCENARIO.variants("reference")) == set(REFERENCES)
-    assert choices("disturbances.terms", "type") == tuple(TERM_TYPES)
-    assert set(SCENARIO.variants("disturbances.terms")) == set(TERM_TYPES)
-    assert choices("controller", "kind") == tuple(CONTROLLER_KINDS)
-    assert set(SCENARIO.variants("controller")) == set(CONTROLLER_KINDS)
-    for t in TERM_TYPES:
+    # every registry, plus a user's plug-in (docs/extending.md)
+    assert choices("reference", "kind") == (*REFERENCES, "plugin")
+    assert set(SCENARIO.variants("reference")) == {*REFERENCES, "plugin"}
+    assert choices("disturbances.terms", "type") == (*TERM_TYPES, "plugin")
+    assert set(SCENARIO.variants("disturbances.terms")) == {*TERM_TYPES, "plugin"}
+    assert choices("controller", "kind") == (*CONTROLLER_KINDS, "plugin")
+    assert set(SCENARIO.variants("controller")) == {*CONTROLLER_KINDS, "plugin"}
+    for t in (*TERM_TYPES, "plugin"):
         assert choices("disturbances.terms", "channel", t) == CHANNELS
     assert choices("disturbances", "random_reading") == RANDOM_READINGS
     assert set(choices("simulation", "integrator")) == set(INTEGRATORS) | set(INTEGRATOR_ALIASES)

@@ -515,7 +515,25 @@ def _signal_params(obj, field: str) -> np.ndarray:
     return np.array(out if out else [0.0], dtype=float)
 
 
-class DisturbanceSignal:
+class _SignalPlugin:
+    """What the two signal bases share: their name, parameters and function."""
+
+    signal: ClassVar[Any] = None
+    ROLE: ClassVar[str] = ""
+
+    @property
+    def plugin(self) -> str:
+        cls = type(self)
+        return f"{cls.__module__}:{cls.__qualname__}"
+
+    def parameters(self) -> np.ndarray:
+        return _signal_params(self, self.ROLE)
+
+    def signal_function(self):
+        return class_attribute(type(self), "signal")
+
+
+class DisturbanceSignal(_SignalPlugin):
     """Base of a user's disturbance signal: a frozen dataclass of its parameters (numbers or
     sequences, flattened in field order into ``params``) with a function::
 
@@ -527,20 +545,9 @@ class DisturbanceSignal:
     ``rate_bound`` (class attributes; default unknown, inf) feed the RC design's disturbance
     bound."""
 
-    signal: ClassVar[Any] = None
+    ROLE = "disturbance"
     bound: ClassVar[float] = math.inf
     rate_bound: ClassVar[float] = math.inf
-
-    @property
-    def plugin(self) -> str:
-        cls = type(self)
-        return f"{cls.__module__}:{cls.__qualname__}"
-
-    def parameters(self) -> np.ndarray:
-        return _signal_params(self, "disturbance")
-
-    def signal_function(self):
-        return class_attribute(type(self), "signal")
 
     def check(self, field: str = "disturbance") -> None:
         fn = self.signal_function()
@@ -560,7 +567,7 @@ class DisturbanceSignal:
                               "is not finite at t = 0")  # fmt: skip
 
 
-class ReferenceSignal(Reference):
+class ReferenceSignal(_SignalPlugin, Reference):
     """Base of a user's reference: a frozen dataclass of its parameters with a function::
 
         signal(t, params, out) -> None
@@ -569,19 +576,8 @@ class ReferenceSignal(Reference):
     acceleration per axis, yaw and its two derivatives; m, m/s, m/s², rad, rad/s, rad/s²).
     ``[reference] kind = "plugin"`` in a scenario file."""
 
-    signal: ClassVar[Any] = None
+    ROLE = "reference"
     kind = 0  # the built-in kernel's code for a hover (never flown: a plug-in kernel reads it)
-
-    @property
-    def plugin(self) -> str:
-        cls = type(self)
-        return f"{cls.__module__}:{cls.__qualname__}"
-
-    def parameters(self) -> np.ndarray:
-        return _signal_params(self, "reference")
-
-    def signal_function(self):
-        return class_attribute(type(self), "signal")
 
     def to_array(self) -> np.ndarray:
         return np.zeros(8)

@@ -520,7 +520,8 @@ def _reference_sections() -> list[Section]:
             "params, out)` writing position, velocity, acceleration per axis and yaw with its "
             "two derivatives.",
             (_PLUGIN_PATH, _PLUGIN_NAME, _PLUGIN_PARAMS),
-            '[reference]\nkind = "plugin"\npath = "my_signals.py"\nname = "FigureEight"\n',
+            '[reference]\nkind = "plugin"\npath = "examples/signals.py"\nname = "FigureEight"\n'
+            "params = { a = 2.0, omega = 0.2 }\n",
             variant="plugin",
             dispatch="kind",
         )
@@ -717,8 +718,9 @@ def _controller_sections() -> list[Section]:
                     default_text="the class's defaults",
                 ),
             ),
-            '[controller]\nkind = "plugin"\npath = "my_controllers.py"\nname = "SuperTwisting"\n'
-            "\n[controller.params]\nk1 = { z = 3.0, phi = 8.0, theta = 8.0, psi = 3.0 }\n",
+            '[controller]\nkind = "plugin"\npath = "examples/super_twisting.py"\n'
+            'name = "SuperTwisting"\n\n[controller.params]\n'
+            "k1 = { z = 3.0, phi = 12.0, theta = 12.0, psi = 8.0 }\n",
             variant="plugin",
             dispatch="kind",
         ),
@@ -957,9 +959,15 @@ def _disturbance_sections() -> list[Section]:
             "A user's disturbance signal (docs/extending.md): a subclass of "
             "`rotorsmc.plugins.DisturbanceSignal` in a Python file or module, its `signal(t, "
             "params)` giving the value on `channel` (in the channel's unit or `unit`).",
-            (channel, _PLUGIN_PATH, _PLUGIN_NAME, _PLUGIN_PARAMS, unit),
+            (
+                dataclasses.replace(channel, default=REQUIRED),
+                _PLUGIN_PATH,
+                _PLUGIN_NAME,
+                _PLUGIN_PARAMS,
+                dataclasses.replace(unit, default=_FROM_CODE, default_text="the channel's"),
+            ),
             '[[disturbances.terms]]\ntype = "plugin"\nchannel = "accel_x"\nunit = "N"\n'
-            'path = "my_signals.py"\nname = "Gust"\nparams = { amplitude = 2.0 }\n',
+            'path = "examples/signals.py"\nname = "Gust"\nparams = { amplitude = 2.0 }\n',
             variant="plugin",
             dispatch="type",
             array=True,
