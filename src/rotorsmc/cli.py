@@ -1,4 +1,4 @@
-"""The ``rotorsmc`` command line: simulate, design, study, sweep.
+"""The ``rotorsmc`` command line: simulate, design, study, sweep, audit.
 
 Every command's handler is here (argparse in, exit code out); the work is done by the library
 (:func:`rotorsmc.simulate`, :mod:`rotorsmc.rc_design`, :mod:`rotorsmc.studies`), imported when
@@ -30,6 +30,14 @@ def _positive_int(text: str) -> int:
     if v < 0:
         raise argparse.ArgumentTypeError(f"{text!r} must be >= 0")
     return v
+
+
+def _int_text(text: str) -> int:
+    """An integer; its range is checked by the library (one line naming the option)."""
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
 
 
 def _positive_float(text: str) -> float:
@@ -101,6 +109,9 @@ def _parser() -> argparse.ArgumentParser:
     st.add_argument("name", choices=["paper"], help="which study")
     st.add_argument("--out", required=True, help="output folder")
     st.add_argument("--controllers", help="comma-separated, default pd,ismc,rc-paper,rc-designed")
+    st.add_argument(
+        "--scenario", help="scenario file to fly instead of the paper's (e.g. an audit's best.toml)"
+    )
     st.add_argument("--duration", type=float, help="simulated time, s (default 100)")
     st.add_argument(
         "--disturbance-reading",
@@ -122,6 +133,26 @@ def _parser() -> argparse.ArgumentParser:
         default="compiled",
         help="compiled kernel (default) or the readable reference model (~250 x slower)",
     )
+
+    au = sub.add_parser(
+        "audit", help="search the readings of the paper's unstated choices for its Table 3"
+    )
+    au.add_argument("name", choices=["paper"], help="which audit")
+    au.add_argument("--out", required=True, help="output folder (a rerun resumes it)")
+    au.add_argument("--budget", type=_int_text, help="candidate readings to evaluate (default 240)")
+    au.add_argument("--seeds", type=_int_text, help="seeds per reading (default 10)")
+    au.add_argument("--workers", type=_positive_int, help="local Dask workers (0: in-process)")
+    au.add_argument("--scheduler", help="address of an existing Dask scheduler")
+    au.add_argument("--space", help="TOML file whose [choices] table narrows the explored space")
+    au.add_argument(
+        "--choices",
+        action="append",
+        default=[],
+        metavar="NAME=LO:HI|NAME=A,B|NAME=VALUE",
+        help="narrow or fix one choice (repeatable; after --space)",
+    )
+    au.add_argument("--duration", type=float, help="simulated time, s (default 100)")
+    au.add_argument("--no-progress", action="store_true", help="no progress display")
 
     sw = sub.add_parser("sweep", help="Monte Carlo / parameter sweep from a sweep TOML")
     sw.add_argument("sweep", help="sweep TOML file (e.g. sweeps/perturbation.toml)")
@@ -262,6 +293,7 @@ def _study(args: argparse.Namespace) -> int:
         raise ConfigError("study", args.name, "unknown study; valid: ['paper']")
     resolve_controllers(args.controllers)  # bad input first: its one line, then no notice
     study_scenario(
+        scenario_path=getattr(args, "scenario", None),
         duration=args.duration,
         disturbance_reading=args.disturbance_reading,
         seed=args.seed,
@@ -270,6 +302,7 @@ def _study(args: argparse.Namespace) -> int:
     res = run_study(
         Path(args.out),
         controllers=resolve_controllers(args.controllers),
+        scenario_path=getattr(args, "scenario", None),
         duration=args.duration,
         disturbance_reading=args.disturbance_reading,
         seed=args.seed,
@@ -332,6 +365,56 @@ def _sweep(args: argparse.Namespace) -> int:
     return 0
 
 
+def _audit(args: argparse.Namespace) -> int:
+    """``rotorsmc audit paper --out DIR [--budget N] [--seeds K] [--workers N] [--scheduler A]
+    [--space FILE] [--choices NAME=...]``: the reproduction audit
+    (:func:`~rotorsmc.studies.audit_run.run_audit`). Finished runs go to ``DIR/parts`` as
+    they come (a rerun skips them); the audit's files are built beside DIR and swapped in."""
+    from .studies.audit_run import DEFAULT_BUDGET, DEFAULT_SEEDS, AuditOptions, run_audit
+    from .studies.audit_score import CELLS, CLAIM_KEYS
+    from .studies.audit_space import load_space_file, make_space, parse_choice_items
+
+    if args.name != "paper":
+        raise ConfigError("audit", args.name, "unknown audit; valid: ['paper']")
+    overrides = load_space_file(args.space) if args.space else {}
+    overrides.update(parse_choice_items(args.choices))
+    options = AuditOptions(
+        budget=DEFAULT_BUDGET if args.budget is None else args.budget,
+        seeds=DEFAULT_SEEDS if args.seeds is None else args.seeds,
+        duration=args.duration,
+        space=make_space(overrides),
+    )
+    res = run_audit(
+        args.out,
+        options,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        progress=not args.no_progress,
+    )
+    b = res.best
+    print(
+        f"audit paper: {len(res.candidates)} readings x {options.seeds} seeds in {res.out} "
+        f"({res.runs_executed} runs now, {res.runs_reused} found done, on {res.backend}, "
+        f"{res.wall_s:.1f} s)"
+    )
+    if b.completed:
+        print(f"  best score {b.score:.4f}, worst cell factor {b.worst_factor:.3g}")
+        target = options.target_cells
+        print(
+            "  ratios ours/paper: "
+            + ", ".join(f"{c} {k} {b.cells[(c, k)] / target[(c, k)]:.3g}" for c, k in CELLS)
+        )
+        claims = b.claims["inputs"]
+        for key, text in CLAIM_KEYS.items():
+            verdict = {True: "holds", False: "does not hold", None: "not evaluated"}[claims[key]]
+            print(f"  [{verdict}] {text} (energy on the applied inputs)")
+    else:
+        print(f"  every reading failed; the best has {b.n_diverged} of {b.n_runs} runs diverged")
+    print(f"  {'reproduced' if res.reproduced else 'not reproduced'}: see {res.files['audit_md']}")
+    print(f"  wrote {', '.join(str(f) for f in res.files.values())}")
+    return 0
+
+
 def _os_error_text(exc: OSError, args: argparse.Namespace) -> str:
     """One line for a file-system error, naming ``--out`` when the path is under it."""
     path = exc.filename or ""
@@ -347,7 +430,13 @@ def _os_error_text(exc: OSError, args: argparse.Namespace) -> str:
     return f"{path}: {reason}" if path else reason
 
 
-COMMANDS = {"simulate": _simulate, "design": _design, "study": _study, "sweep": _sweep}
+COMMANDS = {
+    "simulate": _simulate,
+    "design": _design,
+    "study": _study,
+    "sweep": _sweep,
+    "audit": _audit,
+}
 
 
 def main(argv: list[str] | None = None) -> int:

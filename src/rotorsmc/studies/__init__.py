@@ -1,4 +1,5 @@
-"""Studies built on the simulator: the paper's Section V study and parameter sweeps.
+"""Studies built on the simulator: the paper's Section V study, parameter sweeps and the
+reproduction audit.
 
 The paper study (``rotorsmc study paper``)::
 
@@ -16,6 +17,13 @@ Sweeps (``rotorsmc sweep``)::
     sweep_run       run_sweep: in process or on Dask, resumable Parquet parts
     sweep_summary   summary statistics and summary.md
     sweep_plots     box plots and metrics against each axis
+
+The reproduction audit (``rotorsmc audit paper``)::
+
+    audit_space     the paper's unstated choices, their ranges, a reading flown
+    audit_score     a reading's twelve Table 3 cells, score, energies and claims
+    audit_run       run_audit: space-filling then refinement, chunks, resumable parts
+    audit_report    audit.parquet, audit.md, figures, best.toml; cited by the study
 
 :mod:`rotorsmc.study` and :mod:`rotorsmc.sweep` re-export the public names of these modules.
 This package imports none of them on its own.

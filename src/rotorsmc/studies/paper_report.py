@@ -17,6 +17,7 @@ from ..conventions import STATE_NAMES, SUBSYSTEMS
 from ..disturbance import BandLimitedNoise, Cosine, RandomHold, Sawtooth
 from ..metrics import AXES, PAPER_TABLE3, TABLE3_METRICS
 from ..scenario import paper_scenario_path
+from .audit_report import audit_blocks
 from .claims import CRITERION_NAMES, ENERGY_CLOSE_FRACTION, format_metric
 from .sensitivity import sensitivity_blocks, sensitivity_findings
 from .study_setup import PAPER_DURATION, PAPER_ROW, actuator_text, random_torque_reading
@@ -393,8 +394,15 @@ def metrics_csv_text(results: Mapping[str, SimulationResult]) -> str:
     return buf.getvalue()
 
 
-def report_blocks(scenario, results, claims, sensitivity, files, out, labels) -> list[tuple]:
-    """The blocks of ``report.md`` and ``report.html``."""
+def report_blocks(
+    scenario, results, claims, sensitivity, files, out, labels, scenario_file=None, audit=None
+) -> list[tuple]:
+    """The blocks of ``report.md`` and ``report.html``.
+
+    ``scenario_file`` names a scenario file flown instead of the paper's; ``audit`` is the
+    ``(path, audit.json content)`` of a reproduction audit found in the same folder tree
+    (:func:`rotorsmc.studies.audit_report.find_audit`), cited in the report.
+    """
     reading = random_torque_reading(scenario.disturbances)
     blocks: list[tuple] = [("h", 1, "rotorsmc: the paper's study (Section V) rerun")]
     blocks.append(
@@ -423,7 +431,8 @@ def report_blocks(scenario, results, claims, sensitivity, files, out, labels) ->
         (
             "list",
             [
-                f"Scenario file `{paper_scenario_path().name}` (`{scenario.name}`): the "
+                f"Scenario file `{scenario_file or paper_scenario_path().name}` "
+                f"(`{scenario.name}`): the "
                 "hexarotor of "
                 "Table 1 on the Table 2 trajectory.",
                 f"Duration {scenario.duration:g} s, step {scenario.step:g} s, integrator "
@@ -466,6 +475,8 @@ def report_blocks(scenario, results, claims, sensitivity, files, out, labels) ->
                 f"claims are about {PAPER_DURATION:g} s runs.",
             )
         )
+    if audit is not None:
+        blocks += audit_blocks(*audit, out)
     blocks += sensitivity_blocks(sensitivity)
     findings = sensitivity_findings(sensitivity)
     if findings:

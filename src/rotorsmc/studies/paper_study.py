@@ -46,9 +46,11 @@ from pathlib import Path
 
 from .. import __version__
 from ..compile_status import compile_kernels, notice_if_compiling
+from ..disturbance import RANDOM_READINGS
 from ..results import SimulationResult
 from ..scenario import Scenario
 from ..simulation import simulate
+from .audit_report import find_audit
 from .claims import Claim, Outcome, evaluate_claims
 from .document import render_html, render_markdown
 from .paper_report import (
@@ -65,6 +67,7 @@ from .study_setup import (
     DEFAULT_CONTROLLERS,
     random_torque_reading,
     resolve_controllers,
+    study_controller,
     study_scenario,
 )
 
@@ -139,6 +142,7 @@ def run_study(
     out: str | Path,
     *,
     controllers: str | Sequence[str] | None = DEFAULT_CONTROLLERS,
+    scenario_path: str | Path | None = None,
     duration: float | None = None,
     disturbance_reading: str | None = None,
     seed: int | None = None,
@@ -156,7 +160,7 @@ def run_study(
         leaves it as it was.
     controllers
         Labels among :data:`DEFAULT_CONTROLLERS` (``rc`` is an alias of ``rc-paper``).
-    duration, disturbance_reading, seed, actuators
+    scenario_path, duration, disturbance_reading, seed, actuators
         See :func:`study_scenario`.
     progress
         Show a progress bar on stderr (only when it is a terminal).
@@ -177,7 +181,11 @@ def run_study(
     t0 = time.perf_counter()
     labels = resolve_controllers(controllers)
     scenario = study_scenario(
-        duration=duration, disturbance_reading=disturbance_reading, seed=seed, actuators=actuators
+        scenario_path=scenario_path,
+        duration=duration,
+        disturbance_reading=disturbance_reading,
+        seed=seed,
+        actuators=actuators,
     )
     reading = random_torque_reading(scenario.disturbances)
     out = Path(out)
@@ -196,14 +204,21 @@ def run_study(
         results: dict[str, SimulationResult] = {}
         for label in labels:
             bar.set_description(f"simulating {label}")
-            results[label] = simulate(scenario.with_controller(label), backend=backend)
+            results[label] = simulate(study_controller(scenario, label), backend=backend)
             if results[label].status == "interrupted":  # Ctrl-C stops the study, not a run
                 raise KeyboardInterrupt
             bar.update()
 
         bar.set_description("sensitivity (batch)")
         known = {(label, reading): r.scenario.controller for label, r in results.items()}
-        sensitivity = run_sensitivity(scenario, labels, known=known, backend=backend)
+        # Only the paper's disturbance preset can be re-read (a scenario file's own terms,
+        # e.g. an audit's best.toml, are flown as written)
+        readings = RANDOM_READINGS if scenario.disturbances.label.startswith("paper") else ()
+        sensitivity = (
+            run_sensitivity(scenario, labels, known=known, readings=readings, backend=backend)
+            if readings
+            else ()
+        )
         bar.update()
 
         bar.set_description("design report")
@@ -222,6 +237,7 @@ def run_study(
         bar.set_description("run data and report")
         settings = {
             "study": "paper",
+            "scenario_file": None if scenario_path is None else str(scenario_path),
             "disturbance_reading": reading,
             "seed": scenario.disturbances.seed,
             "actuators": actuators,
@@ -245,7 +261,18 @@ def run_study(
         files["study_json"] = work / "study.json"
         files["report_md"] = work / "report.md"
         files["report_html"] = work / "report.html"
-        blocks = report_blocks(scenario, results, claims, sensitivity, files, work, labels)
+        audit = find_audit(out)
+        blocks = report_blocks(
+            scenario,
+            results,
+            claims,
+            sensitivity,
+            files,
+            work,
+            labels,
+            scenario_file=None if scenario_path is None else Path(scenario_path).name,
+            audit=audit,
+        )
         write_json(
             files["study_json"],
             {

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Sequence
+from pathlib import Path
 
 import numpy as np
 
@@ -136,8 +137,28 @@ def actuator_text(scenario: Scenario) -> str:
     )
 
 
+def study_controller(scenario: Scenario, label: str) -> Scenario:
+    """``scenario`` flown by the study's controller ``label``.
+
+    ``rc-paper`` keeps the law and switching of a scenario file's own RC when that RC has the
+    paper's gains (``preset = "paper"``), so that a file giving another reading of eq 14
+    (docs/paper-notes.md, C4) is flown as written; every other label is the preset.
+    """
+    from ..controllers import RobustController
+
+    own = scenario.controller
+    if label == "rc-paper" and isinstance(own, RobustController) and own.preset == "paper":
+        return scenario.replace(
+            controller=RobustController.paper(
+                law=own.law, switching=own.switching, boundary_layer=own.boundary_layer
+            )
+        )
+    return scenario.with_controller(label)
+
+
 def study_scenario(
     *,
+    scenario_path: str | Path | None = None,
     duration: float | None = None,
     disturbance_reading: str | None = None,
     seed: int | None = None,
@@ -147,6 +168,9 @@ def study_scenario(
 
     Parameters
     ----------
+    scenario_path
+        Another scenario file to start from (default: the paper scenario), e.g. the
+        ``best.toml`` of a reproduction audit.
     duration
         Simulated time, s (default: the file's 100 s). Must be a whole number of steps.
     disturbance_reading
@@ -159,7 +183,7 @@ def study_scenario(
         with thrust limits and motor lag) or ``"rotor-failure"`` (realistic, and rotor 1 stops
         at 50 s; the allocator is told).
     """
-    scenario = load_scenario(paper_scenario_path())
+    scenario = load_scenario(paper_scenario_path() if scenario_path is None else scenario_path)
     if duration is not None:
         if isinstance(duration, bool) or not isinstance(duration, (int, float)):
             raise ConfigError("duration", duration, "must be a number of seconds")
