@@ -344,6 +344,15 @@ def report_blocks(result: AuditResult, base: Scenario, records: Mapping) -> list
     blocks.append(
         (
             "p",
+            "A choice a reading makes inert is set to the project's value, so that two "
+            "readings that fly the same are one candidate: `random_rate_hz` under "
+            "`random_torque = per_step`, `filter_tau` when `angle_rate_reference = zero` and "
+            "`virtual_thrust = action`.",
+        )
+    )
+    blocks.append(
+        (
+            "p",
             "Open but not searched: "
             + "; ".join(f"{n} ({note}: {why})" for n, note, why in NOT_SEARCHED)
             + ".",

@@ -52,7 +52,7 @@ from .audit_space import (
     reading_scenario,
 )
 
-DEFAULT_BUDGET = 240
+DEFAULT_BUDGET = 300
 """Candidates (simulated readings) the default audit evaluates, space-filling and refinement."""
 
 DEFAULT_SEEDS = 10
@@ -368,6 +368,7 @@ class _Search:
 
     def evaluate(self, readings: Sequence[dict], stage: str) -> list[Candidate]:
         """The candidates of ``readings`` (new ones flown, within the budget), in order."""
+        readings = [self.space.canonical(r) for r in readings]
         new: dict[str, dict] = {}
         for r in readings:
             cid = candidate_id(r)

@@ -318,6 +318,22 @@ class AuditSpace:
         out = {c.name: (c.low if c.continuous else c.values[0]) for c in self.simulated}
         for c, x in zip(self.searched, u, strict=True):
             out[c.name] = c.from_unit(x)
+        return self.canonical(out)
+
+    def canonical(self, reading: Mapping) -> dict:
+        """``reading`` with the choices it makes inert set to their project value (clipped to
+        the explored range): the random torque's rate under ``per_step`` (a new value every
+        step), the filter's time constant when neither A3 nor A4 filters. Two readings that
+        fly the same are then one candidate, evaluated once and counted once."""
+        out = dict(reading)
+        inert = []
+        if out.get("random_torque") == "per_step":
+            inert.append("random_rate_hz")
+        if out.get("angle_rate_reference") == "zero" and out.get("virtual_thrust") == "action":
+            inert.append("filter_tau")
+        for name in inert:
+            c = self[name]
+            out[name] = rounded(min(max(float(c.default), c.low), c.high))
         return out
 
     def to_unit(self, reading: Mapping) -> list[float]:
