@@ -139,7 +139,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     au.add_argument("name", choices=["paper"], help="which audit")
     au.add_argument("--out", required=True, help="output folder (a rerun resumes it)")
-    au.add_argument("--budget", type=_int_text, help="candidate readings to evaluate (default 300)")
+    au.add_argument("--budget", type=_int_text, help="candidate readings to evaluate (default 400)")
     au.add_argument("--seeds", type=_int_text, help="seeds per reading (default 10)")
     au.add_argument("--workers", type=_positive_int, help="local Dask workers (0: in-process)")
     au.add_argument("--scheduler", help="address of an existing Dask scheduler")

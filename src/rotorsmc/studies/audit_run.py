@@ -8,11 +8,12 @@ and finds every run it needs already done:
    (``scipy.stats.qmc.LatinHypercube``, seeded) over the searched choices, discrete ones by
    equal strata of their coordinate; :data:`FILL_FRACTION` of the budget, evaluated as one
    batch.
-2. **Refinement**, from the best reading whose discrete values have not been refined yet, until
-   the budget is spent: a discrete neighbourhood step (every reading that changes one discrete
-   choice, one batch; move to the best if it is better) alternated with ``scipy.optimize``'s
-   bounded Powell over the continuous choices (in the unit cube, log-scaled where the choice
-   is), until neither improves; then the next start.
+2. **Refinement**, from the best reading of the sample whose discrete values have not been
+   refined yet, until the budget is spent: a discrete neighbourhood step (every reading that
+   changes one discrete choice, one batch; move to the best if it is better) alternated with
+   ``scipy.optimize``'s bounded Powell over the continuous choices (in the unit cube,
+   log-scaled where the choice is; at most :data:`POWELL_EVALS_PER_CHOICE` candidates per
+   choice), until neither improves; then the next start.
 
 A *candidate* is one simulated reading; it is flown by PD, ISMC and the paper's RC over seeds
 0 .. K-1 (the same seeds for every candidate and controller: common random numbers, so the
@@ -52,21 +53,29 @@ from .audit_space import (
     reading_scenario,
 )
 
-DEFAULT_BUDGET = 300
+DEFAULT_BUDGET = 400
 """Candidates (simulated readings) the default audit evaluates, space-filling and refinement."""
 
 DEFAULT_SEEDS = 10
 """Seeds each candidate is flown with (its cells are the medians over them)."""
 
-FILL_FRACTION = 0.5
+FILL_FRACTION = 0.4
 """Share of the budget spent on the space-filling sample."""
 
 FAILED_OBJECTIVE = 10.0
 """What the search minimises for a failed reading, plus its fraction of diverged runs: only a
 rank (behind every score, fewer divergences first), never reported as a score."""
 
-POWELL_XTOL = 1e-3
-"""Powell's tolerance on the continuous choices, in the unit cube (a 1e-3 share of a range)."""
+POWELL_XTOL = 5e-3
+"""Powell's tolerance on the continuous choices, in the unit cube (a 0.5 % share of a range)."""
+
+POWELL_FTOL = 1e-3
+"""Powell's relative tolerance on the score: finer gains are far below the seeds' spread of
+the score and would spend the budget on one start."""
+
+POWELL_EVALS_PER_CHOICE = 12
+"""At most this many candidates per continuous choice in one Powell run, so that the budget
+reaches several starts."""
 
 MAX_CHUNK_RUNS = 16
 """At most this many runs per chunk (one batch call, one part file)."""
@@ -471,14 +480,21 @@ class _Search:
                 x0,
                 method="Powell",
                 bounds=[(0.0, 1.0)] * len(conts),
-                options={"xtol": POWELL_XTOL, "ftol": 1e-6},
+                options={
+                    "xtol": POWELL_XTOL,
+                    "ftol": POWELL_FTOL,
+                    "maxfev": POWELL_EVALS_PER_CHOICE * len(conts),
+                },
             )
         return best[0]
 
     def refine(self) -> None:
         while self.remaining > 0:
+            # Starts from the space-filling sample first (distinct basins; the neighbours a
+            # refinement visits are near copies of its own start), then from anything left.
+            ranked = sorted(self.ranked(), key=lambda c: c.stage != "space-filling")
             start = next(
-                (c for c in self.ranked() if self.discrete_key(c.reading) not in self.refined),
+                (c for c in ranked if self.discrete_key(c.reading) not in self.refined),
                 None,
             )
             if start is None:
