@@ -497,7 +497,14 @@ def report_blocks(result: AuditResult, base: Scenario, records: Mapping) -> list
                     if best.completed
                     else "–"
                 )
-                + ").",
+                + ")"
+                + (
+                    "; this reading integrates the norm of the error, which `simulate` and "
+                    "`study` report as `iae_norm` and `itae_norm` (their IAE and ITAE sum the "
+                    "axes)."
+                    if best.reading.get("error_total") == "norm"
+                    else "."
+                ),
             ],
         )
     )
