@@ -309,3 +309,25 @@ def test_readings_that_fly_the_same_are_one_candidate():
     assert space.canonical(a)["random_rate_hz"] == 2.0
     zoh = {**a, "random_torque": "zoh"}
     assert space.canonical(zoh)["random_rate_hz"] == 7.0
+
+
+def test_study_paper_flies_best_toml_and_cites_the_audit(planted_audit):
+    from rotorsmc.studies.paper_study import run_study
+
+    res, _ = planted_audit
+    study = run_study(
+        res.out.parent / "study",
+        controllers="pd,ismc,rc-paper",
+        scenario_path=res.out / "best.toml",
+        progress=False,
+    )
+    rows = {
+        (r["candidate_id"], r["error_total"], r["seed"]): r
+        for r in pq.read_table(res.out / "audit.parquet").to_pylist()
+    }
+    row = rows[(res.best.candidate_id, "sum", 0)]  # the axes summed, as the study reports
+    for label, c in (("pd", "pd"), ("ismc", "ismc"), ("rc-paper", "rc")):
+        assert study.metrics[label]["iae"] == row[f"{c}_iae"]
+        assert study.metrics[label]["itse"] == row[f"{c}_itse"]
+    report = (res.out.parent / "study" / "report.md").read_text()
+    assert "## Reproduction audit" in report and "`../audit`" in report

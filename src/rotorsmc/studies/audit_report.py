@@ -255,7 +255,7 @@ def _claim_table(scores: Sequence[ReadingScore]) -> tuple[list, list]:
 
 
 def report_blocks(result: AuditResult, base: Scenario, records: Mapping) -> list[tuple]:
-    """The blocks of ``audit.md`` (``records``: the runs, as :func:`run_records` reads them)."""
+    """The blocks of ``audit.md`` (``records``: the runs, by (candidate id, controller, seed))."""
     from .audit_score import table_claims
 
     opts = result.options
@@ -550,17 +550,6 @@ def seed0(records: Mapping, score: ReadingScore, controller: str, criterion: str
     return float(rec[cell_metric(criterion, score.reading["error_total"])])
 
 
-def run_records(parts: Path) -> dict:
-    """Every run in the folder ``parts``, by (candidate id, controller, seed)."""
-    import pyarrow.parquet as pq
-
-    recs = {}
-    for f in sorted(Path(parts).glob("part-*.parquet")):
-        for r in pq.read_table(f).to_pylist():
-            recs.setdefault((r["candidate_id"], r["controller"], int(r["seed"])), r)
-    return recs
-
-
 # ----------------------------------------------------------------------------- parquet
 
 
@@ -847,18 +836,18 @@ def audit_json(result: AuditResult) -> dict:
     }
 
 
-def write_audit_files(work: Path, result: AuditResult, base: Scenario) -> dict[str, Path]:
-    """Write every file of the audit into ``work``; the paths by role."""
+def write_audit_files(
+    work: Path, result: AuditResult, base: Scenario, records: Mapping
+) -> dict[str, Path]:
+    """Write every file of the audit into ``work``; the paths by role. ``records`` are the
+    runs, by (candidate id, controller, seed)."""
     import pyarrow.parquet as pq
 
     from ..io import atomic_write_bytes, write_json
     from .document import render_markdown
 
     (work / "figures").mkdir(exist_ok=True)
-    from .audit_run import PARTS_DIR
-
     ranked = ranked_scores(result.candidates)
-    records = run_records(result.out / PARTS_DIR)
     files = {}
     table = audit_table(result, records, base.vehicle.mass)
     pq.write_table(table, work / "audit.parquet", compression="zstd")

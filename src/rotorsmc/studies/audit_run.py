@@ -610,8 +610,10 @@ def run_audit(
         runs_reused=search.reused,
         wall_s=wall,
     )
+    records = {(r["candidate_id"], r["controller"], int(r["seed"])): r
+               for r in parts.records.values()}  # fmt: skip
     with atomic_directory(out, owned=AUDIT_FILES) as work:
-        files = write_audit_files(work, result, base)
+        files = write_audit_files(work, result, base, records)
     return AuditResult(
         **{**result.__dict__, "files": {k: out / p.relative_to(work) for k, p in files.items()}}
     )
