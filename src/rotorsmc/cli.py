@@ -459,6 +459,23 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as exc:
         print(f"rotorsmc: error: {_os_error_text(exc, args)}", file=sys.stderr)
         return EXIT_ERROR
+    except Exception as exc:
+        # Ctrl-C inside a C extension's import (matplotlib's Agg backend, say) surfaces as an
+        # ImportError caused by the KeyboardInterrupt: an interruption all the same.
+        if _caused_by_interrupt(exc):
+            print("rotorsmc: interrupted", file=sys.stderr)
+            return EXIT_INTERRUPTED
+        raise
+
+
+def _caused_by_interrupt(exc: BaseException) -> bool:
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, KeyboardInterrupt):
+            return True
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return False
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -395,6 +395,13 @@ def load_module(path: str | Path, field: str = "plugin"):
         existing_file = getattr(existing, "__file__", None)
         if p.exists() and existing_file and Path(existing_file).resolve() == p.resolve():
             return existing
+        if (
+            p.is_file()
+            and existing_file
+            and Path(existing_file).is_file()
+            and (Path(existing_file).read_bytes() == p.read_bytes())
+        ):
+            return existing  # the same file, copied (e.g. by Dask's upload_file)
         if not p.exists():
             return existing  # a worker that received the module by upload_file
         raise ConfigError(

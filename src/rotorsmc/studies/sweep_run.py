@@ -244,6 +244,18 @@ def _dask_client(workers: int | None, scheduler: str | None, n_chunks: int):
         cluster.close()
 
 
+def upload_plugins(client, paths: list[str]) -> None:
+    """Ship the plug-in files to the workers with ``Client.upload_file``. A local cluster's
+    scheduler runs in this process and imports the uploaded copy under the module's name:
+    this process keeps its own modules (their classes are those of the runs it submits)."""
+    for path in paths:
+        name = Path(path).stem
+        mine = sys.modules.get(name)
+        client.upload_file(path)
+        if mine is not None:
+            sys.modules[name] = mine
+
+
 def _on_dask(client, payloads: list[list], keys: list[str]) -> Iterator[tuple[int, list[dict]]]:
     """Submit the chunks (a bounded window in flight) and yield them as they complete.
 
@@ -438,8 +450,7 @@ def run_sweep(
             if use_dask and chunks:
                 client, backend = stack.enter_context(_dask_client(workers, scheduler, len(chunks)))
                 # The users' plug-in files reach the workers by Dask's own mechanism.
-                for path in plugin_files(controllers.values()):
-                    client.upload_file(path)
+                upload_plugins(client, plugin_files(controllers.values()))
                 results = _on_dask(client, payloads, keys)
             else:
                 results = _in_process(payloads)
