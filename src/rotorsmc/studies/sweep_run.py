@@ -245,15 +245,15 @@ def _dask_client(workers: int | None, scheduler: str | None, n_chunks: int):
 
 
 def upload_plugins(client, paths: list[str]) -> None:
-    """Ship the plug-in files to the workers with ``Client.upload_file``. A local cluster's
-    scheduler runs in this process and imports the uploaded copy under the module's name:
-    this process keeps its own modules (their classes are those of the runs it submits)."""
+    """Ship the plug-in files to the workers by Dask's own mechanism: the worker plug-in
+    ``UploadFile`` that ``Client.upload_file`` registers (workers joining later get it too).
+    Only its worker half: ``upload_file`` would also import the file on the scheduler, which
+    for a local cluster runs in this process and would replace this process's module (and the
+    classes of the runs it submits) with the uploaded copy."""
+    from distributed.diagnostics.plugin import UploadFile
+
     for path in paths:
-        name = Path(path).stem
-        mine = sys.modules.get(name)
-        client.upload_file(path)
-        if mine is not None:
-            sys.modules[name] = mine
+        client.register_plugin(UploadFile(path, load=True), name=f"rotorsmc-plugin-{path}")
 
 
 def _on_dask(client, payloads: list[list], keys: list[str]) -> Iterator[tuple[int, list[dict]]]:
