@@ -192,6 +192,17 @@ def class_attribute(cls: type, name: str):
     return None
 
 
+def positional_names(fn) -> list[str] | None:
+    """The positional parameters of ``fn`` (a numba function's Python ones), or None when
+    Python cannot tell (a builtin)."""
+    try:
+        params = inspect.signature(_python_function(fn)).parameters
+    except (TypeError, ValueError):
+        return None
+    kinds = (inspect.Parameter.POSITIONAL_ONLY, inspect.Parameter.POSITIONAL_OR_KEYWORD)
+    return [p.name for p in params.values() if p.kind in kinds]
+
+
 def _check_signature(controller, what: str, fn, expected: tuple[str, ...], required: bool):
     if fn is None:
         if required:
@@ -199,15 +210,9 @@ def _check_signature(controller, what: str, fn, expected: tuple[str, ...], requi
         return
     if not callable(fn):
         raise controller._fail(what, "must be a function")
-    try:
-        params = inspect.signature(_python_function(fn)).parameters
-    except (TypeError, ValueError):
-        return
-    positional = [
-        p for p in params.values() if p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD)
-    ]
-    if len(positional) != len(expected):
-        got = ", ".join(p.name for p in positional)
+    positional = positional_names(fn)
+    if positional is not None and len(positional) != len(expected):
+        got = ", ".join(positional)
         raise controller._fail(
             what,
             f"takes ({got}); a {type(controller).__mro__[1].__name__} {what} takes "
@@ -611,15 +616,9 @@ class ReferenceSignal(_SignalPlugin, Reference):
 
 
 def _check_args(field: str, obj, fn, expected: tuple[str, ...]) -> None:
-    try:
-        params = inspect.signature(_python_function(fn)).parameters
-    except (TypeError, ValueError):
-        return
-    positional = [
-        p for p in params.values() if p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD)
-    ]
-    if len(positional) != len(expected):
-        got = ", ".join(p.name for p in positional)
+    positional = positional_names(fn)
+    if positional is not None and len(positional) != len(expected):
+        got = ", ".join(positional)
         raise ConfigError(
             f"{field} {type(obj).__name__}.signal",
             obj.plugin,
