@@ -110,8 +110,9 @@ def _known(kind: str, value: object, known: tuple[type, ...]) -> None:
         )
 
 
-def check_compilable(scenario: Scenario) -> None:
-    """Raise ConfigError (one line, naming the part) if the kernel cannot fly ``scenario``."""
+def check_compilable(scenario: Scenario) -> ModuleType:
+    """The kernel module that flies ``scenario``; ConfigError (one line, naming the part) if
+    no kernel can."""
     if not is_plugin(scenario.controller):
         _known("controller", scenario.controller, KERNEL_CONTROLLERS)
     if not isinstance(scenario.reference, ReferenceSignal):
@@ -119,7 +120,7 @@ def check_compilable(scenario: Scenario) -> None:
     for i, term in enumerate(scenario.disturbances.terms):
         if not isinstance(term, PluginTerm):
             _known(f"disturbances.terms[{i}]", term, KERNEL_TERMS)
-    kernel_for(scenario)  # refuses a plug-in of plain Python
+    return kernel_for(scenario)  # refuses a plug-in of plain Python
     for vehicle in (scenario.vehicle, scenario.plant_vehicle):
         if vehicle.model not in PLANT_MODELS:
             raise ConfigError("vehicle.model", vehicle.model, f"must be one of {PLANT_MODELS}")
@@ -132,7 +133,7 @@ def compile_run(
 
     Refuses (ConfigError) a controller, reference or disturbance term the kernel does not know.
     """
-    check_compilable(scenario)
+    module = check_compilable(scenario)
     x0 = initial_state(scenario)  # the reference model's: one definition of the start
     controller = scenario.controller
     plant = scenario.plant_vehicle
@@ -163,7 +164,7 @@ def compile_run(
             if isinstance(scenario.reference, ReferenceSignal)
             else np.zeros(1)
         ),
-        kernel_module=kernel_for(scenario),
+        kernel_module=module,
     )
 
 

@@ -134,6 +134,7 @@ class ClosedLoop:
         self.rotors = sc.rotors
         self.n_rotors = 0 if sc.rotors is None else sc.rotors.geometry.n_rotors
         self.initial_errors: dict[str, tuple[float, float]] | None = None
+        self._sampling = False  # True during a sampled plug-in's update pass (sample)
         self.sample_steps = (
             controller.sample_steps(sc.step)
             if isinstance(controller, (SubsystemController, FullStateController))
@@ -259,7 +260,7 @@ class ClosedLoop:
         name = SUBSYSTEMS[index]
         law = self.laws[name]
         if isinstance(law, PluginSubsystemLaw):
-            if getattr(self, "_sampling", False):
+            if self._sampling:
                 where = self.plugin_slice(index)
                 state = np.array(x[where], dtype=float)
                 law.update(t, error, state)
@@ -277,7 +278,7 @@ class ClosedLoop:
         ref = self.reference(t)
         dist = disturbance_values(self.terms, t)
         dx = [0.0] * len(x)
-        if self.full_state is not None and getattr(self, "_sampling", False):
+        if self.full_state is not None and self._sampling:
             plugin_state = np.array(x[N_STATE:], dtype=float)
             self.full_state.update(t, x[:N_PLANT], reference_vector(ref), plugin_state)
             x[N_STATE:] = plugin_state.tolist()

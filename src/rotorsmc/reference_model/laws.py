@@ -210,25 +210,32 @@ def subsystem_laws(controller: Controller, nominal: Vehicle) -> dict:
     return build(controller, nominal)
 
 
-class PluginSubsystemLaw:
-    """A plug-in's law for one subsystem (rotorsmc.plugins), run as plain Python: a numba
-    function runs as its ``py_func``, so the reference backend never needs the compiler.
-
-    ``start(error, state)`` sets the law's states at t = 0; ``(t, error, state)`` gives its
-    :class:`LawOutput` (no surface or adjoint: the plug-in's own diagnostics instead)."""
+class _PluginFunctions:
+    """A plug-in's parameters (row ``index`` of its parameter array), sizes and functions as
+    plain Python: a numba function runs as its ``py_func``, so the reference backend never
+    needs the compiler."""
 
     def __init__(self, controller, nominal: Vehicle, index: int) -> None:
         from ..plugins import _python_function
+
+        def python(fn):
+            return None if fn is None else _python_function(fn)
 
         self.index = index
         self.params = np.asarray(controller.to_array(nominal)[index], dtype=float)
         self.n_states = int(controller.n_states)
         self.n_diagnostics = len(controller.diagnostics)
-        self._law = _python_function(controller.law_function())
-        start = controller.start_function()
-        self._start = None if start is None else _python_function(start)
-        update = controller.update_function()
-        self._update = None if update is None else _python_function(update)
+        self._law = python(controller.law_function())
+        self._start = python(controller.start_function())
+        self._update = python(controller.update_function())
+
+
+class PluginSubsystemLaw(_PluginFunctions):
+    """A plug-in's law for one subsystem (rotorsmc.plugins), run as plain Python: a numba
+    function runs as its ``py_func``, so the reference backend never needs the compiler.
+
+    ``start(error, state)`` sets the law's states at t = 0; ``(t, error, state)`` gives its
+    :class:`LawOutput` (no surface or adjoint: the plug-in's own diagnostics instead)."""
 
     def start(self, error, state: np.ndarray) -> None:
         if self._start is not None:
@@ -255,20 +262,11 @@ class PluginSubsystemLaw:
                          tuple(diagnostics.tolist()))  # fmt: skip
 
 
-class PluginFullStateLaw:
+class PluginFullStateLaw(_PluginFunctions):
     """A plug-in's full-state law (rotorsmc.plugins) run as plain Python."""
 
     def __init__(self, controller, nominal: Vehicle) -> None:
-        from ..plugins import _python_function
-
-        self.params = np.asarray(controller.to_array(nominal)[0], dtype=float)
-        self.n_states = int(controller.n_states)
-        self.n_diagnostics = len(controller.diagnostics)
-        self._law = _python_function(controller.law_function())
-        start = controller.start_function()
-        self._start = None if start is None else _python_function(start)
-        update = controller.update_function()
-        self._update = None if update is None else _python_function(update)
+        super().__init__(controller, nominal, 0)  # one parameter row
 
     def start(self, plant_state, reference, state: np.ndarray) -> None:
         if self._start is not None:
