@@ -24,8 +24,15 @@ from pathlib import Path
 import pyarrow.parquet as pq
 import pytest
 
+from rotorsmc import io as rotorsmc_io
 from rotorsmc.cli import main
-from rotorsmc.io import _sigint_deferred, atomic_directory, read_timeseries
+from rotorsmc.io import (
+    _sigint_deferred,
+    atomic_directory,
+    atomic_write_bytes,
+    read_timeseries,
+    remove_stale_temporaries,
+)
 from rotorsmc.plots import PAPER_FIGURES
 from rotorsmc.scenario import paper_scenario_path
 from rotorsmc.studies import sweep_run
@@ -132,6 +139,33 @@ def test_ctrl_c_during_the_commit_is_held_back_then_raised():
         time.sleep(0.05)
         reached.append(True)  # the signal waited for the end of the block
     assert reached
+
+
+def test_ctrl_c_right_after_the_temporary_file_appears_leaves_nothing(tmp_path, monkeypatch):
+    # The window that stranded an empty ``.part-*.tmp`` in a sweep's parts on CI: the
+    # temporary exists but its writer has not started.
+    real_open = open
+
+    def open_then_interrupt(path, mode="r", *args, **kwargs):
+        real_open(path, mode, *args, **kwargs).close()
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(rotorsmc_io, "open", open_then_interrupt, raising=False)
+    with pytest.raises(KeyboardInterrupt):
+        atomic_write_bytes(tmp_path / "part-1.parquet", b"data")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_stale_temporaries_are_removed_and_live_ones_kept(tmp_path):
+    stale, live = tmp_path / ".part-a.parquet.0011.tmp", tmp_path / ".part-b.parquet.0022.tmp"
+    finished = tmp_path / "part-c.parquet"
+    for f in (stale, live, finished):
+        f.write_bytes(b"")
+    old = time.time() - 3600
+    os.utime(stale, (old, old))
+    os.utime(finished, (old, old))
+    assert remove_stale_temporaries(tmp_path) == 1
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([live.name, finished.name])
 
 
 @pytest.mark.parametrize("command", ["simulate", "design", "study", "sweep"])
@@ -436,8 +470,14 @@ def test_sigint_to_a_real_sweep_keeps_its_finished_parts_and_a_rerun_resumes(tmp
     assert "Traceback" not in stderr
     kept = _parts(out)
     assert kept and not list(tmp_path.glob(".out.tmp-*"))
-    # AND a rerun on the same --out does only the runs that are missing
+    assert not [name for name in kept if name.endswith(".tmp")], kept
+    # AND a rerun on the same --out does only the runs that are missing, and clears what a
+    # killed writer would have left
+    leftover = out / PARTS_DIR / ".part-0123.parquet.abcd1234.tmp"
+    leftover.write_bytes(b"")
+    os.utime(leftover, (time.time() - 3600,) * 2)
     result = run_sweep(spec, out, workers=0, progress=False)
+    assert not leftover.exists()
     assert result.n_runs == 120 and result.n_skipped == 2 * len(kept) < 120
     assert result.n_executed == 120 - result.n_skipped
     assert {k: v for k, v in _parts(out).items() if k in kept} == kept

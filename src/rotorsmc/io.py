@@ -14,11 +14,13 @@ import fnmatch
 import json
 import math
 import os
+import secrets
 import shutil
 import signal
 import stat
 import tempfile
 import threading
+import time
 from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -44,13 +46,35 @@ if TYPE_CHECKING:  # pragma: no cover
     from .simulation import SimulationResult
 
 
+def temporary_sibling(path: Path) -> Path:
+    """A fresh name ``.{name}.<random>.tmp`` beside ``path``, not yet created.
+
+    Callers create it inside their ``try`` (mode ``"xb"``), so that an interrupt that lands
+    right after the file appears still finds its name to remove (``mkstemp`` returns the name
+    only once the file exists, which leaves a window where Ctrl-C strands an empty file)."""
+    return path.parent / f".{path.name}.{secrets.token_hex(4)}.tmp"
+
+
+def remove_stale_temporaries(folder: Path, older_than_s: float = 60.0) -> int:
+    """Remove the temporaries of :func:`atomic_write_bytes` that a killed process (SIGKILL,
+    power loss) left in ``folder``; how many. A live write holds its temporary for
+    milliseconds, so one untouched for ``older_than_s`` seconds is nobody's."""
+    if not folder.is_dir():
+        return 0
+    cutoff = time.time() - older_than_s
+    stale = [p for p in folder.glob(".*.tmp") if p.is_file() and p.stat().st_mtime < cutoff]
+    for p in stale:
+        p.unlink(missing_ok=True)
+    return len(stale)
+
+
 def atomic_write_bytes(path: Path, data: bytes) -> Path:
     """Write ``data`` to ``path`` atomically (temporary file + rename)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    tmp = temporary_sibling(path)
     try:
-        with os.fdopen(fd, "wb") as fh:
+        with open(tmp, "xb") as fh:
             fh.write(data)
         umask = os.umask(0)
         os.umask(umask)
@@ -298,9 +322,8 @@ class TimeseriesWriter:
     def __init__(self, path: Path, scenario) -> None:
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", dir=self.path.parent)
-        os.close(fd)
-        self._tmp = Path(tmp)
+        # The file itself is created by the first write (pyarrow opens it by name).
+        self._tmp = temporary_sibling(self.path)
         self._writer = None
         self._units = signal_units()
         self._scenario = scenario

@@ -44,6 +44,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ConfigError
+from ..io import remove_stale_temporaries
 from .audit_score import CELLS, RUN_METRICS, TABLE3_ROWS, ReadingScore, paper_table, score_reading
 from .audit_space import (
     AUDIT_CONTROLLERS,
@@ -215,6 +216,7 @@ class _Parts:
 
         if not self.dir.is_dir():
             return
+        remove_stale_temporaries(self.dir)
         for f in sorted(self.dir.glob("part-*.parquet")):
             try:
                 t = pq.read_table(f)

@@ -35,7 +35,7 @@ import numpy as np
 
 from ..compile_status import notice_if_compiling
 from ..errors import ConfigError
-from ..io import atomic_directory, atomic_write_bytes, write_json
+from ..io import atomic_directory, atomic_write_bytes, remove_stale_temporaries, write_json
 from .study_setup import plugin_files
 from .sweep_expand import SweepRun, base_controllers, build_scenario, expand, run_seed, seed_text
 from .sweep_plots import plot_sweep
@@ -411,6 +411,7 @@ def run_sweep(
     spec = sweep if isinstance(sweep, SweepSpec) else load_sweep(sweep)
     out = Path(out)
     runs = expand(spec)
+    remove_stale_temporaries(out / PARTS_DIR)
     existing = _read_parts(spec, out / PARTS_DIR)
     done = set(existing.column("run_id").to_pylist()) if existing is not None else set()
     pending = [r for r in runs if r.run_id not in done]
