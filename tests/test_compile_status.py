@@ -26,11 +26,13 @@ from rotorsmc.errors import ConfigError
 NOTICE = "rotorsmc: compiling the simulation kernels, first run only, about "
 
 PROBE = """
+import sys
 import rotorsmc
 from rotorsmc import compile_status
 before = compile_status.kernel_status("single")
 printed = compile_status.notice_if_compiling()
-compile_status.compile_kernels(("single",))
+if sys.argv[1] == "compile":
+    compile_status.compile_kernels(("single",))
 after = compile_status.kernel_status("single")
 print(before.state, printed, after.state, rotorsmc.__file__)
 """
@@ -57,13 +59,13 @@ def test_a_ready_kernel_says_nothing(paper):
 
 
 def test_the_estimate_counts_the_shared_closed_loop_once(monkeypatch):
-    states = {"run_single": "compile", "run_batch": "compile", "run_one": "compile"}
+    states = {"run_batch": "compile", "run_one": "compile"}
     monkeypatch.setattr(compile_status, "_state", lambda d: states[d.__name__])
     full = COMPILE_SECONDS["run_one"]
-    assert compile_estimate(("single",)) == full + COMPILE_SECONDS["run_single"]
-    assert compile_estimate(("single", "batch")) == (
-        full + COMPILE_SECONDS["run_single"] + COMPILE_SECONDS["run_batch"]
-    )
+    assert compile_estimate(("single",)) == full
+    assert compile_estimate(("batch",)) == full + COMPILE_SECONDS["run_batch"]
+    assert compile_estimate(("single", "batch")) == full + COMPILE_SECONDS["run_batch"]
+    assert compile_estimate(("batch", "single")) == full + COMPILE_SECONDS["run_batch"]
     states["run_one"] = "cached"
     assert compile_estimate(("batch",)) == COMPILE_SECONDS["run_batch"]
     stream = io.StringIO()
@@ -74,35 +76,46 @@ def test_the_estimate_counts_the_shared_closed_loop_once(monkeypatch):
     assert notice_if_compiling(io.StringIO(), kernels=("batch",)) is False
 
 
-def _probe(cache_dir, copy) -> tuple[list[str], str]:
-    path = os.pathsep.join([str(copy), os.environ.get("PYTHONPATH", "")])
-    env = {**os.environ, "NUMBA_CACHE_DIR": str(cache_dir), "PYTHONPATH": path}
+def _probe(cache_dir, copy, then: str) -> tuple[list[str], str]:
+    """Run PROBE in a fresh process on the numba cache ``cache_dir`` (None: this process's),
+    importing rotorsmc from ``copy`` (None: this checkout's); then "compile" or "stop"."""
+    env = dict(os.environ)
+    if cache_dir is not None:
+        env["NUMBA_CACHE_DIR"] = str(cache_dir)
+    if copy is not None:
+        env["PYTHONPATH"] = os.pathsep.join([str(copy), os.environ.get("PYTHONPATH", "")])
     proc = subprocess.run(
-        [sys.executable, "-c", PROBE], capture_output=True, text=True, env=env, timeout=900
+        [sys.executable, "-c", PROBE, then], capture_output=True, text=True, env=env, timeout=900
     )
     assert proc.returncode == 0, proc.stderr
     return proc.stdout.split(), proc.stderr
 
 
-def test_an_empty_cache_announces_the_compile_and_a_warm_one_does_not(tmp_path):
-    """GIVEN a process with an empty NUMBA_CACHE_DIR THEN the notice is printed (one line on
-    stderr) before the compile; GIVEN a second process on the cache the first one filled THEN
-    the kernel is found cached and nothing is printed. (One cold compile, ~30 s of CPU.)
+def test_an_empty_cache_announces_the_compile(tmp_path):
+    """GIVEN a process with an empty NUMBA_CACHE_DIR THEN the kernel is told "compile" and the
+    notice is printed (one line on stderr) before the compile. The probe stops there: the
+    compile itself is what the rest of the suite waits for once, and the warm test below
+    loads that cache.
 
-    Both run a copy of the package, so that an edit to the sources between the two (which
-    would invalidate the cache) cannot happen."""
+    It runs a copy of the package, so that no cache of this checkout's can answer."""
     copy = tmp_path / "copy"
     shutil.copytree(
         Path(rotorsmc.__file__).parent,
         copy / "rotorsmc",
         ignore=shutil.ignore_patterns("__pycache__", "*.nbi", "*.nbc"),
     )
-    cache = tmp_path / "cache"
-    (before, printed, after, where), err = _probe(cache, copy)
+    (before, printed, after, where), err = _probe(tmp_path / "cache", copy, "stop")
     assert Path(where).is_relative_to(copy)
-    assert (before, printed, after) == ("compile", "True", "ready")
+    assert (before, printed, after) == ("compile", "True", "compile")
     lines = [line for line in err.splitlines() if line.startswith("rotorsmc:")]
     assert len(lines) == 1 and lines[0].startswith(NOTICE) and lines[0].endswith(" s")
-    (before, printed, after, _), err = _probe(cache, copy)
+
+
+def test_a_warm_cache_is_found_and_nothing_is_announced():
+    """GIVEN the kernel compiled (or loaded) in this process, into this checkout's numba
+    cache THEN a fresh process on that cache finds it cached, loads it, and prints nothing."""
+    compile_kernels(("single",))
+    (before, printed, after, where), err = _probe(None, None, "compile")
+    assert Path(where).resolve() == Path(rotorsmc.__file__).resolve()
     assert (before, printed, after) == ("cached", "False", "ready")
     assert NOTICE not in err

@@ -119,6 +119,41 @@ def test_the_kernel_key_follows_the_plugin_file(tmp_path):
     assert kernel_key(cls) != key  # an edit of the law names a new kernel
 
 
+KERNEL_FILE_PROBE = """
+import sys
+import rotorsmc
+from rotorsmc.kernel_variants import kernel_for
+from rotorsmc.plugins import load_attribute
+module = kernel_for(load_attribute(sys.argv[1] + ":SuperTwisting")())
+from pathlib import Path
+print(Path(module.__file__).stat().st_mtime_ns)
+"""
+
+
+def test_the_generated_kernel_file_is_the_same_whatever_copy_of_the_plugin_is_loaded(tmp_path):
+    # GIVEN the same plug-in file in two folders (as a Dask worker's uploaded copy is), loaded
+    # by one process from the first, by the next from the second
+    source = (EXAMPLES / "super_twisting.py").read_text()
+    copies = [tmp_path / folder / "st_path_test.py" for folder in ("mine", "worker")]
+    for copy in copies:
+        copy.parent.mkdir()
+        copy.write_text(source)
+    env = {**os.environ, "ROTORSMC_CACHE_DIR": str(tmp_path / "cache")}
+
+    def kernel_mtime(copy: Path) -> int:
+        proc = subprocess.run(
+            [sys.executable, "-c", KERNEL_FILE_PROBE, str(copy)],
+            capture_output=True, text=True, env=env, timeout=300,
+        )  # fmt: skip
+        assert proc.returncode == 0, proc.stderr
+        return int(proc.stdout.split()[-1])
+
+    first = kernel_mtime(copies[0])
+    # THEN the second does not rewrite the generated kernel (its mtime is numba's cache stamp:
+    # a rewrite would make each process compile the kernel again)
+    assert kernel_mtime(copies[1]) == first
+
+
 def test_lti_pd_of_order_zero_gives_the_built_in_pd(paper_runs):
     lti = SubsystemLTI(systems=LTI_PD)
     sc = rotorsmc.load_scenario(PAPER_TOML).replace(controller=lti)
@@ -246,14 +281,23 @@ def test_a_nan_at_run_time_is_a_diverged_run_with_its_time(tmp_path):
 def test_mixed_batch_of_plugins_and_built_ins_gives_the_single_runs():
     from rotorsmc.batch import simulate_batch
 
+    # Two kernels interleaved (the built-in one and a plug-in's; each plug-in kernel's batch
+    # entry point is a compile of its own, so one plug-in class keeps the suite quick)
     base = rotorsmc.paper_scenario("pd").replace(duration=2.0)
-    scs = [base, base.replace(controller=_plugin("UserISMC")), rotorsmc.paper_scenario("ismc")
-           .replace(duration=2.0), base.replace(controller=_plugin("UserPD"))]  # fmt: skip
+    user_pd = _plugin("UserPD")
+    slower = type(user_pd)(kd={**user_pd.kd, "z": 0.5})
+    scs = [base, base.replace(controller=user_pd), rotorsmc.paper_scenario("ismc")
+           .replace(duration=2.0), base.replace(controller=slower)]  # fmt: skip
     res = simulate_batch(scs, seeds=[3] * 4)
     singles = [rotorsmc.simulate(sc, seed=3, log_every=0) for sc in scs]
     for m, r in zip(res.metrics, singles, strict=True):
         assert m == r.metrics
-    assert res.metrics[1] == res.metrics[2] and res.metrics[0] == res.metrics[3]
+    assert res.metrics[0] == res.metrics[1]
+    assert res.metrics[3] != res.metrics[1] and res.metrics[2] != res.metrics[0]
+    # the batch reused the single runs' closed loop: one compiled specialisation per kernel
+    # (a generated kernel with a RunModel class of its own compiled a second, ~15 s)
+    for module in (rotorsmc.kernel, kernel_for(user_pd)):
+        assert len(module.run_one.signatures) == 1, module.__name__
 
 
 def test_study_with_a_user_super_twisting_controller(tmp_path):
@@ -303,7 +347,7 @@ def test_sweep_with_a_compiled_plugin_on_a_two_worker_dask_cluster(tmp_path):
 # ------------------------------------------------------------------------------ signals
 
 
-def _signals_scenario(**changes):
+def _signals_scenario(force: float = 3.0, **changes):
     from rotorsmc.disturbance import Disturbances
     from rotorsmc.plugins import PluginTerm
 
@@ -312,7 +356,7 @@ def _signals_scenario(**changes):
     sc = rotorsmc.paper_scenario("ismc")
     terms = (
         *sc.disturbances.terms,
-        PluginTerm(gust(amplitude=3.0), "accel_x", "N"),  # a force, divided by the mass
+        PluginTerm(gust(amplitude=force), "accel_x", "N"),  # a force, divided by the mass
         PluginTerm(gust(amplitude=0.01, start=0.5), "accel_phi", "N m"),  # a body torque
     )
     return sc.replace(disturbances=Disturbances(terms, seed=0), reference=eight(), duration=3.0,
@@ -330,12 +374,8 @@ def test_user_disturbance_and_reference_agree_on_both_backends():
     assert a.signals[:, 0] == pytest.approx(np.sin(0.3 * a.time), abs=1e-12)
     # the force of 3 N at the gust's peak (t = 2 s) arrives as 3/m on accel_x
     k = int(np.argmin(np.abs(a.time - 2.0)))
-    gust_only = (
-        a.disturbances[k, 0]
-        - rotorsmc.simulate(
-            _signals_scenario().replace(disturbances=rotorsmc.paper_scenario("ismc").disturbances)
-        ).disturbances[k, 0]
-    )
+    # (the same signals with no force: the same generated kernel, no second compile)
+    gust_only = a.disturbances[k, 0] - rotorsmc.simulate(_signals_scenario(0.0)).disturbances[k, 0]
     assert gust_only == pytest.approx(3.0 / sc.plant_vehicle.mass, rel=1e-12)
 
 

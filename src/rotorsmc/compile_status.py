@@ -3,7 +3,7 @@
 A cold first run (an empty or stale numba cache: a fresh install, or any edit to the package,
 which :mod:`rotorsmc._numba_cache` stamps into every cached kernel) compiles the closed loop
 for tens of seconds before the first step. :func:`kernel_status` tells whether
-:func:`rotorsmc.kernel.run_single` (one run) or :func:`rotorsmc.kernel.run_batch` (batches and
+:func:`rotorsmc.kernel.run_one` (one run) or :func:`rotorsmc.kernel.run_batch` (batches and
 sweeps) is already compiled in this process, will load from numba's disk cache, or must
 compile, by reading the dispatcher's cache index (the same file, stamp and key that numba
 checks when it loads: the index file of the dispatcher's ``_cache``, its source stamp, and an
@@ -36,17 +36,16 @@ __all__ = [
     "notice_if_compiling",
 ]
 
-KERNELS = {"single": "run_single", "batch": "run_batch"}
+KERNELS = {"single": "run_one", "batch": "run_batch"}
 """The entry points, by what they run: one scenario (``simulate``) or a batch (sweeps,
-the study's sensitivity runs)."""
+the study's sensitivity runs). ``run_batch`` calls ``run_one``, so a batch needs both."""
 
-COMPILE_SECONDS = {"run_one": 28.0, "run_single": 2.0, "run_batch": 8.0}
+COMPILE_SECONDS = {"run_one": 28.0, "run_batch": 8.0}
 """CPU seconds a compile of each dispatcher takes, measured with an empty cache on this
 project's 2-core machine (numba 0.68; a cold ``simulate`` took 29.7-34 s of CPU, a cold
-``simulate_batch`` 35 s, a batch whose ``run_one`` loaded from the cache 7.5 s, a
-``run_single`` over a compiled ``run_one`` 1.6-1.9 s). That is the wall time on an idle core;
-on a busy machine the wall time was up to 2-3 times it. ``run_one`` (the closed loop, shared by
-both entry points) is most of it."""
+``simulate_batch`` 35 s, a batch whose ``run_one`` loaded from the cache 7.5 s). That is the
+wall time on an idle core; on a busy machine the wall time was up to 2-3 times it.
+``run_one`` (the closed loop, shared by both entry points) is most of it."""
 
 NOTICE_MIN_SECONDS = 5.0
 """A compile expected to take less than this is not announced."""
@@ -133,12 +132,12 @@ def kernel_status(kernel: str = "single") -> KernelStatus:
         return KernelStatus(kernel, state, 0.0, path)
     if state == "unknown":
         return KernelStatus(kernel, state, None, path)
-    inner = _state(_dispatcher("run_one"))
-    if inner == "unknown":
-        return KernelStatus(kernel, "unknown", None, path)
-    seconds = COMPILE_SECONDS[name] + (
-        0.0 if inner in ("ready", "cached") else COMPILE_SECONDS["run_one"]
-    )
+    seconds = COMPILE_SECONDS[name]
+    if name != "run_one":  # a batch also compiles the closed loop, unless that is at hand
+        inner = _state(_dispatcher("run_one"))
+        if inner == "unknown":
+            return KernelStatus(kernel, "unknown", None, path)
+        seconds += 0.0 if inner in ("ready", "cached") else COMPILE_SECONDS["run_one"]
     return KernelStatus(kernel, state, seconds, path)
 
 
@@ -146,15 +145,19 @@ def compile_estimate(kernels: Iterable[str] = ("single",)) -> float | None:
     """Seconds of compiling before the entry points ``kernels`` can run: 0 if none compiles,
     None if that cannot be told. ``run_one`` is counted once: the entry points share it."""
     total = 0.0
-    shared = False
+    closed_loop_counted = False
     for k in kernels:
         st = kernel_status(k)
         if st.state == "unknown":
             return None
         if st.state == "compile":
             own = COMPILE_SECONDS[KERNELS[k]]
-            total += own if shared else st.seconds
-            shared = shared or st.seconds > own
+            includes_closed_loop = KERNELS[k] == "run_one" or st.seconds > own
+            if includes_closed_loop and closed_loop_counted:
+                total += st.seconds - COMPILE_SECONDS["run_one"]
+            else:
+                total += st.seconds
+            closed_loop_counted = closed_loop_counted or includes_closed_loop
     return total
 
 

@@ -23,7 +23,6 @@ the per-stage time block ``T_*``): array views would cost reference counting in 
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
 
 import numpy as np
 from numba import njit, prange
@@ -58,6 +57,7 @@ from .disturbance import (
     stage_rotations,
 )
 from .integrator import MAX_STAGES
+from .kernel_model import MODEL_FIELDS, RunModel  # noqa: F401 - MODEL_FIELDS: re-exported
 from .metrics import N_ACC, accumulate_sample, accumulate_weighted
 from .reference import (
     R_AX,
@@ -86,41 +86,6 @@ from .results import (  # noqa: F401 - STATUS_NAMES and STATUS_REASONS: the kern
 from .rotor_kernel import W_ROTOR_SCRATCH, rotor_stage
 from .trig import sincos
 from .vehicle import V_G, V_MASS, plant_accel
-
-
-class RunModel(NamedTuple):
-    """Everything the kernel reads about one run (arrays laid out by the parameter classes).
-
-    Kind codes select the branch of each compiled piece; the arrays are the parameters in the
-    layouts of :mod:`rotorsmc.vehicle` (``V_*``), :mod:`rotorsmc.controllers`,
-    :mod:`rotorsmc.architecture` (``A_*``), :mod:`rotorsmc.reference`,
-    :mod:`rotorsmc.disturbance` (``D_*`` rows and their table) and
-    :mod:`rotorsmc.rotor_config` (``R_*`` and the allocator's tables).
-    """
-
-    plant_kind: int  # vehicle.PAPER or vehicle.RIGID_BODY
-    plant: np.ndarray  # the true vehicle
-    nominal: np.ndarray  # the vehicle the controllers know (eq 41, input gains)
-    controller_kind: int
-    controller: np.ndarray  # (4, N_CTRL_PARAMS): one row per subsystem
-    outer_loop: np.ndarray  # architecture.OuterLoop.to_array()
-    reference_kind: int
-    reference: np.ndarray
-    disturbance_rows: np.ndarray  # (terms, N_TERM_COLS)
-    disturbance_table: np.ndarray  # random draws of the terms
-    rotor: np.ndarray  # rotor_config R_* parameters (rotor[R_ENABLED] == 0: ideal wrench)
-    rotor_B: np.ndarray  # (2, 4, n) effectiveness: healthy, and as the allocator is told
-    rotor_B_pinv: np.ndarray
-    rotor_f_max: np.ndarray
-    rotor_partitions: np.ndarray
-    rotor_basis_inv: np.ndarray
-    rotor_vertex_offsets: np.ndarray
-    plugin_sizes: np.ndarray  # int64 (4,): PLUGIN_* sizes of a plug-in's states and diagnostics
-    plugin_terms: np.ndarray  # (rows, 3 + m): plug-in disturbance terms (slot, channel, gain, p)
-    plugin_reference: np.ndarray  # (m,): a plug-in reference's parameters
-
-
-MODEL_FIELDS = RunModel._fields
 
 # Workspace layout.
 W_E0 = 0  # initial errors, 2 per subsystem (ISMC)
@@ -785,12 +750,6 @@ def make_scratch(stages, rows, plugin_sizes):
         np.zeros((slots + 1, 2)),
         (np.zeros(nsig), np.zeros(nsig), np.zeros(nsig)),
     )
-
-
-@njit(cache=True)
-def run_single(x0, h, n, k_stop, tableau, model, log_every, hp_alpha, logs, acc, out, scratch):
-    """One chunk of one run (serial entry point; the same :func:`run_one` as a batch)."""
-    run_one(x0, h, n, k_stop, tableau, model, log_every, hp_alpha, logs, acc, out, scratch)
 
 
 @njit(cache=True, error_model="numpy", _nrt=False, inline="always")

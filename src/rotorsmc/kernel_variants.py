@@ -91,9 +91,10 @@ def plugin_parts(scenario) -> PluginParts:
 
 
 def _resolve_line(name: str, cls: type) -> str:
-    module = sys.modules.get(cls.__module__)
-    path = getattr(module, "__file__", None)
-    return f"{name} = _resolve_class({cls.__module__!r}, {cls.__qualname__!r}, {path!r})"
+    # By module name only: the plug-in's path differs between processes (relative or absolute
+    # on the command line, a Dask worker's uploaded copy), and a text that changed with it
+    # would rewrite the file, whose mtime is numba's cache stamp: every process would compile.
+    return f"{name} = _resolve_class({cls.__module__!r}, {cls.__qualname__!r})"
 
 
 def _hook(parts: PluginParts) -> str:

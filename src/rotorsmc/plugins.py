@@ -465,14 +465,12 @@ def load_attribute(spec: str, base_dir: str | Path | None = None, field: str = "
     return obj
 
 
-def resolve_class(module_name: str, qualname: str, path: str | None):
-    """The plug-in class a generated kernel binds (importing its module if needed)."""
+def resolve_class(module_name: str, qualname: str):
+    """The plug-in class a generated kernel binds: from its module, already imported by
+    whoever asked for the kernel (a plug-in file is loaded before its kernel is made)."""
     module = sys.modules.get(module_name)
     if module is None:
-        if path is not None and Path(path).is_file() and path.endswith(".py"):
-            module = load_module(path)
-        else:
-            module = importlib.import_module(module_name)
+        module = importlib.import_module(module_name)
     obj = module
     for part in qualname.split("."):
         obj = getattr(obj, part)

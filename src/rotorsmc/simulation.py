@@ -352,7 +352,8 @@ class _CompiledRunner:
         self.kept = 0  # logged samples seen so far (for the preview stride)
 
     def _call(self, n: int, k_stop: int) -> None:
-        self.kernel.run_single(
+        # run_one itself: a wrapper entry point would re-optimise its code (~2.5 s of compile)
+        self.kernel.run_one(
             self.run_arrays.x0,
             self.h,
             n,
