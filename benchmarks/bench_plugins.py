@@ -12,7 +12,8 @@ Usage::
 - **First call in a fresh process**: a subprocess imports rotorsmc, loads the plug-in and
   times its first ``simulate`` of a 1 s run, with the generated kernel already in the disk
   cache (warm; goal <= 1 s) and with an empty ``ROTORSMC_CACHE_DIR`` (cold: the generated
-  kernel compiles; the built-in kernels' cache stays warm).
+  kernel compiles; the built-in kernels' cache stays warm), then, cold, the first batch after
+  it (what a study's sensitivity runs or a sweep add: the parallel entry point).
 - **Reference backend**: ``PrototypePD`` (plain Python law) on a 2 s run, steps/s.
 """
 
@@ -39,15 +40,21 @@ c = load_attribute({spec!r})()
 t = time.perf_counter()
 rotorsmc.simulate(sc.replace(controller=c), log_every=0)
 print(time.perf_counter() - t)
+if {batch!r}:
+    from rotorsmc.batch import simulate_batch
+    t = time.perf_counter()
+    simulate_batch([sc.replace(controller=c)] * 2)
+    print(time.perf_counter() - t)
 """
 
 
-def first_call(env: dict) -> float:
-    code = FIRST_CALL.format(spec=f"{EXAMPLE}:UserPD")
+def first_call(env: dict, batch: bool = False) -> list[float]:
+    """Seconds of the first ``simulate`` in a fresh process (and of the batch after it)."""
+    code = FIRST_CALL.format(spec=f"{EXAMPLE}:UserPD", batch=batch)
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
     if out.returncode != 0:
         raise RuntimeError(out.stderr)
-    return float(out.stdout.strip().splitlines()[-1])
+    return [float(v) for v in out.stdout.split()]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -68,13 +75,15 @@ def main(argv: list[str] | None = None) -> int:
     report.add("plug-in PD (compiled), 100 s run", p, "s")
     report.add("plug-in / built-in", p / b, "x", "goal <= 1.25")
 
-    warm = min(first_call(dict(os.environ)) for _ in range(2))
+    warm = min(first_call(dict(os.environ))[0] for _ in range(2))
     print(f"first call in a fresh process, warm cache: {warm:.3f} s (goal <= 1 s)")
     report.add("first plug-in call, fresh process, warm cache", warm, "s", "goal <= 1 s")
     with tempfile.TemporaryDirectory() as tmp:
-        cold = first_call({**os.environ, "ROTORSMC_CACHE_DIR": tmp})
+        cold, cold_batch = first_call({**os.environ, "ROTORSMC_CACHE_DIR": tmp}, batch=True)
     print(f"first call in a fresh process, cold plug-in cache (compiles): {cold:.1f} s")
+    print(f"  then its first batch (compiles the parallel entry point only): {cold_batch:.1f} s")
     report.add("first plug-in call, cold cache (compile)", cold, "s")
+    report.add("first plug-in batch after it, cold cache (compile)", cold_batch, "s")
 
     proto = sc.replace(controller=load_attribute(f"{EXAMPLE}:PrototypePD")(), duration=2.0)
     timing, res = best_of(lambda: rotorsmc.simulate(proto, backend="reference", log_every=0), 2)

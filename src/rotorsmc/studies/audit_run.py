@@ -44,7 +44,6 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ConfigError
-from ..io import remove_stale_temporaries
 from .audit_score import CELLS, RUN_METRICS, TABLE3_ROWS, ReadingScore, paper_table, score_reading
 from .audit_space import (
     AUDIT_CONTROLLERS,
@@ -211,26 +210,15 @@ class _Parts:
         self.records: dict[str, dict] = {}
 
     def load(self) -> None:
-        import pyarrow as pa
-        import pyarrow.parquet as pq
+        from .sweep_run import read_part_tables
 
-        if not self.dir.is_dir():
-            return
-        remove_stale_temporaries(self.dir)
-        for f in sorted(self.dir.glob("part-*.parquet")):
-            try:
-                t = pq.read_table(f)
-            except (OSError, pa.ArrowException) as exc:
-                raise ConfigError(
-                    str(f), "part", f"is not readable Parquet ({exc}); delete it to rerun its runs"
-                ) from None
-            meta = json.loads((t.schema.metadata or {}).get(b"rotorsmc_audit", b"{}"))
-            if meta.get("fingerprint") != self.fp:
-                raise ConfigError(
-                    "--out",
-                    str(self.dir.parent),
-                    "holds runs of another audit (other duration or layout); choose another folder",
-                )
+        tables = read_part_tables(
+            self.dir,
+            "rotorsmc_audit",
+            self.fp,
+            "holds runs of another audit (other duration or layout); choose another folder",
+        )
+        for t in tables:
             for rec in t.to_pylist():
                 self.records.setdefault(rec["run_id"], rec)
 
@@ -290,14 +278,14 @@ class _Executor:
 
     def run(self, items: list[tuple[str, object, int, dict]]) -> None:
         """Simulate ``items`` (run_id, scenario, seed, row fields) and write them as parts."""
-        from .sweep_run import _dask_client, _in_process, _on_dask
+        from .sweep_run import chunks_in_process, chunks_on_dask, dask_client
 
         if not items:
             return
         if self._use_dask() and self.client is None:
             n = self.workers if self.workers else (os.cpu_count() or 1)
             self.client, self.backend = self.stack.enter_context(
-                _dask_client(self.workers, self.scheduler, n)
+                dask_client(self.workers, self.scheduler, n)
             )
         size = max(1, min(MAX_CHUNK_RUNS, math.ceil(len(items) / self._threads())))
         chunks = [items[i : i + size] for i in range(0, len(items), size)]
@@ -305,9 +293,9 @@ class _Executor:
         if self.client is not None:
             token = uuid.uuid4().hex[:8]
             keys = [f"rotorsmc-audit-{token}-{_digest([p[0] for p in c])}" for c in payloads]
-            results = _on_dask(self.client, payloads, keys)
+            results = chunks_on_dask(self.client, payloads, keys)
         else:
-            results = _in_process(payloads)
+            results = chunks_in_process(payloads)
         try:
             for i, records in results:
                 rows = [

@@ -143,11 +143,15 @@ def _part_files(parts: Path) -> list[Path]:
     return sorted(parts.glob("part-*.parquet")) if parts.is_dir() else []
 
 
-def _read_parts(spec: SweepSpec, parts: Path):
-    """Every part in ``parts`` (one table), checked to belong to ``spec``'s fingerprint."""
+def read_part_tables(parts: Path, meta_key: str, fingerprint: str, mismatch: str) -> list:
+    """The finished parts in the folder ``parts`` (Arrow tables, their metadata dropped), each
+    checked to be readable and stamped ``fingerprint`` under the metadata key ``meta_key``;
+    ``mismatch`` is the one line for a folder of other results. Stale temporaries that a killed
+    writer left are removed first. Shared by sweeps and audits."""
     import pyarrow as pa
     import pyarrow.parquet as pq
 
+    remove_stale_temporaries(parts)
     tables = []
     for f in _part_files(parts):
         try:
@@ -156,15 +160,24 @@ def _read_parts(spec: SweepSpec, parts: Path):
             raise ConfigError(
                 str(f), "part", f"is not readable Parquet ({exc}); delete it to rerun its runs"
             ) from None
-        meta = json.loads((t.schema.metadata or {}).get(b"rotorsmc_sweep", b"{}"))
-        if meta.get("fingerprint") != spec.fingerprint:
-            raise ConfigError(
-                "--out",
-                str(parts.parent),
-                "holds results of another sweep (different base scenario, "
-                "[simulation] or seed); choose another folder",
-            )
+        meta = json.loads((t.schema.metadata or {}).get(meta_key.encode(), b"{}"))
+        if meta.get("fingerprint") != fingerprint:
+            raise ConfigError("--out", str(parts.parent), mismatch)
         tables.append(t.replace_schema_metadata(None))
+    return tables
+
+
+def _read_parts(spec: SweepSpec, parts: Path):
+    """Every part in ``parts`` (one table), checked to belong to ``spec``'s fingerprint."""
+    import pyarrow as pa
+
+    tables = read_part_tables(
+        parts,
+        "rotorsmc_sweep",
+        spec.fingerprint,
+        "holds results of another sweep (different base scenario, [simulation] or seed); "
+        "choose another folder",
+    )
     if not tables:
         return None
     return pa.concat_tables(tables, promote_options="default")
@@ -206,13 +219,14 @@ def _consolidate(spec: SweepSpec, out: Path, runs: list[SweepRun], dest: Path | 
     return table
 
 
-def _in_process(payloads: list[list]) -> Iterator[tuple[int, list[dict]]]:
+def chunks_in_process(payloads: list[list]) -> Iterator[tuple[int, list[dict]]]:
+    """Run the chunks here, one after another; yield (index, records) of each."""
     for i, items in enumerate(payloads):
         yield i, run_chunk(items)
 
 
 @contextlib.contextmanager
-def _dask_client(workers: int | None, scheduler: str | None, n_chunks: int):
+def dask_client(workers: int | None, scheduler: str | None, n_chunks: int):
     """A Dask client: on ``scheduler``, or on a LocalCluster of ``workers`` processes."""
     from distributed import Client, LocalCluster
 
@@ -256,7 +270,9 @@ def upload_plugins(client, paths: list[str]) -> None:
         client.register_plugin(UploadFile(path, load=True), name=f"rotorsmc-plugin-{path}")
 
 
-def _on_dask(client, payloads: list[list], keys: list[str]) -> Iterator[tuple[int, list[dict]]]:
+def chunks_on_dask(
+    client, payloads: list[list], keys: list[str]
+) -> Iterator[tuple[int, list[dict]]]:
     """Submit the chunks (a bounded window in flight) and yield them as they complete.
 
     ``retries`` re-runs a chunk whose task failed; a chunk whose worker was lost is rescheduled
@@ -411,7 +427,6 @@ def run_sweep(
     spec = sweep if isinstance(sweep, SweepSpec) else load_sweep(sweep)
     out = Path(out)
     runs = expand(spec)
-    remove_stale_temporaries(out / PARTS_DIR)
     existing = _read_parts(spec, out / PARTS_DIR)
     done = set(existing.column("run_id").to_pylist()) if existing is not None else set()
     pending = [r for r in runs if r.run_id not in done]
@@ -449,12 +464,12 @@ def run_sweep(
     try:
         with contextlib.ExitStack() as stack:
             if use_dask and chunks:
-                client, backend = stack.enter_context(_dask_client(workers, scheduler, len(chunks)))
+                client, backend = stack.enter_context(dask_client(workers, scheduler, len(chunks)))
                 # The users' plug-in files reach the workers by Dask's own mechanism.
                 upload_plugins(client, plugin_files(controllers.values()))
-                results = _on_dask(client, payloads, keys)
+                results = chunks_on_dask(client, payloads, keys)
             else:
-                results = _in_process(payloads)
+                results = chunks_in_process(payloads)
             stack.callback(getattr(results, "close", lambda: None))
             for i, records in results:
                 _write_part(out / PARTS_DIR, _rows_table(spec, chunks[i], records))
