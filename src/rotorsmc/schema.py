@@ -398,9 +398,27 @@ def _simulation_keys() -> list[Key]:
     ]
 
 
+TIME_OFFSET_KEY = Key("time_offset", "number", "The table's time t + time_offset plays at t.", "s")
+
+
+def _table_timing_keys() -> list[Key]:
+    """The keys a tabulated reference and a tabulated disturbance term share: how the table's
+    time is read and how values between its samples are taken."""
+    from .tabulated import INTERPOLATIONS
+
+    return [
+        Key("time_column", "string", "The time column.", "s"),
+        Key(
+            "interpolation",
+            "string",
+            "Between samples: `linear` or held (`zoh`).",
+            choices=INTERPOLATIONS,
+        ),
+    ]
+
+
 def _reference_sections() -> list[Section]:
     from .reference import REFERENCES
-    from .tabulated import INTERPOLATIONS
 
     pos = "[x, y, z]"
     shared = {
@@ -465,14 +483,8 @@ def _reference_sections() -> list[Section]:
                 "`yaw_acceleration` (rad/s²) optional.",
                 default_text='{ x = "x", y = "y", z = "z" }',
             ),
-            Key("time_column", "string", "The time column.", "s"),
-            Key(
-                "interpolation",
-                "string",
-                "Between samples: `linear` or held (`zoh`).",
-                choices=INTERPOLATIONS,
-            ),
-            Key("time_offset", "number", "The table's time t + time_offset plays at t.", "s"),
+            *_table_timing_keys(),
+            TIME_OFFSET_KEY,
         ],
     }
     own["helix"] = own["circle"]
@@ -781,7 +793,7 @@ def _controller_sections() -> list[Section]:
 def _disturbance_sections() -> list[Section]:
     from .conventions import CHANNELS
     from .disturbance import FORCE_UNITS, NATIVE_UNITS, RANDOM_READINGS, TERM_TYPES, Disturbances
-    from .tabulated import INTERPOLATIONS, OUTSIDE_MODES
+    from .tabulated import OUTSIDE_MODES
 
     dist = Disturbances()
     channel = Key("channel", "string", "Where the term adds (see above).", choices=CHANNELS)
@@ -837,15 +849,9 @@ def _disturbance_sections() -> list[Section]:
                 default=REQUIRED,
             ),
             Key("column", "string", "The column of values.", "`unit`", default=REQUIRED),
-            Key("time_column", "string", "The time column.", "s"),
-            Key(
-                "interpolation",
-                "string",
-                "Between samples: `linear` or held (`zoh`).",
-                choices=INTERPOLATIONS,
-            ),
+            *_table_timing_keys(),
             Key("scale", "number", "Multiplies the column.", "factor"),
-            Key("time_offset", "number", "The table's time t + time_offset plays at t.", "s"),
+            TIME_OFFSET_KEY,
             Key(
                 "outside",
                 "string",
