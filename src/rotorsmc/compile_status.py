@@ -145,20 +145,17 @@ def compile_estimate(kernels: Iterable[str] = ("single",)) -> float | None:
     """Seconds of compiling before the entry points ``kernels`` can run: 0 if none compiles,
     None if that cannot be told. ``run_one`` is counted once: the entry points share it."""
     total = 0.0
-    closed_loop_counted = False
+    closed_loop = False  # whether run_one, which every entry point needs, compiles
     for k in kernels:
         st = kernel_status(k)
         if st.state == "unknown":
             return None
         if st.state == "compile":
-            own = COMPILE_SECONDS[KERNELS[k]]
-            includes_closed_loop = KERNELS[k] == "run_one" or st.seconds > own
-            if includes_closed_loop and closed_loop_counted:
-                total += st.seconds - COMPILE_SECONDS["run_one"]
-            else:
-                total += st.seconds
-            closed_loop_counted = closed_loop_counted or includes_closed_loop
-    return total
+            name = KERNELS[k]
+            if name != "run_one":
+                total += COMPILE_SECONDS[name]
+            closed_loop = closed_loop or name == "run_one" or st.seconds > COMPILE_SECONDS[name]
+    return total + (COMPILE_SECONDS["run_one"] if closed_loop else 0.0)
 
 
 def _rounded(seconds: float) -> int:
