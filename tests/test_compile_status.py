@@ -70,7 +70,10 @@ def test_the_estimate_counts_the_shared_closed_loop_once(monkeypatch):
     assert compile_estimate(("batch",)) == COMPILE_SECONDS["run_batch"]
     stream = io.StringIO()
     assert notice_if_compiling(stream, kernels=("batch",)) is True
-    assert stream.getvalue() == f"{NOTICE}{COMPILE_SECONDS['run_batch']:.0f} s\n"
+    # (seconds of 10 or more are said to the nearest 5)
+    said = COMPILE_SECONDS["run_batch"]
+    said = int(5 * round(said / 5)) if said >= 10 else round(said)
+    assert stream.getvalue() == f"{NOTICE}{said} s\n"
     states["run_batch"] = "unknown"  # numba internals not as expected: say nothing
     assert compile_estimate(("batch",)) is None
     assert notice_if_compiling(io.StringIO(), kernels=("batch",)) is False

@@ -40,12 +40,12 @@ KERNELS = {"single": "run_one", "batch": "run_batch"}
 """The entry points, by what they run: one scenario (``simulate``) or a batch (sweeps,
 the study's sensitivity runs). ``run_batch`` calls ``run_one``, so a batch needs both."""
 
-COMPILE_SECONDS = {"run_one": 28.0, "run_batch": 8.0}
-"""CPU seconds a compile of each dispatcher takes, measured with an empty cache on this
-project's 2-core machine (numba 0.68; a cold ``simulate`` took 29.7-34 s of CPU, a cold
-``simulate_batch`` 35 s, a batch whose ``run_one`` loaded from the cache 7.5 s). That is the
-wall time on an idle core; on a busy machine the wall time was up to 2-3 times it.
-``run_one`` (the closed loop, shared by both entry points) is most of it."""
+COMPILE_SECONDS = {"run_one": 44.0, "run_batch": 12.0}
+"""Seconds a compile of each dispatcher takes with an empty cache on this project's 2-core
+machine, idle (AMD EPYC, numba 0.68, 2026-12-18, ``benchmarks/bench_compile.py``: a cold first
+``simulate`` 44.8 s twice, the first ``simulate_batch`` after it 12.7-13.4 s). On a busy
+machine the wall time was up to 2-3 times it. ``run_one`` (the closed loop, shared by both
+entry points) is most of it."""
 
 NOTICE_MIN_SECONDS = 5.0
 """A compile expected to take less than this is not announced."""
@@ -168,7 +168,7 @@ def notice_if_compiling(
     """Print one line on ``stream`` (default ``sys.stderr``) if running ``kernels`` is going to
     compile for :data:`NOTICE_MIN_SECONDS` or more; return whether it printed.
 
-    ``rotorsmc: compiling the simulation kernels, first run only, about 30 s``
+    ``rotorsmc: compiling the simulation kernels, first run only, about 45 s``
     """
     seconds = compile_estimate(tuple(kernels))
     if seconds is None or seconds < NOTICE_MIN_SECONDS:

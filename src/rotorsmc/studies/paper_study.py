@@ -195,7 +195,7 @@ def run_study(
     with atomic_directory(out, owned=STUDY_FILES) as work, contextlib.closing(bar):
         (work / "figures").mkdir()
         (work / "runs").mkdir()
-        # The kernels first, as a step of their own: a cold first run compiles them (~30 s)
+        # The kernels first, as a step of their own: a cold first run compiles them (~45 s)
         bar.set_description("loading the kernels")
         kernels = ("single", "batch") if backend == "compiled" else ()
         notice_if_compiling(kernels=kernels)  # --out and the options are valid by now
