@@ -156,6 +156,23 @@ def test_ctrl_c_right_after_the_temporary_file_appears_leaves_nothing(tmp_path, 
     assert list(tmp_path.iterdir()) == []
 
 
+def test_ctrl_c_right_after_the_temporary_folder_appears_leaves_nothing(tmp_path, monkeypatch):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "a.txt").write_text("old")
+    real_mkdir = os.mkdir
+
+    def mkdir_then_interrupt(path, *args, **kwargs):
+        real_mkdir(path, *args, **kwargs)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(rotorsmc_io.os, "mkdir", mkdir_then_interrupt)
+    with pytest.raises(KeyboardInterrupt), atomic_directory(out) as work:
+        (work / "a.txt").write_text("new")  # never reached
+    monkeypatch.undo()
+    assert siblings(out) == [] and (out / "a.txt").read_text() == "old"
+
+
 def test_stale_temporaries_are_removed_and_live_ones_kept(tmp_path):
     stale, live = tmp_path / ".part-a.parquet.0011.tmp", tmp_path / ".part-b.parquet.0022.tmp"
     finished = tmp_path / "part-c.parquet"

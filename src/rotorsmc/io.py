@@ -186,13 +186,16 @@ def atomic_directory(out: str | Path, owned: Iterable[str] = ()) -> Iterator[Pat
         if out.exists() and not out.is_dir():
             raise FileExistsError(errno.EEXIST, "it is a file, not a folder", str(out))
         mode = stat.S_IMODE(out.stat().st_mode) if out.is_dir() else 0o777 & ~_umask()
-        tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
     except OSError as exc:
         name = exc.filename
         if name is None or not out.is_relative_to(Path(os.path.abspath(name))):
             exc.filename, exc.filename2 = str(out), None
         raise
+    # Named before it exists and made inside the try (not mkdtemp, which returns the name only
+    # once the folder exists): a Ctrl-C right after its creation still removes it.
+    tmp = out.parent / f".{out.name}.tmp-{secrets.token_hex(4)}"
     try:
+        os.mkdir(tmp, 0o700)
         os.chmod(tmp, mode)
         yield tmp
     except BaseException as exc:
