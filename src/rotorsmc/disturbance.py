@@ -591,22 +591,37 @@ def paper_disturbances(
             "disturbances.random_reading", reading, f"must be one of {list(RANDOM_READINGS)}"
         )
     terms: list[Term] = [
+        *eq49_cosines(),
+        Sawtooth("control_uz_bar", 1.2, 1.5, bipolar=bipolar_sawtooth),
+        *random_torques(reading, 2.0),
+    ]
+    return Disturbances(tuple(terms), scale=scale, seed=seed, label=f"paper-{reading}")
+
+
+def eq49_cosines() -> list[Term]:
+    """Eq 49's cosines on the accelerations (m/s², rad/s²; rad/s), in the paper's order."""
+    return [
         Cosine("accel_x", 0.1, 0.1),
         Cosine("accel_y", 0.1, 0.1),
         Cosine("accel_z", 0.1, 3.3),
         Cosine("accel_phi", 0.05, 12.54),
         Cosine("accel_theta", 0.05, 12.54),
         Cosine("accel_psi", 0.1, 0.1),
-        Sawtooth("control_uz_bar", 1.2, 1.5, bipolar=bipolar_sawtooth),
     ]
+
+
+def random_torques(reading: str, rate_hz: float) -> list[Term]:
+    """The paper's random function of amplitude 1.2 on each torque, read as ``reading``
+    (:data:`RANDOM_READINGS`) at ``rate_hz`` Hz (the paper's 2; unused by ``per_step``)."""
+    terms: list[Term] = []
     for ch in ("control_tau_phi", "control_tau_theta", "control_tau_psi"):
         if reading == "zoh":
-            terms.append(RandomHold(ch, 1.2, 2.0))
+            terms.append(RandomHold(ch, 1.2, rate_hz))
         elif reading == "per_step":
             terms.append(RandomHold(ch, 1.2, None))
         else:
-            terms.append(BandLimitedNoise(ch, 1.2, 2.0))
-    return Disturbances(tuple(terms), scale=scale, seed=seed, label=f"paper-{reading}")
+            terms.append(BandLimitedNoise(ch, 1.2, rate_hz))
+    return terms
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False, inline="always")

@@ -471,35 +471,15 @@ def reading_disturbances(base, reading: Mapping):
     reading at the paper's 2 Hz draws the same random values as the paper preset for a seed;
     the constant that makes the falling unipolar sawtooth comes last for the same reason.
     """
-    from ..disturbance import (
-        BandLimitedNoise,
-        Constant,
-        Cosine,
-        Disturbances,
-        RandomHold,
-        Sawtooth,
-    )
+    from ..disturbance import Constant, Disturbances, Sawtooth, eq49_cosines, random_torques
 
     saw = reading["sawtooth"]
     amplitude = -1.2 if saw.endswith("falling") else 1.2
     terms = [
-        Cosine("accel_x", 0.1, 0.1),
-        Cosine("accel_y", 0.1, 0.1),
-        Cosine("accel_z", 0.1, 3.3),
-        Cosine("accel_phi", 0.05, 12.54),
-        Cosine("accel_theta", 0.05, 12.54),
-        Cosine("accel_psi", 0.1, 0.1),
+        *eq49_cosines(),
         Sawtooth("control_uz_bar", amplitude, 1.5, bipolar=saw.startswith("bipolar")),
+        *random_torques(reading["random_torque"], float(reading["random_rate_hz"])),
     ]
-    rate = float(reading["random_rate_hz"])
-    for ch in ("control_tau_phi", "control_tau_theta", "control_tau_psi"):
-        nature = reading["random_torque"]
-        if nature == "zoh":
-            terms.append(RandomHold(ch, 1.2, rate))
-        elif nature == "per_step":
-            terms.append(RandomHold(ch, 1.2, None))
-        else:
-            terms.append(BandLimitedNoise(ch, 1.2, rate))
     if saw == "unipolar_falling":  # 1.2 - 1.2 frac(1.5 t): from 1.2 down to 0
         terms.append(Constant("control_uz_bar", 1.2))
     d = base.disturbances
