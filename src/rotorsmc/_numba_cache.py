@@ -1,12 +1,19 @@
-"""Numba's disk cache, invalidated by any change to the package's sources.
+"""Numba's disk cache, invalidated by a change to any source a cached function was compiled from.
 
 Numba stamps a cached function with its own source file only. The kernel inlines the plant,
 the controllers, the reference and the disturbances from other modules, so after an edit to,
 say, ``vehicle.py`` numba would load the old machine code of ``kernel.run_one`` and silently
 fly the old plant (numba issue #1833). The locators here stamp every function defined in the
-package with one hash of all the package's ``.py`` files instead, so any edit recompiles
-everything once. Where the cache lives is numba's usual choice (``NUMBA_CACHE_DIR`` if set,
-else the package's ``__pycache__``, else the user-wide cache directory).
+package with one hash of its module's *import closure* instead (:func:`closure_stamp`: the
+module and every package module it imports, transitively, at module level), which covers
+every global a compiled function can read. Editing a module outside that closure (the CLI,
+the studies, the scenario loader, the docs) recompiles nothing. Where the cache lives is
+numba's usual choice (``NUMBA_CACHE_DIR`` if set, else the package's ``__pycache__``, else the
+user-wide cache directory).
+
+The kernels made per composition (:mod:`rotorsmc.kernel_variants`) are copies of template
+functions carrying ``_rotorsmc_kernel_key`` and ``_rotorsmc_kernel_dir``: :class:`KernelLocator`
+caches each in its kernel's own folder, stamped with that key (which holds the closure stamp).
 
 Only functions whose source lies under a registered root are affected; a user's own
 ``@njit(cache=True)`` functions keep numba's behaviour.
@@ -14,6 +21,7 @@ Only functions whose source lies under a registered root are affected; a user's 
 
 from __future__ import annotations
 
+import ast
 import hashlib
 import os
 from functools import cache
@@ -38,6 +46,71 @@ def source_stamp(root: str) -> str:
     return digest.hexdigest()
 
 
+def _module_level(tree: ast.Module):
+    """The statements run at import: the module's, and those inside if/try/with blocks."""
+    stack = list(tree.body)
+    while stack:
+        node = stack.pop()
+        yield node
+        if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef):
+            continue
+        for field in ("body", "orelse", "finalbody", "handlers"):
+            stack += [n for n in getattr(node, field, []) if isinstance(n, ast.AST)]
+
+
+def _package_imports(path: Path, root: Path) -> list[Path]:
+    """The files under ``root`` that ``path`` imports relatively at module level."""
+    tree = ast.parse(path.read_bytes())
+    parts = list(path.relative_to(root).with_suffix("").parts)
+    if parts[-1] == "__init__":
+        parts = parts[:-1] + ["__init__"]
+    found = []
+    for node in _module_level(tree):
+        if not isinstance(node, ast.ImportFrom) or node.level == 0:
+            continue
+        base = parts[: len(parts) - node.level]
+        module = base + (node.module.split(".") if node.module else [])
+        names = [module] + [module + [a.name] for a in node.names]
+        for name in names:
+            for cand in (
+                root.joinpath(*name).with_suffix(".py"),
+                root.joinpath(*name, "__init__.py"),
+            ):
+                if name and cand.is_file():
+                    found.append(cand)
+    return found
+
+
+@cache
+def closure_files(py_file: str) -> tuple[Path, ...]:
+    """``py_file`` and every module of its root it imports, transitively (sorted)."""
+    path = Path(os.path.realpath(py_file))
+    root = Path(_root_of(str(path)) or path.parent)
+    seen: set[Path] = set()
+    stack = [path]
+    while stack:
+        p = stack.pop()
+        if p in seen:
+            continue
+        seen.add(p)
+        stack += _package_imports(p, root)
+    return tuple(sorted(seen))
+
+
+@cache
+def closure_stamp(py_file: str) -> str:
+    """SHA-256 over the relative paths and bytes of :func:`closure_files` of ``py_file``."""
+    path = Path(os.path.realpath(py_file))
+    root = Path(_root_of(str(path)) or path.parent)
+    digest = hashlib.sha256()
+    for p in closure_files(py_file):
+        digest.update(p.relative_to(root).as_posix().encode())
+        digest.update(b"\0")
+        digest.update(p.read_bytes())
+        digest.update(b"\0")
+    return digest.hexdigest()
+
+
 def _root_of(py_file: str) -> str | None:
     path = os.path.realpath(py_file)
     for root in _roots:
@@ -47,26 +120,59 @@ def _root_of(py_file: str) -> str | None:
 
 
 def _package_locator(base: type) -> type:
-    """``base`` restricted to files under a registered root, stamped with the root's hash."""
+    """``base`` restricted to files under a registered root, stamped with the closure's hash."""
 
     class PackageLocator(base):  # type: ignore[misc, valid-type]
         _rotorsmc_package = True
 
         def get_source_stamp(self):
-            return ("rotorsmc-package", source_stamp(self._package_root))
+            return ("rotorsmc-package", closure_stamp(self._py_file))
 
         @classmethod
         def from_function(cls, py_func, py_file):
-            root = _root_of(py_file)
-            if root is None:
+            if getattr(py_func, "_rotorsmc_kernel_key", None) is not None:
                 return None
-            self = super().from_function(py_func, py_file)
-            if self is not None:
-                self._package_root = root
-            return self
+            if _root_of(py_file) is None:
+                return None
+            return super().from_function(py_func, py_file)
 
     PackageLocator.__name__ = PackageLocator.__qualname__ = f"Package{base.__name__}"
     return PackageLocator
+
+
+def _kernel_locator(base: type) -> type:
+    class KernelLocator(base):  # type: ignore[misc, valid-type]
+        """A kernel copy's functions: in the kernel's own folder, stamped with its key."""
+
+        _rotorsmc_package = True
+
+        def __init__(self, py_func, py_file):
+            self._py_file = py_file
+            self._lineno = py_func.__code__.co_firstlineno
+            self._key = py_func._rotorsmc_kernel_key
+            self._cache_path = py_func._rotorsmc_kernel_dir
+
+        def get_cache_path(self):
+            return self._cache_path
+
+        def get_source_stamp(self):
+            return ("rotorsmc-kernel", self._key)
+
+        def get_disambiguator(self):
+            return str(self._lineno)
+
+        @classmethod
+        def from_function(cls, py_func, py_file):
+            if getattr(py_func, "_rotorsmc_kernel_key", None) is None:
+                return None
+            self = cls(py_func, py_file)
+            try:
+                self.ensure_cache_path()
+            except OSError:
+                return None
+            return self
+
+    return KernelLocator
 
 
 def _numba_names(*names: str) -> type | None:
@@ -78,7 +184,7 @@ def _numba_names(*names: str) -> type | None:
 
 
 def install(root: Path | str = PACKAGE_ROOT) -> bool:
-    """Stamp the functions under ``root`` with its source hash (idempotent).
+    """Stamp the functions under ``root`` with their closure's hash (idempotent).
 
     Must run before the functions are decorated (``rotorsmc/__init__`` calls it first).
     Returns False, leaving numba's own behaviour, if this numba's caching internals differ.
@@ -89,12 +195,15 @@ def install(root: Path | str = PACKAGE_ROOT) -> bool:
         _numba_names("InTreeCacheLocator", "_InTreeCacheLocator"),
         _numba_names("UserWideCacheLocator", "_UserWideCacheLocator"),
     ]
+    locator = _numba_names("_CacheLocator", "CacheLocator")
     classes = getattr(impl, "_locator_classes", None)
-    if impl is None or any(b is None for b in bases) or not isinstance(classes, list):
+    if impl is None or locator is None or any(b is None for b in bases):
+        return False
+    if not isinstance(classes, list):
         return False
     real = os.path.realpath(root)
     if real not in _roots:
         _roots.append(real)
     if not any(getattr(c, "_rotorsmc_package", False) for c in classes):
-        classes[:0] = [_package_locator(b) for b in bases]
+        classes[:0] = [_kernel_locator(locator)] + [_package_locator(b) for b in bases]
     return True

@@ -334,24 +334,34 @@ def switch(kind, s, eps):
     return math.tanh(s / eps)
 
 
-@njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False, inline="always")
-def controller_law(kind, cp, i, e1, e2, e0_1, e0_2, c1, c2):
-    """Control of subsystem ``i`` and the derivative of its two controller states.
+_LAW = dict(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False, inline="always")
+# Each law: control of subsystem ``i`` and the derivative of its two controller states, from
+# the subsystem's parameter row ``cp[i]``, the error (e1, e2), the initial error (e0_1, e0_2;
+# ISMC) and the controller states (c1, c2). Returns ``(u, dc1/dt, dc2/dt, sliding variable σ
+# or Φ, adjoint φ)``. ``kind`` is unused by the per-law functions: every law has the signature
+# of :func:`controller_law`, so a kernel binds one law or the dispatcher by the same name.
 
-    ``cp[i]`` is the subsystem's parameter row, ``(e1, e2)`` the error, ``(e0_1, e0_2)`` the
-    initial error (ISMC) and ``(c1, c2)`` the controller states. Returns
-    ``(u, dc1/dt, dc2/dt, sliding variable σ or Φ, adjoint φ)``.
-    """
-    if kind == PD_KIND:
-        return -(cp[i, P_KP] * e1 + cp[i, P_KD] * e2), 0.0, 0.0, 0.0, 0.0
-    if kind == ISMC_KIND:
-        u0 = -(cp[i, P_KP] * e1 + cp[i, P_KD] * e2)
-        g1, g2, b = cp[i, I_G1], cp[i, I_G2], cp[i, I_B]
-        sigma = g1 * (e1 - e0_1) + g2 * (e2 - e0_2) - c1
-        u = u0 - g2 * b * cp[i, I_RHO] * switch(int(cp[i, I_SW]), sigma, cp[i, I_EPS])
-        # c1 integrates G (A e + B u0) of eq 55.
-        return u, g1 * e2 + g2 * b * u0, 0.0, sigma, 0.0
-    # RC: c1 = ∫φ, c2 = u (the dynamic control).
+
+@njit(**_LAW)
+def pd_law(kind, cp, i, e1, e2, e0_1, e0_2, c1, c2):
+    """PD, eq 54: ``u = -(k_p e1 + k_d e2)`` (no controller states)."""
+    return -(cp[i, P_KP] * e1 + cp[i, P_KD] * e2), 0.0, 0.0, 0.0, 0.0
+
+
+@njit(**_LAW)
+def ismc_law(kind, cp, i, e1, e2, e0_1, e0_2, c1, c2):
+    """ISMC, eq 55-57: ``u = u0 - (GB)^T ρ sign(σ)`` with the PD ``u0``; c1 integrates
+    ``G (A e + B u0)`` of eq 55."""
+    u0 = -(cp[i, P_KP] * e1 + cp[i, P_KD] * e2)
+    g1, g2, b = cp[i, I_G1], cp[i, I_G2], cp[i, I_B]
+    sigma = g1 * (e1 - e0_1) + g2 * (e2 - e0_2) - c1
+    u = u0 - g2 * b * cp[i, I_RHO] * switch(int(cp[i, I_SW]), sigma, cp[i, I_EPS])
+    return u, g1 * e2 + g2 * b * u0, 0.0, sigma, 0.0
+
+
+@njit(**_LAW)
+def rc_law(kind, cp, i, e1, e2, e0_1, e0_2, c1, c2):
+    """RC, eq 8 and 14 (53): c1 = ∫φ, c2 = u (the dynamic control), ``z = T e``."""
     z1 = cp[i, C_T00] * e1 + cp[i, C_T01] * e2
     z2 = cp[i, C_T10] * e1 + cp[i, C_T11] * e2
     u = c2
@@ -361,3 +371,18 @@ def controller_law(kind, cp, i, e1, e2, e0_1, e0_2, c1, c2):
     sw = switch(int(cp[i, C_SW]), surf, cp[i, C_EPS])
     du = -cp[i, C_INV] * (cp[i, C_C1] * z1 + cp[i, C_C2] * z2 + cp[i, C_C3] * u + cp[i, C_RHO] * sw)
     return u, adj, du, surf, adj
+
+
+@njit(**_LAW)
+def controller_law(kind, cp, i, e1, e2, e0_1, e0_2, c1, c2):
+    """The law of controller ``kind`` (PD_KIND, ISMC_KIND or RC_KIND): the general kernel's
+    dispatcher over :func:`pd_law`, :func:`ismc_law` and :func:`rc_law`."""
+    if kind == PD_KIND:
+        return pd_law(kind, cp, i, e1, e2, e0_1, e0_2, c1, c2)
+    if kind == ISMC_KIND:
+        return ismc_law(kind, cp, i, e1, e2, e0_1, e0_2, c1, c2)
+    return rc_law(kind, cp, i, e1, e2, e0_1, e0_2, c1, c2)
+
+
+LAW_FUNCTIONS = {PD_KIND: pd_law, ISMC_KIND: ismc_law, RC_KIND: rc_law}
+"""The compiled law of each controller kind (what a specialised kernel binds)."""

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 from numba import njit
@@ -42,6 +42,23 @@ NONE, COSINE, SAWTOOTH, RANDOM_HOLD, CONSTANT, PULSE, BAND_LIMITED, TABULATED = 
 # Row layout of a compiled term.
 D_KIND, D_CHANNEL, D_P0, D_P1, D_P2, D_P3, D_TABLE_START, D_TABLE_LEN = range(8)
 N_TERM_COLS = 8
+
+# Which term kinds the compiled functions below can meet. Here every kind: the general kernel.
+# A kernel specialised to a run (rotorsmc.kernel_variants) compiles copies of these functions
+# with the kinds its run does not have set False, and numba prunes those branches before typing.
+# Each is tested first in its branch, so that the branch is pruned rather than tested at run time.
+COSINE_TERMS = SAWTOOTH_TERMS = RANDOM_HOLD_TERMS = CONSTANT_TERMS = True
+PULSE_TERMS = BAND_LIMITED_TERMS = TABULATED_TERMS = True
+TERM_FLAGS = {
+    COSINE: "COSINE_TERMS",
+    SAWTOOTH: "SAWTOOTH_TERMS",
+    RANDOM_HOLD: "RANDOM_HOLD_TERMS",
+    CONSTANT: "CONSTANT_TERMS",
+    PULSE: "PULSE_TERMS",
+    BAND_LIMITED: "BAND_LIMITED_TERMS",
+    TABULATED: "TABULATED_TERMS",
+}
+"""The module flag of each term kind (what a specialised kernel sets)."""
 
 RANDOM_READINGS = ("zoh", "per_step", "band_limited")
 """Readings of the paper's "random function of amplitude 1.2 and frequency 2 Hz".
@@ -164,6 +181,8 @@ class Term:
 class Cosine(Term):
     """``amplitude cos(angular_frequency t + phase) + offset``; angular_frequency in rad/s."""
 
+    kind: ClassVar[int] = COSINE  # its compiled rows' D_KIND
+
     channel: str
     amplitude: float
     angular_frequency: float
@@ -198,6 +217,8 @@ class Sawtooth(Term):
     ``bipolar=False`` ramps from 0 to amplitude.
     """
 
+    kind: ClassVar[int] = SAWTOOTH  # its compiled rows' D_KIND
+
     channel: str
     amplitude: float
     frequency: float
@@ -231,6 +252,8 @@ class RandomHold(Term):
     ``frequency`` in Hz; ``None`` means one new value every integration step (the "per-step
     noise" reading). Drawn once per run from the run's generator.
     """
+
+    kind: ClassVar[int] = RANDOM_HOLD  # its compiled rows' D_KIND
 
     channel: str
     amplitude: float
@@ -278,6 +301,8 @@ class BandLimitedNoise(Term):
     Weights are 1/components, so |value| <= amplitude; random phases.
     """
 
+    kind: ClassVar[int] = BAND_LIMITED  # its compiled rows' D_KIND
+
     channel: str
     amplitude: float
     cutoff: float = 2.0
@@ -319,6 +344,8 @@ class BandLimitedNoise(Term):
 class Constant(Term):
     """A constant ``value`` (a constant force per unit mass, or a constant torque)."""
 
+    kind: ClassVar[int] = CONSTANT  # its compiled rows' D_KIND
+
     channel: str
     value: float
     unit: str | None = None
@@ -340,6 +367,8 @@ class Constant(Term):
 @dataclass(frozen=True)
 class Pulse(Term):
     """``value`` between ``start`` and ``stop`` s, else 0 (a gust)."""
+
+    kind: ClassVar[int] = PULSE  # its compiled rows' D_KIND
 
     channel: str
     value: float
@@ -378,6 +407,8 @@ class Tabulated(Term):
     (``error``, checked when the run is laid out). The samples are :attr:`times` (s, already
     shifted by ``time_offset``) and :attr:`values` (unscaled, in ``unit``).
     """
+
+    kind: ClassVar[int] = TABULATED  # its compiled rows' D_KIND
 
     channel: str
     file: str
@@ -661,11 +692,11 @@ def _tabulated_value(rows, k, table, t, j):
 def _term_value(kind, rows, k, table, t):
     """Value of the non-cosine term ``k`` at time ``t`` (cosines are handled by the callers)."""
     a = rows[k, D_P0]
-    if kind == SAWTOOTH:
+    if SAWTOOTH_TERMS and kind == SAWTOOTH:
         ph = rows[k, D_P1] * t
         frac = ph - np.floor(ph)
         return a * (2.0 * frac - 1.0) if rows[k, D_P2] != 0.0 else a * frac
-    if kind == RANDOM_HOLD:
+    if RANDOM_HOLD_TERMS and kind == RANDOM_HOLD:
         n = int(rows[k, D_TABLE_LEN])
         j = int(_hold_index(rows[k, D_P1], t))
         if j >= n:
@@ -673,18 +704,18 @@ def _term_value(kind, rows, k, table, t):
         if j < 0:
             j = 0
         return a * table[int(rows[k, D_TABLE_START]) + j]
-    if kind == CONSTANT:
+    if CONSTANT_TERMS and kind == CONSTANT:
         return a
-    if kind == PULSE:
+    if PULSE_TERMS and kind == PULSE:
         return a if rows[k, D_P1] <= t < rows[k, D_P2] else 0.0
-    if kind == BAND_LIMITED:
+    if BAND_LIMITED_TERMS and kind == BAND_LIMITED:
         s0 = int(rows[k, D_TABLE_START])
         m = int(rows[k, D_TABLE_LEN]) // 2
         acc = 0.0
         for j in range(m):
             acc += math.cos(table[s0 + 2 * j] * t + table[s0 + 2 * j + 1])
         return a * acc
-    if kind == TABULATED:
+    if TABULATED_TERMS and kind == TABULATED:
         j = segment(table, int(rows[k, D_TABLE_START]), int(rows[k, D_P3]), t, 0)
         return _tabulated_value(rows, k, table, t, j)
     return 0.0
@@ -703,7 +734,7 @@ def disturbance_eval(rows, table, t, out, o):
         if kind == NONE:
             continue
         ch = o + int(rows[k, D_CHANNEL])
-        if kind == COSINE:
+        if COSINE_TERMS and kind == COSINE:
             w, ph = rows[k, D_P1], rows[k, D_P2]
             if w != last_w or ph != last_ph:
                 last_w, last_ph, last_c = w, ph, math.cos(w * t + ph)
@@ -718,7 +749,7 @@ def carried_slots(rows):
     band-limited component (see :func:`stage_rotations`)."""
     m = rows.shape[0]
     for k in range(rows.shape[0]):
-        if int(rows[k, D_KIND]) == BAND_LIMITED:
+        if BAND_LIMITED_TERMS and int(rows[k, D_KIND]) == BAND_LIMITED:
             m += int(rows[k, D_TABLE_LEN]) // 2
     return m
 
@@ -732,9 +763,9 @@ def stage_rotations(rows, table, offsets, step, trig):
     comp = rows.shape[0]
     for k in range(rows.shape[0]):
         kind = int(rows[k, D_KIND])
-        if kind == COSINE:
+        if COSINE_TERMS and kind == COSINE:
             _rotations(rows[k, D_P1], offsets, step, trig, k)
-        elif kind == BAND_LIMITED:
+        elif BAND_LIMITED_TERMS and kind == BAND_LIMITED:
             start = int(rows[k, D_TABLE_START])
             for j in range(int(rows[k, D_TABLE_LEN]) // 2):
                 _rotations(table[start + 2 * j], offsets, step, trig, comp)
@@ -789,7 +820,7 @@ def disturbance_eval_stages(rows, table, t, offsets, trig, phase, anchor, out, o
         if kind == NONE:
             continue
         ch = o + int(rows[k, D_CHANNEL])
-        if kind == COSINE:
+        if COSINE_TERMS and kind == COSINE:
             w, ph = rows[k, D_P1], rows[k, D_P2]
             if w != last_w or ph != last_ph:  # the first row of a group carries its phase
                 c0, s0 = _carry(w, ph, t, trig, phase, k, ns, anchor)
@@ -797,7 +828,7 @@ def disturbance_eval_stages(rows, table, t, offsets, trig, phase, anchor, out, o
             a, off = rows[k, D_P0], rows[k, D_P3]
             for s in range(ns):
                 out[ch + s * stride] += a * (c0 * trig[k, s, 0] - s0 * trig[k, s, 1]) + off
-        elif kind == BAND_LIMITED:
+        elif BAND_LIMITED_TERMS and kind == BAND_LIMITED:
             # Per-stage sums in registers (at most MAX_STAGES = 4 stages).
             start = int(rows[k, D_TABLE_START])
             acc0 = acc1 = acc2 = acc3 = 0.0
@@ -820,7 +851,7 @@ def disturbance_eval_stages(rows, table, t, offsets, trig, phase, anchor, out, o
                 out[ch + 2 * stride] += a * acc2
             if ns > 3:
                 out[ch + 3 * stride] += a * acc3
-        elif kind == TABULATED:
+        elif TABULATED_TERMS and kind == TABULATED:
             # The segment of t is carried in the row's phase slot: the stages advance with t.
             s0, n = int(rows[k, D_TABLE_START]), int(rows[k, D_P3])
             j = segment(table, s0, n, t, int(phase[k, 0]))
@@ -830,7 +861,7 @@ def disturbance_eval_stages(rows, table, t, offsets, trig, phase, anchor, out, o
                 out[ch + s * stride] += _tabulated_value(
                     rows, k, table, ts, segment(table, s0, n, ts, j)
                 )
-        elif kind == RANDOM_HOLD and _held_over(rows[k, D_P1], t, t_last):
+        elif RANDOM_HOLD_TERMS and kind == RANDOM_HOLD and _held_over(rows[k, D_P1], t, t_last):
             # One value for every stage (the usual case: a hold outlasts a step).
             v = _term_value(kind, rows, k, table, t)
             for s in range(ns):

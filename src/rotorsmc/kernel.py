@@ -156,7 +156,16 @@ def _no_plugin_disturbances(t, rows, out, o):
     return None
 
 
-# >>> plug-in hook (kernel_variants.py replaces these lines in a generated kernel)
+# >>> kernel hooks: the parts a kernel binds. Here the general kernel's (every built-in kind,
+# selected by the run's kind codes, and no plug-in); rotorsmc.kernel_variants compiles copies
+# of this module's functions with these names bound to one run's parts.
+builtin_law = controller_law  # a built-in law (controllers.pd_law, ...) or the dispatcher
+plant_accelerations = plant_accel  # vehicle.paper_plant_accel, ... or the dispatcher
+reference_function = reference_eval  # the reference at one time: reference.*_eval
+REFERENCE_STAGED = True  # the reference evaluates a step's stages at once:
+reference_stages = reference_eval_stages  # reference.*_eval_stages (else stage by stage)
+reference_rotation = stage_rotation  # what the reference carries between steps
+ROTORS = True  # the rotor stage is compiled in (it runs when model.rotor[R_ENABLED] != 0)
 CONTROLLER_HOOK = BUILTIN_LAWS
 subsystem_law = _no_subsystem_law
 subsystem_start = _no_subsystem_start
@@ -168,7 +177,7 @@ REFERENCE_HOOK = 0  # 1: a plug-in reference writes the reference
 plugin_reference = _no_plugin_reference
 DISTURBANCE_HOOK = 0  # 1: plug-in disturbance terms add to the channels
 plugin_disturbances = _no_plugin_disturbances
-# <<< plug-in hook
+# <<< kernel hooks
 
 # Disturbance channels inside a time block (conventions.CHANNELS order).
 (CH_ACCEL_X, CH_ACCEL_Y, CH_ACCEL_Z, CH_ACCEL_PHI, CH_ACCEL_THETA, CH_ACCEL_PSI,
@@ -204,7 +213,7 @@ def _subsystem(t, model, i, e1, e2, x, ws, dx, row, sig):
         ws[W_E0 + 2 * i] = e1
         ws[W_E0 + 2 * i + 1] = e2
     c = CONTROLLER_OFFSET + 2 * i
-    u, d1, d2, surf, adj = controller_law(
+    u, d1, d2, surf, adj = builtin_law(
         kind, cp, i, e1, e2, ws[W_E0 + 2 * i], ws[W_E0 + 2 * i + 1], x[c], x[c + 1]
     )
     dx[row, c] = d1
@@ -333,7 +342,7 @@ def closed_loop_rhs(t, x, model, ws, toff, dx, row, sig):
     ws[wr + U_TAU_THETA] = tau_theta + ws[ds + CH_TAU_THETA]
     ws[wr + U_TAU_PSI] = tau_psi + ws[ds + CH_TAU_PSI]
     sat = 0.0
-    if model.rotor[0] != 0.0:
+    if ROTORS and model.rotor[0] != 0.0:
         sat = rotor_stage(
             t,
             x,
@@ -353,7 +362,7 @@ def closed_loop_rhs(t, x, model, ws, toff, dx, row, sig):
         )
 
     a = W_ACC
-    plant_accel(
+    plant_accelerations(
         model.plant_kind,
         model.plant,
         x,
@@ -548,7 +557,7 @@ def _time_signals(t, model, ws):
             ws[o + i] = 0.0
         plugin_reference(t, model.plugin_reference, ws[o : o + 12])
     else:
-        reference_eval(model.reference_kind, model.reference, t, ws, W_TIME + T_REFERENCE)
+        reference_function(model.reference_kind, model.reference, t, ws, W_TIME + T_REFERENCE)
     disturbance_eval(model.disturbance_rows, model.disturbance_table, t, ws, W_TIME + T_DISTURBANCE)
     if DISTURBANCE_HOOK != 0:
         plugin_disturbances(t, model.plugin_terms, ws, W_TIME + T_DISTURBANCE)
@@ -593,7 +602,7 @@ def run_one(x0, h, n, k_stop, tableau, model, log_every, hp_alpha, logs, acc, ou
         offsets[s] = tc[s] * h
         for q in range(ns):
             hta[s, q] = h * ta[s, q]
-    stage_rotation(ref_kind, rp, offsets, h, ref_trig)
+    reference_rotation(ref_kind, rp, offsets, h, ref_trig)
     stage_rotations(drows, dtable, offsets, h, dist_trig)
     n_rot = int(rot[1]) if rot[0] != 0.0 else 0
     # Rotor states are integrated only when the rotor model is on (or a plug-in's follow them).
@@ -637,11 +646,16 @@ def run_one(x0, h, n, k_stop, tableau, model, log_every, hp_alpha, logs, acc, ou
                 for i in range(12):
                     ws[o + i] = 0.0
                 plugin_reference(t + offsets[s], model.plugin_reference, ws[o : o + 12])
-        else:
-            reference_eval_stages(
+        elif REFERENCE_STAGED:
+            reference_stages(
                 ref_kind, rp, t, offsets, ref_trig, phase[-1], anchor, ws, W_TIME + T_REFERENCE,
                 TIME_BLOCK,
             )  # fmt: skip
+        else:
+            for s in range(ns):
+                reference_function(
+                    ref_kind, rp, t + offsets[s], ws, W_TIME + s * TIME_BLOCK + T_REFERENCE
+                )
         disturbance_eval_stages(
             drows, dtable, t, offsets, dist_trig, phase, anchor, ws, W_TIME + T_DISTURBANCE,
             TIME_BLOCK,

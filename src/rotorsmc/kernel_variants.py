@@ -1,33 +1,50 @@
-"""Compiled kernels specialised to a plug-in controller, generated and disk-cached.
+"""Compiled kernels holding only what a run uses, made by binding its parts, and disk-cached.
 
-numba caches a function only with its own module's source stamp, and it cannot cache a
-function that takes another compiled function as an argument across processes. So for a
-plug-in with a compiled law, rotorsmc writes a copy of :mod:`rotorsmc.kernel` whose plug-in
-hook block binds the plug-in's ``law`` and ``start`` as module globals (the only difference),
-imports it, and lets numba compile and cache it like any module. The copy's file name carries
-a hash of the kernel's source, of the whole rotorsmc package and of the file that defines the
-plug-in, so an edit of either compiles a new kernel and an unchanged one loads from numba's
-cache in a fresh process.
+:mod:`rotorsmc.kernel` (with the term functions of :mod:`rotorsmc.disturbance`) is written as
+a template: every part of a run is called through a module-level name, its *hook*
+(``builtin_law``, ``plant_accelerations``, ``reference_function``, ``reference_stages``,
+``ROTORS``, the plug-in hooks, the term-kind flags ``*_TERMS``). As imported, the hooks hold the
+general kernel's parts: every built-in kind, selected at run time by the run's kind codes.
 
-Where: ``$ROTORSMC_CACHE_DIR`` if set, else ``$XDG_CACHE_HOME/rotorsmc`` (``~/.cache/rotorsmc``),
-under ``kernels/``; numba's cache of each copy lives in its ``__pycache__``. Only what the
-plug-in's own file holds is hashed: a plug-in that imports compiled helpers from another of
-the user's files must be re-saved (or the cache cleared) after an edit of those helpers.
+A kernel for one *composition* (:class:`Composition`: the controller, the plant model, the
+reference, the disturbance kinds present, the plug-ins, the rotor stage on or off) is the
+template's compiled functions made again over a copy of their globals in which each hook names
+that run's part: ``builtin_law = controllers.pd_law``, ``ROTORS = False``, a user's
+``law``... numba prunes the branches of a hook flag that is False before typing, and inlines
+the one bound law, so the kernel compiles the run's code and nothing else. A built-in part and
+a user's compiled part are bound the same way; the general kernel is the composition with
+every kind (what the differential tests sweep, and what ``ROTORSMC_KERNEL=general`` selects).
+
+Caching: each kernel's functions are cached by numba in a folder of their own,
+``<cache root>/kernels/<key>/`` (:func:`cache_root`), stamped with the kernel's key: a hash of
+the compiled sources it includes (``_numba_cache.closure_stamp`` of the template modules: the
+modules they import, not the CLI, studies or loaders), of the composition, and of each
+plug-in's code as it was imported (its file and the files it imports from its own folder). So
+an edit of a compiled source or of a plug-in makes a new kernel, an unchanged one loads from
+disk in a fresh process, and an edit of anything else recompiles nothing. A manifest beside
+the cached code says what the kernel holds; :func:`cache_entries` and :func:`prune` read it
+(``rotorsmc cache``).
 """
 
 from __future__ import annotations
 
 import hashlib
-import importlib.util
+import json
 import os
+import shutil
 import sys
 import threading
+import time
+import types
 from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
 
-from . import kernel
-from ._numba_cache import PACKAGE_ROOT, source_stamp
+from numba import njit
+from numba.core.registry import CPUDispatcher
+
+from . import controllers, disturbance, kernel, reference, vehicle
+from ._numba_cache import closure_stamp
 from .errors import ConfigError
 from .plugins import (
     PluginController,
@@ -39,23 +56,41 @@ from .plugins import (
     source_digest,
 )
 
-HOOK_BEGIN = "# >>> plug-in hook"
-HOOK_END = "# <<< plug-in hook"
+TEMPLATE_MODULES = (kernel, disturbance)
+"""The modules whose compiled functions a kernel makes again with its hooks bound."""
+POLICIES = ("specialised", "general")
+"""``ROTORSMC_KERNEL``: a kernel per composition (default), or the general kernel for every
+built-in part (plug-ins are still bound into a kernel of their own)."""
+
 _lock = threading.Lock()
-_loaded: dict[str, ModuleType] = {}
+_built: dict[str, ModuleType] = {}
+
+
+def cache_root() -> Path:
+    """rotorsmc's cache folder: ``$ROTORSMC_CACHE_DIR``, else ``$NUMBA_CACHE_DIR/rotorsmc``
+    (numba's cache, where one was asked for), else ``$XDG_CACHE_HOME/rotorsmc``
+    (``~/.cache/rotorsmc``)."""
+    root = os.environ.get("ROTORSMC_CACHE_DIR")
+    if root:
+        return Path(root)
+    numba_dir = os.environ.get("NUMBA_CACHE_DIR")
+    if numba_dir:
+        return Path(numba_dir) / "rotorsmc"
+    xdg = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(xdg) / "rotorsmc"
 
 
 def cache_dir() -> Path:
-    """Where generated kernels are written (module docstring)."""
-    root = os.environ.get("ROTORSMC_CACHE_DIR")
-    if root:
-        return Path(root) / "kernels"
-    xdg = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(xdg) / "rotorsmc" / "kernels"
+    """Where compiled kernels are cached (one folder per kernel key)."""
+    return cache_root() / "kernels"
 
 
-def _kernel_source() -> str:
-    return Path(kernel.__file__).read_text(encoding="utf-8")
+def policy() -> str:
+    """The kernel policy of this process (``ROTORSMC_KERNEL``, default ``specialised``)."""
+    value = os.environ.get("ROTORSMC_KERNEL", "specialised") or "specialised"
+    if value not in POLICIES:
+        raise ConfigError("ROTORSMC_KERNEL", value, f"must be one of {', '.join(POLICIES)}")
+    return value
 
 
 @dataclass(frozen=True)
@@ -90,125 +125,316 @@ def plugin_parts(scenario) -> PluginParts:
     return PluginParts(controller, reference, tuple(terms))
 
 
-def _resolve_line(name: str, cls: type) -> str:
-    # By module name only: the plug-in's path differs between processes (relative or absolute
-    # on the command line, a Dask worker's uploaded copy), and a text that changed with it
-    # would rewrite the file, whose mtime is numba's cache stamp: every process would compile.
-    return f"{name} = _resolve_class({cls.__module__!r}, {cls.__qualname__!r})"
+@dataclass(frozen=True)
+class Composition:
+    """What one kernel compiles. ``None`` for a built-in role means every kind (the general
+    kernel's dispatcher, by the run's kind code)."""
+
+    controller: int | None = None  # controllers.*_KIND of a built-in law (unused by a plug-in)
+    plant: int | None = None  # vehicle.PAPER or RIGID_BODY
+    reference: int | None = None  # reference kind of a built-in reference
+    terms: frozenset[int] | None = None  # disturbance kinds present
+    rotors: bool = True  # the rotor stage compiled in
+    plugins: PluginParts = PluginParts()
+
+    @property
+    def general(self) -> bool:
+        """Every built-in kind and no plug-in: the template module itself."""
+        return (
+            self.controller is None
+            and self.plant is None
+            and self.reference is None
+            and self.terms is None
+            and self.rotors
+            and self.plugins.empty
+        )
+
+    def describe(self) -> dict:
+        """The composition in words (the kernel's manifest, ``rotorsmc cache info``)."""
+
+        def name(table: dict, kind):
+            return "every kind" if kind is None else table.get(kind, str(kind))
+
+        laws = {v: k for k, v in controllers.CONTROLLER_KINDS.items()}
+        plants = {vehicle.PAPER: "paper", vehicle.RIGID_BODY: "rigid_body"}
+        refs = {
+            reference.TABLE2: "table2",
+            reference.HOVER: "hover",
+            reference.STEP: "step",
+            reference.CIRCLE: "circle",
+            reference.LISSAJOUS: "lissajous",
+            reference.TABULATED: "tabulated",
+        }
+        term_names = {v: k for k, v in _TERM_KIND_NAMES.items()}
+        p = self.plugins
+        return {
+            "controller": _class_name(p.controller)
+            if p.controller
+            else name(laws, self.controller),
+            "plant": name(plants, self.plant),
+            "reference": _class_name(p.reference) if p.reference else name(refs, self.reference),
+            "disturbances": (
+                "every kind"
+                if self.terms is None
+                else sorted(term_names.get(k, str(k)) for k in self.terms)
+            ),
+            "disturbance_plugins": [_class_name(c) for c in p.terms],
+            "rotors": self.rotors,
+        }
 
 
-def _hook(parts: PluginParts) -> str:
-    """The generated kernel's hook block: the plug-ins bound as module globals."""
-    names = ", ".join(f"{c.__module__}:{c.__qualname__}" for c in parts.classes())
-    lines = [
-        f"{HOOK_BEGIN} (generated for {names})",
-        "from rotorsmc.plugins import resolve_class as _resolve_class",
-    ]
-    cls = parts.controller
-    subsystem = cls is not None and issubclass(cls, SubsystemController)
-    full = cls is not None and not subsystem
-    start = cls is not None and class_attribute(cls, "start") is not None
-    update = cls is not None and class_attribute(cls, "update") is not None
-    if cls is not None:
-        lines.append(_resolve_line("_controller", cls))
-    mode = "SUBSYSTEM_PLUGIN" if subsystem else ("FULL_STATE_PLUGIN" if full else "BUILTIN_LAWS")
-    lines += [
-        f"CONTROLLER_HOOK = {mode}",
-        f"subsystem_law = {'_controller.law' if subsystem else '_no_subsystem_law'}",
-        "subsystem_start = "
-        + ("_controller.start" if subsystem and start else "_no_subsystem_start"),
-        f"full_state_law = {'_controller.law' if full else '_no_full_state_law'}",
-        "full_state_start = " + ("_controller.start" if full and start else "_no_full_state_start"),
-        "subsystem_update = "
-        + ("_controller.update" if subsystem and update else "_no_subsystem_update"),
-        "full_state_update = "
-        + ("_controller.update" if full and update else "_no_full_state_update"),
-    ]
-    if parts.reference is not None:
-        lines += [
-            _resolve_line("_reference", parts.reference),
-            "REFERENCE_HOOK = 1",
-            "plugin_reference = _reference.signal",
-        ]
-    else:
-        lines += ["REFERENCE_HOOK = 0", "plugin_reference = _no_plugin_reference"]
-    if parts.terms:
-        for k, term in enumerate(parts.terms):
-            lines.append(_resolve_line(f"_term_class_{k}", term))
-            lines.append(f"_term_{k} = _term_class_{k}.signal")
-        lines += [
-            "DISTURBANCE_HOOK = 1",
-            "",
-            "",
-            '@njit(cache=True, error_model="numpy", inline="always")',
-            "def plugin_disturbances(t, rows, out, o):",
-            '    """Each plug-in term (slot, channel, gain, params) adds gain x its signal."""',
-            "    for r in range(rows.shape[0]):",
-            "        slot = int(rows[r, 0])",
-            "        channel = int(rows[r, 1])",
-            "        gain = rows[r, 2]",
-            "        params = rows[r, 3:]",
-        ]
-        for k in range(len(parts.terms)):
-            kw = "if" if k == 0 else "elif"
-            lines += [
-                f"        {kw} slot == {k}:",
-                f"            out[o + channel] += gain * _term_{k}(t, params)",
-            ]
-        lines.append("")
-    else:
-        lines += ["DISTURBANCE_HOOK = 0", "plugin_disturbances = _no_plugin_disturbances"]
-    lines.append(HOOK_END)
-    return "\n".join(lines)
+_TERM_KIND_NAMES = {
+    "cosine": disturbance.COSINE,
+    "sawtooth": disturbance.SAWTOOTH,
+    "random_hold": disturbance.RANDOM_HOLD,
+    "constant": disturbance.CONSTANT,
+    "pulse": disturbance.PULSE,
+    "band_limited": disturbance.BAND_LIMITED,
+    "tabulated": disturbance.TABULATED,
+}
 
 
-def generated_source(parts) -> str:
-    """The text of the kernel specialised to the plug-ins ``parts`` (a PluginParts, or one
-    plug-in controller class)."""
-    if isinstance(parts, type):
-        parts = PluginParts(controller=parts)
-    text = _kernel_source()
-    begin, end = text.index(HOOK_BEGIN), text.index(HOOK_END)
-    end = text.index("\n", end) + 1
-    text = text[:begin] + _hook(parts) + "\n" + text[end:]
-    # The copy lives outside the package: its relative imports become absolute.
-    text = "\n".join(
-        "from rotorsmc." + line[len("from .") :] if line.startswith("from .") else line
-        for line in text.splitlines()
+def _class_name(cls: type) -> str:
+    return f"{cls.__module__}:{cls.__qualname__}"
+
+
+def composition_of(scenario, kernel_policy: str | None = None) -> Composition:
+    """The composition that flies ``scenario`` under ``kernel_policy`` (default: :func:`policy`)."""
+    parts = plugin_parts(scenario)
+    if (kernel_policy or policy()) == "general":
+        return Composition(plugins=parts)
+    ctrl = None if parts.controller else int(scenario.controller.kind)
+    ref = None if parts.reference else int(scenario.reference.kind)
+    kinds = frozenset(
+        int(type(t).kind) for t in scenario.disturbances.terms if not isinstance(t, PluginTerm)
     )
-    names = ", ".join(f"{c.__module__}:{c.__qualname__}" for c in parts.classes())
-    header = (
-        "# Generated by rotorsmc.kernel_variants from rotorsmc/kernel.py for the plug-ins\n"
-        f"# {names}. Do not edit: a change of either writes a new copy under another name.\n"
+    return Composition(
+        controller=ctrl,
+        plant=int(scenario.plant_vehicle.kind),
+        reference=ref,
+        terms=kinds,
+        rotors=scenario.rotors is not None,
+        plugins=parts,
     )
-    return header + text + "\n"
 
 
 def kernel_key(parts) -> str:
-    """Hash naming the generated kernel of ``parts`` (module docstring)."""
+    """Hash naming the kernel of ``parts`` (a :class:`Composition`, a :class:`PluginParts` or
+    a plug-in controller class): the compiled sources, the composition, the plug-ins' code."""
     if isinstance(parts, type):
         parts = PluginParts(controller=parts)
+    comp = parts if isinstance(parts, Composition) else Composition(plugins=parts)
     digest = hashlib.sha256()
-    digest.update(source_stamp(str(PACKAGE_ROOT)).encode())
-    for role, cls in (("controller", parts.controller), ("reference", parts.reference)):
+    for module in TEMPLATE_MODULES:
+        digest.update(closure_stamp(module.__file__).encode())
+    digest.update(json.dumps(comp.describe(), sort_keys=True).encode())
+    p = comp.plugins
+    for role, cls in (("controller", p.controller), ("reference", p.reference)):
         digest.update(role.encode())
         if cls is not None:
-            digest.update(f"{cls.__module__}:{cls.__qualname__}".encode())
+            digest.update(_class_name(cls).encode())
             digest.update(source_digest(cls).encode())
-    for cls in parts.terms:
-        digest.update(f"term {cls.__module__}:{cls.__qualname__}".encode())
+    for cls in p.terms:
+        digest.update(f"term {_class_name(cls)}".encode())
         digest.update(source_digest(cls).encode())
     return digest.hexdigest()[:20]
 
 
-def _write_once(path: Path, text: str) -> None:
-    """Write ``path`` unless it already holds ``text`` (its mtime is numba's cache stamp)."""
+# ----------------------------------------------------------------------------- the hooks
+
+
+def _controller_hooks(comp: Composition) -> dict:
+    cls = comp.plugins.controller
+    if cls is None:
+        if comp.controller is None:
+            return {}
+        return {"builtin_law": controllers.LAW_FUNCTIONS[comp.controller]}
+    subsystem = issubclass(cls, SubsystemController)
+    start = class_attribute(cls, "start")
+    update = class_attribute(cls, "update")
+    law = class_attribute(cls, "law")
+    if subsystem:
+        return {
+            "CONTROLLER_HOOK": kernel.SUBSYSTEM_PLUGIN,
+            "subsystem_law": law,
+            "subsystem_start": start if start is not None else kernel._no_subsystem_start,
+            "subsystem_update": update if update is not None else kernel._no_subsystem_update,
+        }
+    return {
+        "CONTROLLER_HOOK": kernel.FULL_STATE_PLUGIN,
+        "full_state_law": law,
+        "full_state_start": start if start is not None else kernel._no_full_state_start,
+        "full_state_update": update if update is not None else kernel._no_full_state_update,
+    }
+
+
+def _reference_hooks(comp: Composition) -> dict:
+    cls = comp.plugins.reference
+    if cls is not None:
+        return {
+            "REFERENCE_HOOK": 1,
+            "plugin_reference": class_attribute(cls, "signal"),
+            "reference_rotation": reference.no_rotation,
+        }
+    kind = comp.reference
+    if kind is None:
+        return {}
+    staged = reference.REFERENCE_STAGE_FUNCTIONS.get(kind)
+    return {
+        "reference_function": reference.REFERENCE_FUNCTIONS[kind],
+        "REFERENCE_STAGED": staged is not None,
+        "reference_stages": staged if staged is not None else reference.reference_eval_stages,
+        "reference_rotation": reference.REFERENCE_ROTATIONS.get(kind, reference.no_rotation),
+    }
+
+
+def _plugin_disturbances(terms: tuple[type, ...]):
+    """The plug-in terms' hook: row r (slot, channel, gain, params) adds gain x its signal.
+    Written for up to a few classes as a chain of calls by slot (each a bound global)."""
+    signals = tuple(class_attribute(cls, "signal") for cls in terms)
+    source = [
+        "def plugin_disturbances(t, rows, out, o):",
+        "    for r in range(rows.shape[0]):",
+        "        slot = int(rows[r, 0])",
+        "        channel = int(rows[r, 1])",
+        "        gain = rows[r, 2]",
+        "        params = rows[r, 3:]",
+    ]
+    for k in range(len(signals)):
+        kw = "if" if k == 0 else "elif"
+        source += [
+            f"        {kw} slot == {k}:",
+            f"            out[o + channel] += gain * _term_{k}(t, params)",
+        ]
+    return "\n".join(source) + "\n", {f"_term_{k}": s for k, s in enumerate(signals)}
+
+
+def _hooks(comp: Composition) -> tuple[dict, dict]:
+    """(kernel hooks, disturbance hooks) of ``comp``."""
+    hooks: dict = {}
+    hooks.update(_controller_hooks(comp))
+    if comp.plant is not None:
+        hooks["plant_accelerations"] = vehicle.PLANT_FUNCTIONS[comp.plant]
+    hooks.update(_reference_hooks(comp))
+    hooks["ROTORS"] = comp.rotors
+    term_hooks = {}
+    if comp.terms is not None:
+        for kind, flag in disturbance.TERM_FLAGS.items():
+            term_hooks[flag] = kind in comp.terms
+    if comp.plugins.terms:
+        text, names = _plugin_disturbances(comp.plugins.terms)
+        hooks["DISTURBANCE_HOOK"] = 1
+        hooks["plugin_disturbances"] = (text, names)  # made in the kernel's globals
+    return hooks, term_hooks
+
+
+# ----------------------------------------------------------------------------- building
+
+
+def _rebind(comp: Composition, key: str, folder: Path) -> ModuleType:
+    """The template modules' compiled functions made again over globals with ``comp``'s hooks;
+    returns the kernel namespace (a module named after the key)."""
+    kernel_hooks, term_hooks = _hooks(comp)
+    overrides = {kernel: kernel_hooks, disturbance: term_hooks}
+    spaces: dict[ModuleType, dict] = {}
+    made: dict[int, CPUDispatcher] = {}
+    name = f"rotorsmc_kernel_{key}"
+    modules = [m for m in TEMPLATE_MODULES if m is kernel or overrides[m]]
+    namespaces: dict[ModuleType, ModuleType] = {}
+    for m in modules:
+        # A real module in sys.modules: numba rebuilds a cached function's globals by
+        # importing its module's name.
+        copy_name = f"{name}_{m.__name__.rsplit('.', 1)[-1]}"
+        namespace = ModuleType(copy_name, m.__doc__)
+        space = namespace.__dict__
+        space.update(vars(m))
+        space.update(overrides[m])
+        space["__name__"] = copy_name
+        space["__spec__"] = None
+        spaces[m] = space
+        namespaces[m] = namespace
+        sys.modules[copy_name] = namespace
+    if comp.plugins.terms:
+        text, names = kernel_hooks["plugin_disturbances"]
+        space = spaces[kernel]
+        space.update(names)
+        exec(compile(text, f"<rotorsmc kernel {key}: plug-in terms>", "exec"), space)  # noqa: S102
+        # Inlined into run_one, whose cache entry holds it.
+        space["plugin_disturbances"] = njit(error_model="numpy", inline="always")(
+            space["plugin_disturbances"]
+        )
+    for m in modules:
+        space = spaces[m]
+        for attr, obj in vars(m).items():
+            if not isinstance(obj, CPUDispatcher) or attr in overrides[m]:
+                continue
+            func = obj.py_func
+            if func.__module__ != m.__name__:
+                continue
+            if id(obj) in made:
+                space[attr] = made[id(obj)]
+                continue
+            copy = types.FunctionType(
+                func.__code__, space, func.__name__, func.__defaults__, func.__closure__
+            )
+            copy.__qualname__ = func.__qualname__
+            copy.__doc__ = func.__doc__
+            copy.__kwdefaults__ = func.__kwdefaults__
+            copy.__module__ = space["__name__"]
+            copy._rotorsmc_kernel_key = key
+            copy._rotorsmc_kernel_dir = str(folder)
+            options = {k: v for k, v in obj.targetoptions.items() if k != "nopython"}
+            made[id(obj)] = njit(cache=True, **options)(copy)
+            space[attr] = made[id(obj)]
+    # Every name that held a template function, in any of the spaces, now holds its copy.
+    for space in spaces.values():
+        for attr, obj in list(space.items()):
+            if id(obj) in made:
+                space[attr] = made[id(obj)]
+    module = namespaces[kernel]
+    module.composition = comp
+    module.key = key
+    return module
+
+
+def _write_manifest(folder: Path, comp: Composition, key: str) -> None:
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / "manifest.json"
+    files = {}
+    for cls in comp.plugins.classes():
+        for file in plugin_files(cls):
+            files[str(file)] = _file_digest(file)
+    text = json.dumps(
+        {
+            "key": key,
+            "composition": comp.describe(),
+            "sources": {m.__name__: closure_stamp(m.__file__) for m in TEMPLATE_MODULES},
+            "plugin_files": files,
+        },
+        indent=1,
+        sort_keys=True,
+    )
     if path.exists() and path.read_text(encoding="utf-8") == text:
+        os.utime(path)  # last used
         return
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.{threading.get_ident()}")
+    tmp = folder / f".manifest.{os.getpid()}.{threading.get_ident()}.tmp"
     tmp.write_text(text, encoding="utf-8")
     os.replace(tmp, path)
+
+
+def plugin_files(cls: type) -> list[Path]:
+    """The files a plug-in class's kernel is keyed on (its module and what it imports from
+    its own folder)."""
+    from .plugins import plugin_source_files
+
+    return plugin_source_files(cls)
+
+
+def _file_digest(path: Path) -> str:
+    try:
+        return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    except OSError:
+        return ""
 
 
 def _refuse_python(what: str, label: str, fn) -> None:
@@ -221,16 +447,7 @@ def _refuse_python(what: str, label: str, fn) -> None:
         )
 
 
-def kernel_for(part) -> ModuleType:
-    """The kernel module that flies a scenario (or a lone controller): :mod:`rotorsmc.kernel`
-    when every part is built in, else one generated for its plug-ins."""
-    parts = (
-        plugin_parts(part)
-        if hasattr(part, "disturbances")
-        else PluginParts(controller=type(part) if isinstance(part, PluginController) else None)
-    )
-    if parts.empty:
-        return kernel
+def _check_plugins(part, parts: PluginParts) -> None:
     if parts.controller is not None:
         ctrl = part.controller if hasattr(part, "disturbances") else part
         law, start = ctrl.law_function(), ctrl.start_function()
@@ -248,21 +465,110 @@ def kernel_for(part) -> ModuleType:
         _refuse_python("reference", parts.reference.__name__, part.reference.signal_function())
     for cls in parts.terms:
         _refuse_python("disturbance", cls.__name__, class_attribute(cls, "signal"))
-    key = kernel_key(parts)
+
+
+def build_kernel(comp: Composition) -> ModuleType:
+    """The kernel of ``comp`` (made once per process; its compiled code from the disk cache
+    when an unchanged one was compiled before)."""
+    if comp.general:
+        return kernel
+    key = kernel_key(comp)
     with _lock:
-        module = _loaded.get(key)
+        module = _built.get(key)
         if module is not None:
             return module
-        name = f"rotorsmc_kernel_{key}"
-        path = cache_dir() / f"{name}.py"
-        _write_once(path, generated_source(parts))
-        spec = importlib.util.spec_from_file_location(name, path)
-        module = importlib.util.module_from_spec(spec)
-        sys.modules[name] = module
-        try:
-            spec.loader.exec_module(module)
-        except Exception:
-            del sys.modules[name]
-            raise
-        _loaded[key] = module
-        return module
+        folder = cache_dir() / key
+        _write_manifest(folder, comp, key)
+        module = _rebind(comp, key, folder)
+        _built[key] = module
+    prune(keep=key)
+    return module
+
+
+def kernel_for(part, kernel_policy: str | None = None) -> ModuleType:
+    """The kernel module that flies a scenario (or a lone plug-in controller)."""
+    if hasattr(part, "disturbances"):
+        parts = plugin_parts(part)
+        _check_plugins(part, parts)
+        return build_kernel(composition_of(part, kernel_policy))
+    parts = PluginParts(controller=type(part) if isinstance(part, PluginController) else None)
+    _check_plugins(part, parts)
+    return build_kernel(Composition(plugins=parts))
+
+
+# ----------------------------------------------------------------------------- the cache
+
+
+@dataclass(frozen=True)
+class CacheEntry:
+    """One cached kernel: its folder, size and whether any source can still reach it."""
+
+    key: str
+    path: Path
+    size_bytes: int
+    last_used: float  # POSIX time of its manifest
+    composition: dict
+    stale: bool
+    why: str  # what made it stale ("" if not)
+
+
+def _entry(folder: Path) -> CacheEntry:
+    size = sum(p.stat().st_size for p in folder.rglob("*") if p.is_file())
+    manifest = folder / "manifest.json"
+    try:
+        data = json.loads(manifest.read_text(encoding="utf-8"))
+        used = manifest.stat().st_mtime
+    except (OSError, ValueError):
+        return CacheEntry(folder.name, folder, size, 0.0, {}, True, "no readable manifest")
+    why = ""
+    sources = data.get("sources", {})
+    for m in TEMPLATE_MODULES:
+        if sources.get(m.__name__) != closure_stamp(m.__file__):
+            why = "compiled from another version of rotorsmc's sources"
+            break
+    if not why:
+        for file, digest in data.get("plugin_files", {}).items():
+            if _file_digest(Path(file)) != digest:
+                why = f"plug-in file {file} changed or is gone"
+                break
+    return CacheEntry(folder.name, folder, size, used, data.get("composition", {}), bool(why), why)
+
+
+def cache_entries() -> list[CacheEntry]:
+    """The kernels in :func:`cache_dir`, most recently used first."""
+    root = cache_dir()
+    if not root.is_dir():
+        return []
+    entries = [_entry(p) for p in root.iterdir() if p.is_dir()]
+    return sorted(entries, key=lambda e: -e.last_used)
+
+
+PRUNE_AFTER_S = 7 * 24 * 3600.0
+"""A stale kernel unused this long (s) is removed when another is made."""
+
+
+def prune(keep: str | None = None, older_than_s: float = PRUNE_AFTER_S) -> list[CacheEntry]:
+    """Remove the stale kernels (no source can reach them any more) unused for
+    ``older_than_s`` seconds; returns what was removed. The kernel ``keep`` stays."""
+    removed = []
+    now = time.time()
+    for entry in cache_entries():
+        if entry.key == keep or not entry.stale or now - entry.last_used < older_than_s:
+            continue
+        shutil.rmtree(entry.path, ignore_errors=True)
+        removed.append(entry)
+    return removed
+
+
+def clear(stale_only: bool = False) -> list[CacheEntry]:
+    """Remove every cached kernel (or only the stale ones); returns what was removed."""
+    removed = []
+    for entry in cache_entries():
+        if stale_only and not entry.stale:
+            continue
+        shutil.rmtree(entry.path, ignore_errors=True)
+        removed.append(entry)
+    with _lock:
+        if not stale_only:
+            _built.clear()
+    return removed

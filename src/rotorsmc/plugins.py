@@ -106,6 +106,11 @@ class PluginController(Controller):
     START_ARGS: ClassVar[tuple[str, ...]] = ()
     UPDATE_ARGS: ClassVar[tuple[str, ...]] = ()
 
+    def __init_subclass__(cls, **kwargs) -> None:
+        super().__init_subclass__(**kwargs)
+        if cls.__module__ != __name__:  # a user's class (not the bases defined here)
+            _record_definition(cls)
+
     @property
     def name(self) -> str:  # type: ignore[override]
         return type(self).__name__
@@ -374,18 +379,107 @@ def is_plugin(controller: object) -> bool:
 # ------------------------------------------------------------------------- loading by name
 
 
-def source_digest(cls: type) -> str:
-    """SHA-256 of the file that defines ``cls`` (what a generated kernel is keyed on)."""
+def _module_file(cls: type) -> Path | None:
     module = sys.modules.get(cls.__module__)
     path = getattr(module, "__file__", None)
-    if path is None or not Path(path).is_file():
+    return Path(path).resolve() if path and Path(path).is_file() else None
+
+
+def _local_imports(path: Path) -> list[Path]:
+    """The .py files of ``path``'s own folder that its module-level code imports."""
+    import ast
+
+    try:
+        tree = ast.parse(path.read_bytes())
+    except (OSError, SyntaxError, ValueError):
+        return []
+    names: list[str] = []
+    stack = list(tree.body)
+    while stack:  # module level, into if/try/with blocks, not into functions or classes
+        node = stack.pop()
+        if isinstance(node, ast.Import):
+            names += [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level in (0, 1):
+            names.append(node.module)
+            names += [f"{node.module}.{a.name}" for a in node.names]
+        elif isinstance(node, ast.ImportFrom) and node.level == 1:
+            names += [a.name for a in node.names]
+        for block in ("body", "orelse", "finalbody", "handlers"):
+            if not isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef):
+                stack += [n for n in getattr(node, block, []) if isinstance(n, ast.AST)]
+    found = []
+    for name in names:
+        rel = Path(*name.split("."))
+        for cand in (path.parent / rel.with_suffix(".py"), path.parent / rel / "__init__.py"):
+            if cand.is_file():
+                found.append(cand.resolve())
+    return found
+
+
+def plugin_source_files(cls: type) -> list[Path]:
+    """The file that defines ``cls`` and the files of its folder it imports (transitively):
+    the code a compiled plug-in's kernel is keyed on."""
+    first = _module_file(cls)
+    if first is None:
+        return []
+    seen: list[Path] = []
+    stack = [first]
+    while stack:
+        path = stack.pop()
+        if path in seen:
+            continue
+        seen.append(path)
+        stack += [p for p in _local_imports(path) if p.parent == first.parent]
+    return seen
+
+
+def _files_digest(files: list[Path]) -> str:
+    digest = hashlib.sha256()
+    base = files[0].parent if files else Path()
+    for path in sorted(files):
+        digest.update(str(path.relative_to(base)).encode() + b"\0")
+        digest.update(path.read_bytes() + b"\0")
+    return digest.hexdigest()
+
+
+_defined: dict[type, str] = {}
+"""The code of each plug-in class's files when the class was defined (imported)."""
+
+
+def _record_definition(cls: type) -> None:
+    files = plugin_source_files(cls)
+    if files:
+        try:
+            _defined[cls] = _files_digest(files)
+        except OSError:
+            pass
+
+
+def source_digest(cls: type) -> str:
+    """SHA-256 of the code ``cls`` was defined from: its file and the files of its folder it
+    imports (what a plug-in's kernel is keyed on). ConfigError if they changed on disk since
+    the class was defined in this process: the kernel would compile the new text while this
+    process flies the old class, and cache the old law under the new text's name."""
+    files = plugin_source_files(cls)
+    label = f"{cls.__module__}:{cls.__qualname__}"
+    if not files:
         raise ConfigError(
             "controller",
-            f"{cls.__module__}:{cls.__qualname__}",
+            label,
             "is not defined in a .py file; the compiled backend needs the plug-in in a file "
             "(or use backend='reference')",
         )
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    now = _files_digest(files)
+    then = _defined.setdefault(cls, now)
+    if then != now:
+        raise ConfigError(
+            "plugin",
+            f"{label} ({files[0]})",
+            "changed on disk since it was imported in this process: start a new Python "
+            "process (or importlib.reload its module and load the scenario again) to fly the "
+            "edited code",
+        )
+    return now
 
 
 def load_module(path: str | Path, field: str = "plugin"):
@@ -530,6 +624,11 @@ class _SignalPlugin:
 
     signal: ClassVar[Any] = None
     ROLE: ClassVar[str] = ""
+
+    def __init_subclass__(cls, **kwargs) -> None:
+        super().__init_subclass__(**kwargs)
+        if cls.__module__ != __name__:  # a user's class (not the bases defined here)
+            _record_definition(cls)
 
     @property
     def plugin(self) -> str:

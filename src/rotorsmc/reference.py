@@ -403,102 +403,197 @@ def _table2(p, t, s, c, e, out, o):
     out[o + R_Z], out[o + R_VZ], out[o + R_AZ] = z0, z1, z2
 
 
-@njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False)
-def reference_eval(kind, p, t, out, o):
-    """Evaluate reference ``kind`` with parameters ``p`` at time ``t`` (s) into ``out[o:o+12]``.
+_REF = dict(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False)
+# Every reference kind has an ``*_eval(kind, p, t, out, o)``: its value at time ``t`` (s) into
+# ``out[o:o+12]`` (x, ẋ, ẍ, y, ẏ, ÿ, z, ż, z̈, ψ, ψ̇, ψ̈: R_* order, SI units; an offset rather
+# than a slice, as array views cost reference counting in the hot loop), every entry written.
+# ``kind`` is unused by the per-kind functions: they share :func:`reference_eval`'s signature,
+# so a kernel binds one kind or the dispatcher by the same name. Table 2 and the tabulated
+# reference also have ``*_eval_stages`` (all the stages of a step at once, sharing work).
 
-    Layout: x, ẋ, ẍ, y, ẏ, ÿ, z, ż, z̈, ψ, ψ̇, ψ̈ (R_* constants), SI units. (An offset rather
-    than a slice: array views cost reference counting in the hot loop.)
-    """
+
+@njit(**_REF, inline="always")
+def _zero(out, o):
     for i in range(N_REF_OUT):
         out[o + i] = 0.0
+
+
+@njit(**_REF)
+def table2_eval(kind, p, t, out, o):
+    """Table 2 (the paper's trajectory)."""
+    _zero(out, o)
+    _table2(p, t, math.sin(t / p[3]), math.cos(t / p[3]), _table2_logistic(p, t), out, o)
+
+
+@njit(**_REF)
+def hover_eval(kind, p, t, out, o):
+    """A fixed point and heading."""
+    _zero(out, o)
+    out[o + R_X], out[o + R_Y], out[o + R_Z], out[o + R_PSI] = p[0], p[1], p[2], p[3]
+
+
+@njit(**_REF)
+def step_eval(kind, p, t, out, o):
+    """A step from one point to another at time p[6]."""
+    _zero(out, o)
+    if t < p[6]:
+        out[o + R_X], out[o + R_Y], out[o + R_Z] = p[0], p[1], p[2]
+    else:
+        out[o + R_X], out[o + R_Y], out[o + R_Z] = p[3], p[4], p[5]
+    out[o + R_PSI] = p[7]
+
+
+@njit(**_REF)
+def circle_eval(kind, p, t, out, o):
+    """A circle (a helix with a climb rate)."""
+    _zero(out, o)
+    r, om, ph, climb = p[3], p[4], p[5], p[6]
+    a = om * t + ph
+    c, s = math.cos(a), math.sin(a)
+    out[o + R_X], out[o + R_VX], out[o + R_AX] = p[0] + r * c, -r * om * s, -r * om * om * c
+    out[o + R_Y], out[o + R_VY], out[o + R_AY] = p[1] + r * s, r * om * c, -r * om * om * s
+    out[o + R_Z], out[o + R_VZ] = p[2] + climb * t, climb
+    out[o + R_PSI] = p[7]
+
+
+@njit(**_REF)
+def lissajous_eval(kind, p, t, out, o):
+    """A Lissajous figure in x and y at a fixed height."""
+    _zero(out, o)
+    ax_, ay_, ox, oy, ph = p[3], p[4], p[5], p[6], p[7]
+    sx, cx = math.sin(ox * t), math.cos(ox * t)
+    sy, cy = math.sin(oy * t + ph), math.cos(oy * t + ph)
+    out[o + R_X], out[o + R_VX], out[o + R_AX] = (
+        p[0] + ax_ * sx,
+        ax_ * ox * cx,
+        -ax_ * ox * ox * sx,
+    )
+    out[o + R_Y], out[o + R_VY], out[o + R_AY] = (
+        p[1] + ay_ * sy,
+        ay_ * oy * cy,
+        -ay_ * oy * oy * sy,
+    )
+    out[o + R_Z] = p[2]
+    out[o + R_PSI] = p[8]
+
+
+@njit(**_REF)
+def tabulated_eval(kind, p, t, out, o):
+    """A :class:`TabulatedReference`."""
+    _zero(out, o)
+    _tabulated_reference(p, t, 0, out, o)
+
+
+@njit(**_REF)
+def reference_eval(kind, p, t, out, o):
+    """Evaluate reference ``kind`` with parameters ``p`` at time ``t`` (s) into ``out[o:o+12]``:
+    the general kernel's dispatcher over the ``*_eval`` functions above."""
     if kind == TABLE2:
-        _table2(p, t, math.sin(t / p[3]), math.cos(t / p[3]), _table2_logistic(p, t), out, o)
+        table2_eval(kind, p, t, out, o)
     elif kind == HOVER:
-        out[o + R_X], out[o + R_Y], out[o + R_Z], out[o + R_PSI] = p[0], p[1], p[2], p[3]
+        hover_eval(kind, p, t, out, o)
     elif kind == STEP:
-        if t < p[6]:
-            out[o + R_X], out[o + R_Y], out[o + R_Z] = p[0], p[1], p[2]
-        else:
-            out[o + R_X], out[o + R_Y], out[o + R_Z] = p[3], p[4], p[5]
-        out[o + R_PSI] = p[7]
+        step_eval(kind, p, t, out, o)
     elif kind == CIRCLE:
-        r, om, ph, climb = p[3], p[4], p[5], p[6]
-        a = om * t + ph
-        c, s = math.cos(a), math.sin(a)
-        out[o + R_X], out[o + R_VX], out[o + R_AX] = p[0] + r * c, -r * om * s, -r * om * om * c
-        out[o + R_Y], out[o + R_VY], out[o + R_AY] = p[1] + r * s, r * om * c, -r * om * om * s
-        out[o + R_Z], out[o + R_VZ] = p[2] + climb * t, climb
-        out[o + R_PSI] = p[7]
+        circle_eval(kind, p, t, out, o)
     elif kind == LISSAJOUS:
-        ax_, ay_, ox, oy, ph = p[3], p[4], p[5], p[6], p[7]
-        sx, cx = math.sin(ox * t), math.cos(ox * t)
-        sy, cy = math.sin(oy * t + ph), math.cos(oy * t + ph)
-        out[o + R_X], out[o + R_VX], out[o + R_AX] = (
-            p[0] + ax_ * sx,
-            ax_ * ox * cx,
-            -ax_ * ox * ox * sx,
-        )
-        out[o + R_Y], out[o + R_VY], out[o + R_AY] = (
-            p[1] + ay_ * sy,
-            ay_ * oy * cy,
-            -ay_ * oy * oy * sy,
-        )
-        out[o + R_Z] = p[2]
-        out[o + R_PSI] = p[8]
+        lissajous_eval(kind, p, t, out, o)
     elif kind == TABULATED:
-        _tabulated_reference(p, t, 0, out, o)
+        tabulated_eval(kind, p, t, out, o)
+    else:
+        _zero(out, o)
 
 
-@njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False)
-def stage_rotation(kind, p, offsets, step, trig):
+@njit(**_REF)
+def table2_rotation(kind, p, offsets, step, trig):
     """``trig[s] = (cos δ_s/ω, sin δ_s/ω, exp(-0.9 δ_s))`` of Table 2 for each stage offset
     δ_s, and ``trig[len(offsets)]`` the same for one whole step."""
+    ns = offsets.size
+    for s in range(ns + 1):
+        d = offsets[s] if s < ns else step
+        trig[s, 0] = math.cos(d / p[3])
+        trig[s, 1] = math.sin(d / p[3])
+        trig[s, 2] = math.exp(-0.9 * d)
+
+
+@njit(**_REF)
+def no_rotation(kind, p, offsets, step, trig):
+    """A reference that carries no phase between steps."""
+    return None
+
+
+@njit(**_REF)
+def stage_rotation(kind, p, offsets, step, trig):
+    """What ``kind`` carries between steps (Table 2's rotations; nothing for the others)."""
     if kind == TABLE2:
-        ns = offsets.size
-        for s in range(ns + 1):
-            d = offsets[s] if s < ns else step
-            trig[s, 0] = math.cos(d / p[3])
-            trig[s, 1] = math.sin(d / p[3])
-            trig[s, 2] = math.exp(-0.9 * d)
+        table2_rotation(kind, p, offsets, step, trig)
 
 
-@njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False)
-def reference_eval_stages(kind, p, t, offsets, trig, phase, anchor, out, o, stride):
-    """The reference at every stage time ``t + offsets[s]`` into ``out[o + s*stride:]``.
+@njit(**_REF)
+def table2_eval_stages(kind, p, t, offsets, trig, phase, anchor, out, o, stride):
+    """Table 2 at every stage time ``t + offsets[s]`` into ``out[o + s*stride:]``.
 
-    Called at consecutive steps of one run: Table 2's ``(sin, cos)(t/ω)`` is carried in
-    ``phase`` by one rotation per step and evaluated afresh when ``anchor`` is true (as
-    :func:`rotorsmc.disturbance.disturbance_eval_stages` does for the cosines). A tabulated
-    reference carries the table segment of ``t`` in ``phase[0]`` instead.
+    Called at consecutive steps of one run: ``(sin, cos)(t/ω)`` is carried in ``phase`` by one
+    rotation per step and evaluated afresh when ``anchor`` is true (as
+    :func:`rotorsmc.disturbance.disturbance_eval_stages` does for the cosines).
     """
+    ns = offsets.size
+    if anchor:
+        s0, c0 = math.sin(t / p[3]), math.cos(t / p[3])
+    else:
+        sp, cp = phase[0], phase[1]
+        cr, sr = trig[ns, 0], trig[ns, 1]
+        s0, c0 = sp * cr + cp * sr, cp * cr - sp * sr
+    phase[0], phase[1] = s0, c0
+    # One exponential per step (on the first two segments only), scaled to each stage.
+    e0 = _table2_logistic(p, t)
+    for s in range(ns):
+        ct, st = trig[s, 0], trig[s, 1]
+        e = e0 * trig[s, 2]
+        # ψ, ψ̇, ψ̈ are not written: they stay at the zeros the run's workspace starts with.
+        _table2(p, t + offsets[s], s0 * ct + c0 * st, c0 * ct - s0 * st, e, out, o + s * stride)
+
+
+@njit(**_REF)
+def tabulated_eval_stages(kind, p, t, offsets, trig, phase, anchor, out, o, stride):
+    """A tabulated reference at every stage time; the table segment of ``t`` is carried in
+    ``phase[0]``."""
+    j = int(phase[0])
+    for s in range(offsets.size):
+        for i in range(N_REF_OUT):
+            out[o + s * stride + i] = 0.0
+        js = _tabulated_reference(p, t + offsets[s], j, out, o + s * stride)
+        if s == 0:
+            phase[0] = js
+            j = js
+
+
+@njit(**_REF)
+def reference_eval_stages(kind, p, t, offsets, trig, phase, anchor, out, o, stride):
+    """The reference at every stage time ``t + offsets[s]`` into ``out[o + s*stride:]`` (the
+    general kernel's dispatcher; the analytic kinds are evaluated stage by stage)."""
     if kind == TABLE2:
-        ns = offsets.size
-        if anchor:
-            s0, c0 = math.sin(t / p[3]), math.cos(t / p[3])
-        else:
-            sp, cp = phase[0], phase[1]
-            cr, sr = trig[ns, 0], trig[ns, 1]
-            s0, c0 = sp * cr + cp * sr, cp * cr - sp * sr
-        phase[0], phase[1] = s0, c0
-        # One exponential per step (on the first two segments only), scaled to each stage.
-        e0 = _table2_logistic(p, t)
-        for s in range(ns):
-            ct, st = trig[s, 0], trig[s, 1]
-            e = e0 * trig[s, 2]
-            _table2(p, t + offsets[s], s0 * ct + c0 * st, c0 * ct - s0 * st, e, out, o + s * stride)
+        table2_eval_stages(kind, p, t, offsets, trig, phase, anchor, out, o, stride)
     elif kind == TABULATED:
-        j = int(phase[0])
-        for s in range(offsets.size):
-            for i in range(N_REF_OUT):
-                out[o + s * stride + i] = 0.0
-            js = _tabulated_reference(p, t + offsets[s], j, out, o + s * stride)
-            if s == 0:
-                phase[0] = js
-                j = js
+        tabulated_eval_stages(kind, p, t, offsets, trig, phase, anchor, out, o, stride)
     else:
         for s in range(offsets.size):
             reference_eval(kind, p, t + offsets[s], out, o + s * stride)
+
+
+REFERENCE_FUNCTIONS = {
+    TABLE2: table2_eval,
+    HOVER: hover_eval,
+    STEP: step_eval,
+    CIRCLE: circle_eval,
+    LISSAJOUS: lissajous_eval,
+    TABULATED: tabulated_eval,
+}
+"""The compiled value of each reference kind at one time (what a specialised kernel binds)."""
+REFERENCE_STAGE_FUNCTIONS = {TABLE2: table2_eval_stages, TABULATED: tabulated_eval_stages}
+"""Kinds that evaluate the stages of a step at once (the others: stage by stage)."""
+REFERENCE_ROTATIONS = {TABLE2: table2_rotation}
+"""Kinds that carry a phase between steps."""
 
 
 @njit(cache=True)

@@ -120,10 +120,10 @@ def check_compilable(scenario: Scenario) -> ModuleType:
     for i, term in enumerate(scenario.disturbances.terms):
         if not isinstance(term, PluginTerm):
             _known(f"disturbances.terms[{i}]", term, KERNEL_TERMS)
-    return kernel_for(scenario)  # refuses a plug-in of plain Python
     for vehicle in (scenario.vehicle, scenario.plant_vehicle):
         if vehicle.model not in PLANT_MODELS:
             raise ConfigError("vehicle.model", vehicle.model, f"must be one of {PLANT_MODELS}")
+    return kernel_for(scenario)  # refuses a plug-in of plain Python
 
 
 def compile_run(

@@ -230,32 +230,46 @@ def rigid_body_angular_accel(
     out[o + 2] = (sphi * vy + cphi * vz) / cth
 
 
-@njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False, inline="always")
+_PLANT = dict(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False, inline="always")
+# Each plant: accelerations (ẍ, ÿ, z̈, φ̈, θ̈, ψ̈) without ξ into out[o:o+6]; ``x`` is a state in
+# the paper order (conventions.S), c*/s* are cos/sin of φ, θ, ψ. ``kind`` is unused by the
+# per-model functions: they share :func:`plant_accel`'s signature, so a kernel binds one model
+# or the dispatcher by the same name.
+
+
+@njit(**_PLANT)
+def paper_plant_accel(
+    kind, vp, x, cphi, sphi, cth, sth, cpsi, spsi, uz, tau_phi, tau_theta, tau_psi, out, o
+):
+    """The paper's model, eq 2-3."""
+    translational_accel(vp, cphi, sphi, cth, sth, cpsi, spsi, uz, out, o)
+    paper_angular_accel(vp, x[S.P], x[S.Q], x[S.R], tau_phi, tau_theta, tau_psi, out, o + 3)
+
+
+@njit(**_PLANT)
+def rigid_body_plant_accel(
+    kind, vp, x, cphi, sphi, cth, sth, cpsi, spsi, uz, tau_phi, tau_theta, tau_psi, out, o
+):
+    """The rigid body of eq 1 with the full inertia tensor."""
+    translational_accel(vp, cphi, sphi, cth, sth, cpsi, spsi, uz, out, o)
+    rigid_body_angular_accel(
+        vp, cphi, sphi, cth, sth, x[S.P], x[S.Q], x[S.R], tau_phi, tau_theta, tau_psi, out, o + 3
+    )
+
+
+@njit(**_PLANT)
 def plant_accel(
     kind, vp, x, cphi, sphi, cth, sth, cpsi, spsi, uz, tau_phi, tau_theta, tau_psi, out, o
 ):
-    """Accelerations (ẍ, ÿ, z̈, φ̈, θ̈, ψ̈) of the chosen model without ξ; writes out[o:o+6].
-
-    ``x`` is a state in the paper order (conventions.S); c*/s* are cos/sin of φ, θ, ψ.
-    """
-    translational_accel(vp, cphi, sphi, cth, sth, cpsi, spsi, uz, out, o)
+    """Accelerations of plant model ``kind`` (PAPER or RIGID_BODY): the general kernel's
+    dispatcher over :func:`paper_plant_accel` and :func:`rigid_body_plant_accel`."""
     if kind == PAPER:
-        paper_angular_accel(vp, x[S.P], x[S.Q], x[S.R], tau_phi, tau_theta, tau_psi, out, o + 3)
+        paper_plant_accel(
+            kind, vp, x, cphi, sphi, cth, sth, cpsi, spsi, uz, tau_phi, tau_theta, tau_psi, out, o
+        )
     else:
-        rigid_body_angular_accel(
-            vp,
-            cphi,
-            sphi,
-            cth,
-            sth,
-            x[S.P],
-            x[S.Q],
-            x[S.R],
-            tau_phi,
-            tau_theta,
-            tau_psi,
-            out,
-            o + 3,
+        rigid_body_plant_accel(
+            kind, vp, x, cphi, sphi, cth, sth, cpsi, spsi, uz, tau_phi, tau_theta, tau_psi, out, o
         )
 
 
@@ -282,3 +296,7 @@ def accelerations(vehicle: Vehicle, state: np.ndarray, thrust: float, torques) -
         0,
     )
     return out
+
+
+PLANT_FUNCTIONS = {PAPER: paper_plant_accel, RIGID_BODY: rigid_body_plant_accel}
+"""The compiled accelerations of each plant model (what a specialised kernel binds)."""
