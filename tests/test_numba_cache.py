@@ -1,4 +1,5 @@
-"""The disk cache follows edits anywhere in the package, not only in the caller's file."""
+"""The disk cache follows edits of every module a compiled function can read (its module's import
+closure), not only the caller's file, and nothing else."""
 
 from __future__ import annotations
 
@@ -69,12 +70,42 @@ def test_edit_in_another_module_recompiles_the_caller(tmp_path: Path) -> None:
     assert _run(tmp_path) == (2, 1)
 
 
-def test_package_functions_are_stamped_with_the_package_hash() -> None:
+def test_edit_outside_the_callers_import_closure_recompiles_nothing(tmp_path: Path) -> None:
+    """GIVEN a package whose loader module imports the compiled caller (as the CLI and the
+    scenario loader import the kernel) WHEN only the loader is edited THEN the caller loads
+    from the cache; an edit of the callee still recompiles it."""
+    pkg = tmp_path / "pkg"
+    pkg.mkdir()
+    (pkg / "__init__.py").write_text("")
+    (pkg / "caller.py").write_text(
+        "from numba import njit\nfrom .callee import inner\n\n\n"
+        "@njit(cache=True)\ndef outer():\n    return inner() + 0\n"
+    )
+    (pkg / "loader.py").write_text("from .caller import outer\nMESSAGE = 'one'\n")
+    _write_callee(pkg, 1)
+    assert _run(tmp_path) == (1, 0)
+    (pkg / "loader.py").write_text("from .caller import outer\nMESSAGE = 'another message'\n")
+    assert _run(tmp_path) == (1, 1)  # loaded: the loader is not in the caller's closure
+    _write_callee(pkg, 3)
+    assert _run(tmp_path) == (3, 0)
+
+
+def test_package_functions_are_stamped_with_their_modules_import_closure() -> None:
     locator = kernel.run_one._cache._impl.locator
-    stamp = _numba_cache.source_stamp(str(_numba_cache.PACKAGE_ROOT))
+    stamp = _numba_cache.closure_stamp(kernel.__file__)
     assert locator.get_source_stamp() == ("rotorsmc-package", stamp)
     assert Path(rotorsmc.__file__).resolve().parent == _numba_cache.PACKAGE_ROOT
     assert len(stamp) == 64
+    names = {p.relative_to(_numba_cache.PACKAGE_ROOT).as_posix() for p in
+             _numba_cache.closure_files(kernel.__file__)}  # fmt: skip
+    # What the kernel reads is in it ...
+    for module in ("kernel.py", "vehicle.py", "controllers.py", "disturbance.py",
+                   "reference.py", "conventions.py", "results.py", "trig.py"):  # fmt: skip
+        assert module in names
+    # ... and what only drives it (loaders, CLI, studies, plug-in loading) is not.
+    for module in ("scenario.py", "schema.py", "cli.py", "simulation.py", "plugins.py"):
+        assert module not in names
+    assert not any(n.startswith("studies/") for n in names)
 
 
 def test_install_leaves_numba_alone_if_its_caching_internals_differ(monkeypatch, tmp_path):

@@ -47,14 +47,18 @@ def source_stamp(root: str) -> str:
 
 
 def _module_level(tree: ast.Module):
-    """The statements run at import: the module's, and those inside if/try/with blocks."""
+    """The statements run at import: the module's, and those inside if/try/with blocks (not
+    under ``if TYPE_CHECKING``)."""
     stack = list(tree.body)
     while stack:
         node = stack.pop()
         yield node
         if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef):
             continue
-        for field in ("body", "orelse", "finalbody", "handlers"):
+        fields = ("body", "orelse", "finalbody", "handlers")
+        if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test):
+            fields = ("orelse",)  # imports for annotations only: never run
+        for field in fields:
             stack += [n for n in getattr(node, field, []) if isinstance(n, ast.AST)]
 
 

@@ -24,6 +24,7 @@ from . import kernel
 from .conventions import N_PLANT, N_SIGNALS
 from .errors import ConfigError
 from .integrator import get_integrator
+from .kernel_variants import kernels_for
 from .metrics import N_ACC, high_pass_alpha, summarize
 from .rotor_config import RotorArrays
 from .scenario import Scenario
@@ -217,6 +218,7 @@ def simulate_batch(
     threads: int | None = None,
     backend: str = "compiled",
     log_budget: int = DEFAULT_LOG_BUDGET,
+    kernels: Sequence | None = None,
 ) -> BatchResult:
     """Run every scenario (same duration, step and integrator) in parallel.
 
@@ -225,7 +227,9 @@ def simulate_batch(
     numba threads for this call (default: all cores). ``backend="reference"`` runs each
     scenario in turn on the reference model (same results to rounding, slow). A batch whose
     logs would take more than ``log_budget`` bytes is refused (metrics-only batches take
-    constant memory per run).
+    constant memory per run). ``kernels`` (one kernel module per scenario, from
+    :func:`rotorsmc.kernel_variants.kernels_for`) flies the runs in kernels made for more
+    scenarios than this batch's (a study's single runs and batches sharing one compile).
     """
     scenarios = list(scenarios)
     if not scenarios:
@@ -253,7 +257,13 @@ def simulate_batch(
         raise ConfigError("backend", backend, f"must be one of {list(BACKENDS)}")
     if backend == "reference":
         return _reference_batch(scenarios, seeds, log_every)
-    runs = [compile_run(sc, None if seeds is None else seeds[i]) for i, sc in enumerate(scenarios)]
+    # One kernel for the batch's compositions (per set of plug-ins): one compile, not one per
+    # composition.
+    modules = kernels_for(scenarios) if kernels is None else list(kernels)
+    runs = [
+        compile_run(sc, None if seeds is None else seeds[i], modules[i])
+        for i, sc in enumerate(scenarios)
+    ]
     b = len(runs)
     n = first.n_steps
     h = first.step

@@ -212,8 +212,8 @@ def _simulate(args: argparse.Namespace) -> int:
             from .simulation import check_compilable
 
             check_compilable(scenario)  # bad input first: its one line, then no notice
-        if args.backend == "compiled" and notice_if_compiling():
-            compile_kernels()  # before the progress display starts
+        if args.backend == "compiled" and notice_if_compiling(scenarios=[scenario]):
+            compile_kernels(scenarios=[scenario])  # before the progress display starts
         progress = _SimulatedTime(scenario.n_steps)
         try:
             result = simulate(
@@ -269,7 +269,7 @@ def _design(args: argparse.Namespace) -> int:
     scenario, options = load_design_input(args.scenario)
     with atomic_directory(Path(args.out), owned=("design.json",)) as work:
         design = design_rc(scenario, options)
-        notice_if_compiling()
+        notice_if_compiling(scenarios=[scenario.replace(controller=design.controller)])
         report = design.with_closed_loop_check(scenario).report()
         write_json(work / "design.json", report)
     path = Path(args.out) / "design.json"

@@ -40,12 +40,13 @@ KERNELS = {"single": "run_one", "batch": "run_batch"}
 """The entry points, by what they run: one scenario (``simulate``) or a batch (sweeps,
 the study's sensitivity runs). ``run_batch`` calls ``run_one``, so a batch needs both."""
 
-COMPILE_SECONDS = {"run_one": 44.0, "run_batch": 12.0}
-"""Seconds a compile of each dispatcher takes with an empty cache on this project's 2-core
-machine, idle (AMD EPYC, numba 0.68, 2026-12-18, ``benchmarks/bench_compile.py``: a cold first
-``simulate`` 44.8 s twice, the first ``simulate_batch`` after it 12.7-13.4 s). On a busy
-machine the wall time was up to 2-3 times it. ``run_one`` (the closed loop, shared by both
-entry points) is most of it."""
+COMPILE_SECONDS = {"run_one": 20.0, "run_batch": 8.0}
+"""Seconds a compile of each dispatcher of a kernel specialised to one run takes with an
+empty cache on this project's 2-core machine, idle (AMD EPYC, numba 0.68, 2026-12-21,
+``benchmarks/bench_compile.py``: the paper's PD kernel). ``run_one`` (the closed loop, shared
+by both entry points) is most of it; ISMC's and the RC's kernels take a few seconds more."""
+GENERAL_COMPILE_SECONDS = {"run_one": 45.0, "run_batch": 12.0}
+"""The same for the general kernel (every built-in kind; ``ROTORSMC_KERNEL=general``)."""
 
 NOTICE_MIN_SECONDS = 5.0
 """A compile expected to take less than this is not announced."""
@@ -74,10 +75,29 @@ class KernelStatus:
     cache_path: str | None
 
 
-def _dispatcher(name: str):
+def _default_scenarios():
+    from .scenario import paper_scenario
+
+    return [paper_scenario()]
+
+
+def _kernel_module(scenario=None):
+    """The kernel module that flies ``scenario`` (default: the paper's PD scenario)."""
+    from .kernel_variants import kernel_for
+
+    return kernel_for(_default_scenarios()[0] if scenario is None else scenario)
+
+
+def _seconds(module, name: str) -> float:
     from . import kernel
 
-    return getattr(kernel, name)
+    return (GENERAL_COMPILE_SECONDS if module is kernel else COMPILE_SECONDS)[name]
+
+
+def _dispatcher(name: str, module=None):
+    if module is None:
+        module = _kernel_module()
+    return getattr(module, name)
 
 
 def _state(dispatcher) -> str:
@@ -114,8 +134,9 @@ def _state(dispatcher) -> str:
     return "compile"
 
 
-def kernel_status(kernel: str = "single") -> KernelStatus:
-    """Whether the entry point ``kernel`` (``"single"`` or ``"batch"``) compiles if called now.
+def kernel_status(kernel: str = "single", scenario=None) -> KernelStatus:
+    """Whether the entry point ``kernel`` (``"single"`` or ``"batch"``) of the kernel that
+    flies ``scenario`` (default: the paper's PD scenario) compiles if called now.
 
     Cheap (reads the cache's index files, compiles nothing). Conservative: only a cache
     entry that numba would load counts as cached; anything unexpected is ``"unknown"``.
@@ -124,38 +145,58 @@ def kernel_status(kernel: str = "single") -> KernelStatus:
         from .errors import ConfigError
 
         raise ConfigError("kernel", kernel, f"must be one of {list(KERNELS)}")
+    module = _kernel_module(scenario)
     name = KERNELS[kernel]
-    entry = _dispatcher(name)
+    entry = _dispatcher(name, module)
     state = _state(entry)
     path = getattr(getattr(entry, "_cache", None), "_cache_path", None)
     if state in ("ready", "cached"):
         return KernelStatus(kernel, state, 0.0, path)
     if state == "unknown":
         return KernelStatus(kernel, state, None, path)
-    seconds = COMPILE_SECONDS[name]
+    seconds = _seconds(module, name)
     if name != "run_one":  # a batch also compiles the closed loop, unless that is at hand
-        inner = _state(_dispatcher("run_one"))
+        inner = _state(_dispatcher("run_one", module))
         if inner == "unknown":
             return KernelStatus(kernel, "unknown", None, path)
-        seconds += 0.0 if inner in ("ready", "cached") else COMPILE_SECONDS["run_one"]
+        seconds += 0.0 if inner in ("ready", "cached") else _seconds(module, "run_one")
     return KernelStatus(kernel, state, seconds, path)
 
 
-def compile_estimate(kernels: Iterable[str] = ("single",)) -> float | None:
-    """Seconds of compiling before the entry points ``kernels`` can run: 0 if none compiles,
-    None if that cannot be told. ``run_one`` is counted once: the entry points share it."""
+def _distinct(scenarios) -> list:
+    """One scenario per distinct kernel of ``scenarios`` (default: the paper's PD)."""
+    if scenarios is None:
+        return _default_scenarios()
+    seen, out = set(), []
+    for sc in scenarios:
+        key = id(_kernel_module(sc))
+        if key not in seen:
+            seen.add(key)
+            out.append(sc)
+    return out
+
+
+def compile_estimate(kernels: Iterable[str] = ("single",), scenarios=None) -> float | None:
+    """Seconds of compiling before the entry points ``kernels`` can run the ``scenarios``
+    (default: the paper's PD scenario): 0 if none compiles, None if that cannot be told.
+    Each kernel's ``run_one`` is counted once: its entry points share it."""
     total = 0.0
-    closed_loop = False  # whether run_one, which every entry point needs, compiles
-    for k in kernels:
-        st = kernel_status(k)
-        if st.state == "unknown":
-            return None
-        if st.state == "compile":
-            name = KERNELS[k]
-            if name != "run_one":
-                total += COMPILE_SECONDS[name]
-            closed_loop = closed_loop or name == "run_one" or st.seconds > COMPILE_SECONDS[name]
-    return total + (COMPILE_SECONDS["run_one"] if closed_loop else 0.0)
+    for sc in _distinct(scenarios):
+        module = _kernel_module(sc)
+        closed_loop = False  # whether run_one, which every entry point needs, compiles
+        for k in kernels:
+            st = kernel_status(k, sc)
+            if st.state == "unknown":
+                return None
+            if st.state == "compile":
+                name = KERNELS[k]
+                if name != "run_one":
+                    total += _seconds(module, name)
+                closed_loop = (
+                    closed_loop or name == "run_one" or st.seconds > _seconds(module, name)
+                )
+        total += _seconds(module, "run_one") if closed_loop else 0.0
+    return total
 
 
 def _rounded(seconds: float) -> int:
@@ -163,14 +204,15 @@ def _rounded(seconds: float) -> int:
 
 
 def notice_if_compiling(
-    stream: TextIO | None = None, *, kernels: Iterable[str] = ("single",)
+    stream: TextIO | None = None, *, kernels: Iterable[str] = ("single",), scenarios=None
 ) -> bool:
-    """Print one line on ``stream`` (default ``sys.stderr``) if running ``kernels`` is going to
-    compile for :data:`NOTICE_MIN_SECONDS` or more; return whether it printed.
+    """Print one line on ``stream`` (default ``sys.stderr``) if running ``kernels`` on the
+    ``scenarios`` is going to compile for :data:`NOTICE_MIN_SECONDS` or more; return whether
+    it printed.
 
-    ``rotorsmc: compiling the simulation kernels, first run only, about 45 s``
+    ``rotorsmc: compiling the simulation kernels, first run only, about 20 s``
     """
-    seconds = compile_estimate(tuple(kernels))
+    seconds = compile_estimate(tuple(kernels), scenarios)
     if seconds is None or seconds < NOTICE_MIN_SECONDS:
         return False
     out = sys.stderr if stream is None else stream
@@ -182,29 +224,28 @@ def notice_if_compiling(
     return True
 
 
-def compile_kernels(kernels: Iterable[str] = ("single",)) -> float:
-    """Compile (or load from the cache) the entry points ``kernels`` now; return the seconds.
+def compile_kernels(kernels: Iterable[str] = ("single",), scenarios=None) -> float:
+    """Compile (or load from the cache) the entry points ``kernels`` of the kernels that fly
+    ``scenarios`` (default: the paper's PD scenario) now; return the seconds.
 
-    Runs one step of the paper's scenario through each (``simulate``, ``simulate_batch``):
-    the signature of every run is the same, so the runs that follow reuse it. A no-op when
-    they are ready.
+    Runs one step of each scenario through each (``simulate``, ``simulate_batch``): the
+    signature of every run of a kernel is the same, so the runs that follow reuse it. A no-op
+    when they are ready.
     """
     kernels = tuple(kernels)
     t0 = time.perf_counter()
-    pending = [k for k in kernels if kernel_status(k).state != "ready"]
-    if not pending:
-        return 0.0
-    from .scenario import paper_scenario
+    for sc in _distinct(scenarios):
+        pending = [k for k in kernels if kernel_status(k, sc).state != "ready"]
+        if not pending:
+            continue
+        one_step = sc.replace(duration=sc.step, log_every=0)
+        for k in pending:
+            if k == "single":
+                from .simulation import simulate
 
-    sc = paper_scenario()
-    sc = sc.replace(duration=sc.step, log_every=0)
-    for k in pending:
-        if k == "single":
-            from .simulation import simulate
+                simulate(one_step)
+            else:
+                from .batch import simulate_batch
 
-            simulate(sc)
-        else:
-            from .batch import simulate_batch
-
-            simulate_batch([sc])
+                simulate_batch([one_step])
     return time.perf_counter() - t0

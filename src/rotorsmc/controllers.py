@@ -373,15 +373,24 @@ def rc_law(kind, cp, i, e1, e2, e0_1, e0_2, c1, c2):
     return u, adj, du, surf, adj
 
 
+# Which laws :func:`controller_law` can meet: here every one (the general kernel). A kernel for
+# a batch of several laws (rotorsmc.kernel_variants) compiles a copy with the others False.
+PD_LAWS = ISMC_LAWS = RC_LAWS = True
+LAW_FLAGS = {PD_KIND: "PD_LAWS", ISMC_KIND: "ISMC_LAWS", RC_KIND: "RC_LAWS"}
+"""The module flag of each law (what a kernel for several laws sets)."""
+
+
 @njit(**_LAW)
 def controller_law(kind, cp, i, e1, e2, e0_1, e0_2, c1, c2):
-    """The law of controller ``kind`` (PD_KIND, ISMC_KIND or RC_KIND): the general kernel's
-    dispatcher over :func:`pd_law`, :func:`ismc_law` and :func:`rc_law`."""
-    if kind == PD_KIND:
+    """The law of controller ``kind`` (PD_KIND, ISMC_KIND or RC_KIND): the dispatcher over
+    :func:`pd_law`, :func:`ismc_law` and :func:`rc_law` of a kernel that flies several."""
+    if PD_LAWS and kind == PD_KIND:
         return pd_law(kind, cp, i, e1, e2, e0_1, e0_2, c1, c2)
-    if kind == ISMC_KIND:
+    if ISMC_LAWS and kind == ISMC_KIND:
         return ismc_law(kind, cp, i, e1, e2, e0_1, e0_2, c1, c2)
-    return rc_law(kind, cp, i, e1, e2, e0_1, e0_2, c1, c2)
+    if RC_LAWS:
+        return rc_law(kind, cp, i, e1, e2, e0_1, e0_2, c1, c2)
+    return 0.0, 0.0, 0.0, 0.0, 0.0
 
 
 LAW_FUNCTIONS = {PD_KIND: pd_law, ISMC_KIND: ismc_law, RC_KIND: rc_law}

@@ -28,6 +28,7 @@ the cached code says what the kernel holds; :func:`cache_entries` and :func:`pru
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import os
@@ -56,7 +57,7 @@ from .plugins import (
     source_digest,
 )
 
-TEMPLATE_MODULES = (kernel, disturbance)
+TEMPLATE_MODULES = (kernel, disturbance, controllers)
 """The modules whose compiled functions a kernel makes again with its hooks bound."""
 POLICIES = ("specialised", "general")
 """``ROTORSMC_KERNEL``: a kernel per composition (default), or the general kernel for every
@@ -127,12 +128,14 @@ def plugin_parts(scenario) -> PluginParts:
 
 @dataclass(frozen=True)
 class Composition:
-    """What one kernel compiles. ``None`` for a built-in role means every kind (the general
-    kernel's dispatcher, by the run's kind code)."""
+    """What one kernel compiles: the kinds of each built-in role it can fly (``None``: every
+    kind), the rotor stage on or off, and the plug-ins. A role of one kind binds that kind's
+    function; a role of several binds the dispatcher, with the absent kinds' branches pruned
+    where the role has flags (laws, disturbance terms)."""
 
-    controller: int | None = None  # controllers.*_KIND of a built-in law (unused by a plug-in)
-    plant: int | None = None  # vehicle.PAPER or RIGID_BODY
-    reference: int | None = None  # reference kind of a built-in reference
+    controllers: frozenset[int] | None = None  # controllers.*_KIND
+    plants: frozenset[int] | None = None  # vehicle.PAPER, RIGID_BODY
+    references: frozenset[int] | None = None  # reference kinds
     terms: frozenset[int] | None = None  # disturbance kinds present
     rotors: bool = True  # the rotor stage compiled in
     plugins: PluginParts = PluginParts()
@@ -141,19 +144,53 @@ class Composition:
     def general(self) -> bool:
         """Every built-in kind and no plug-in: the template module itself."""
         return (
-            self.controller is None
-            and self.plant is None
-            and self.reference is None
+            self.controllers is None
+            and self.plants is None
+            and self.references is None
             and self.terms is None
             and self.rotors
             and self.plugins.empty
         )
 
+    def union(self, other: Composition) -> Composition:
+        """A composition that flies the runs of both (same plug-ins)."""
+        if other.plugins != self.plugins:
+            raise ValueError("a kernel's runs share their plug-ins")
+
+        def merge(a, b):
+            return None if a is None or b is None else a | b
+
+        return Composition(
+            controllers=merge(self.controllers, other.controllers),
+            plants=merge(self.plants, other.plants),
+            references=merge(self.references, other.references),
+            terms=merge(self.terms, other.terms),
+            rotors=self.rotors or other.rotors,
+            plugins=self.plugins,
+        )
+
+    def covers(self, other: Composition) -> bool:
+        """Whether a kernel of this composition can fly the runs of ``other``."""
+
+        def holds(a, b):
+            return a is None or (b is not None and b <= a)
+
+        return (
+            self.plugins == other.plugins
+            and holds(self.controllers, other.controllers)
+            and holds(self.plants, other.plants)
+            and holds(self.references, other.references)
+            and holds(self.terms, other.terms)
+            and (self.rotors or not other.rotors)
+        )
+
     def describe(self) -> dict:
         """The composition in words (the kernel's manifest, ``rotorsmc cache info``)."""
 
-        def name(table: dict, kind):
-            return "every kind" if kind is None else table.get(kind, str(kind))
+        def names(table: dict, kinds):
+            if kinds is None:
+                return "every kind"
+            return sorted(table.get(k, str(k)) for k in kinds)
 
         laws = {v: k for k, v in controllers.CONTROLLER_KINDS.items()}
         plants = {vehicle.PAPER: "paper", vehicle.RIGID_BODY: "rigid_body"}
@@ -167,17 +204,13 @@ class Composition:
         }
         term_names = {v: k for k, v in _TERM_KIND_NAMES.items()}
         p = self.plugins
+        law = [_class_name(p.controller)] if p.controller else names(laws, self.controllers)
+        ref = [_class_name(p.reference)] if p.reference else names(refs, self.references)
         return {
-            "controller": _class_name(p.controller)
-            if p.controller
-            else name(laws, self.controller),
-            "plant": name(plants, self.plant),
-            "reference": _class_name(p.reference) if p.reference else name(refs, self.reference),
-            "disturbances": (
-                "every kind"
-                if self.terms is None
-                else sorted(term_names.get(k, str(k)) for k in self.terms)
-            ),
+            "controller": law,
+            "plant": names(plants, self.plants),
+            "reference": ref,
+            "disturbances": names(term_names, self.terms),
             "disturbance_plugins": [_class_name(c) for c in p.terms],
             "rotors": self.rotors,
         }
@@ -203,15 +236,15 @@ def composition_of(scenario, kernel_policy: str | None = None) -> Composition:
     parts = plugin_parts(scenario)
     if (kernel_policy or policy()) == "general":
         return Composition(plugins=parts)
-    ctrl = None if parts.controller else int(scenario.controller.kind)
-    ref = None if parts.reference else int(scenario.reference.kind)
+    ctrl = frozenset() if parts.controller else frozenset({int(scenario.controller.kind)})
+    ref = frozenset() if parts.reference else frozenset({int(scenario.reference.kind)})
     kinds = frozenset(
         int(type(t).kind) for t in scenario.disturbances.terms if not isinstance(t, PluginTerm)
     )
     return Composition(
-        controller=ctrl,
-        plant=int(scenario.plant_vehicle.kind),
-        reference=ref,
+        controllers=ctrl,
+        plants=frozenset({int(scenario.plant_vehicle.kind)}),
+        references=ref,
         terms=kinds,
         rotors=scenario.rotors is not None,
         plugins=parts,
@@ -243,12 +276,16 @@ def kernel_key(parts) -> str:
 # ----------------------------------------------------------------------------- the hooks
 
 
-def _controller_hooks(comp: Composition) -> dict:
+def _controller_hooks(comp: Composition) -> tuple[dict, dict]:
+    """(kernel hooks, controllers-module flags) of ``comp``'s controller."""
     cls = comp.plugins.controller
     if cls is None:
-        if comp.controller is None:
-            return {}
-        return {"builtin_law": controllers.LAW_FUNCTIONS[comp.controller]}
+        kinds = comp.controllers
+        if kinds is None:
+            return {}, {}
+        if len(kinds) == 1:
+            return {"builtin_law": controllers.LAW_FUNCTIONS[next(iter(kinds))]}, {}
+        return {}, {flag: k in kinds for k, flag in controllers.LAW_FLAGS.items()}
     subsystem = issubclass(cls, SubsystemController)
     start = class_attribute(cls, "start")
     update = class_attribute(cls, "update")
@@ -259,13 +296,13 @@ def _controller_hooks(comp: Composition) -> dict:
             "subsystem_law": law,
             "subsystem_start": start if start is not None else kernel._no_subsystem_start,
             "subsystem_update": update if update is not None else kernel._no_subsystem_update,
-        }
+        }, {}
     return {
         "CONTROLLER_HOOK": kernel.FULL_STATE_PLUGIN,
         "full_state_law": law,
         "full_state_start": start if start is not None else kernel._no_full_state_start,
         "full_state_update": update if update is not None else kernel._no_full_state_update,
-    }
+    }, {}
 
 
 def _reference_hooks(comp: Composition) -> dict:
@@ -276,9 +313,9 @@ def _reference_hooks(comp: Composition) -> dict:
             "plugin_reference": class_attribute(cls, "signal"),
             "reference_rotation": reference.no_rotation,
         }
-    kind = comp.reference
-    if kind is None:
-        return {}
+    if comp.references is None or len(comp.references) != 1:
+        return {}  # every kind, or several: the dispatchers
+    kind = next(iter(comp.references))
     staged = reference.REFERENCE_STAGE_FUNCTIONS.get(kind)
     return {
         "reference_function": reference.REFERENCE_FUNCTIONS[kind],
@@ -309,23 +346,22 @@ def _plugin_disturbances(terms: tuple[type, ...]):
     return "\n".join(source) + "\n", {f"_term_{k}": s for k, s in enumerate(signals)}
 
 
-def _hooks(comp: Composition) -> tuple[dict, dict]:
-    """(kernel hooks, disturbance hooks) of ``comp``."""
-    hooks: dict = {}
-    hooks.update(_controller_hooks(comp))
-    if comp.plant is not None:
-        hooks["plant_accelerations"] = vehicle.PLANT_FUNCTIONS[comp.plant]
+def _hooks(comp: Composition) -> dict[ModuleType, dict]:
+    """The hooks of ``comp`` in each template module."""
+    hooks, law_flags = _controller_hooks(comp)
+    if comp.plants is not None and len(comp.plants) == 1:
+        hooks["plant_accelerations"] = vehicle.PLANT_FUNCTIONS[next(iter(comp.plants))]
     hooks.update(_reference_hooks(comp))
     hooks["ROTORS"] = comp.rotors
-    term_hooks = {}
+    term_flags = {}
     if comp.terms is not None:
         for kind, flag in disturbance.TERM_FLAGS.items():
-            term_hooks[flag] = kind in comp.terms
+            term_flags[flag] = kind in comp.terms
     if comp.plugins.terms:
         text, names = _plugin_disturbances(comp.plugins.terms)
         hooks["DISTURBANCE_HOOK"] = 1
         hooks["plugin_disturbances"] = (text, names)  # made in the kernel's globals
-    return hooks, term_hooks
+    return {kernel: hooks, disturbance: term_flags, controllers: law_flags}
 
 
 # ----------------------------------------------------------------------------- building
@@ -334,8 +370,8 @@ def _hooks(comp: Composition) -> tuple[dict, dict]:
 def _rebind(comp: Composition, key: str, folder: Path) -> ModuleType:
     """The template modules' compiled functions made again over globals with ``comp``'s hooks;
     returns the kernel namespace (a module named after the key)."""
-    kernel_hooks, term_hooks = _hooks(comp)
-    overrides = {kernel: kernel_hooks, disturbance: term_hooks}
+    overrides = _hooks(comp)
+    kernel_hooks = overrides[kernel]
     spaces: dict[ModuleType, dict] = {}
     made: dict[int, CPUDispatcher] = {}
     name = f"rotorsmc_kernel_{key}"
@@ -485,12 +521,57 @@ def build_kernel(comp: Composition) -> ModuleType:
     return module
 
 
+_scopes: list[Composition] = []
+
+
+@contextlib.contextmanager
+def shared_kernel(scenarios, kernel_policy: str | None = None):
+    """Within the block, every run whose parts one of ``scenarios``' kernels covers flies that
+    kernel: a study's single runs and batches share one compile (per set of plug-ins) instead
+    of one per composition."""
+    merged: dict[PluginParts, Composition] = {}
+    for sc in scenarios:
+        c = composition_of(sc, kernel_policy)
+        merged[c.plugins] = merged[c.plugins].union(c) if c.plugins in merged else c
+    with _lock:
+        _scopes.extend(merged.values())
+    try:
+        yield
+    finally:
+        with _lock:
+            for c in merged.values():
+                _scopes.remove(c)
+
+
+def _scoped(comp: Composition) -> Composition:
+    with _lock:
+        for scope in reversed(_scopes):
+            if scope.covers(comp):
+                return scope
+    return comp
+
+
+def kernels_for(scenarios, kernel_policy: str | None = None) -> list[ModuleType]:
+    """One kernel per scenario, shared: the runs with the same plug-ins fly one kernel that
+    holds the union of their compositions (a batch, a study: one compile, not one per
+    composition)."""
+    comps = []
+    for sc in scenarios:
+        _check_plugins(sc, plugin_parts(sc))
+        comps.append(composition_of(sc, kernel_policy))
+    merged: dict[PluginParts, Composition] = {}
+    for c in comps:
+        merged[c.plugins] = merged[c.plugins].union(c) if c.plugins in merged else c
+    built = {parts: build_kernel(_scoped(c)) for parts, c in merged.items()}
+    return [built[c.plugins] for c in comps]
+
+
 def kernel_for(part, kernel_policy: str | None = None) -> ModuleType:
     """The kernel module that flies a scenario (or a lone plug-in controller)."""
     if hasattr(part, "disturbances"):
         parts = plugin_parts(part)
         _check_plugins(part, parts)
-        return build_kernel(composition_of(part, kernel_policy))
+        return build_kernel(_scoped(composition_of(part, kernel_policy)))
     parts = PluginParts(controller=type(part) if isinstance(part, PluginController) else None)
     _check_plugins(part, parts)
     return build_kernel(Composition(plugins=parts))

@@ -110,9 +110,10 @@ def _known(kind: str, value: object, known: tuple[type, ...]) -> None:
         )
 
 
-def check_compilable(scenario: Scenario) -> ModuleType:
-    """The kernel module that flies ``scenario``; ConfigError (one line, naming the part) if
-    no kernel can."""
+def check_compilable(scenario: Scenario, module: ModuleType | None = None) -> ModuleType:
+    """The kernel module that flies ``scenario`` (``module`` if given: a kernel made for
+    several scenarios, :func:`rotorsmc.kernel_variants.kernels_for`); ConfigError (one line,
+    naming the part) if no kernel can."""
     if not is_plugin(scenario.controller):
         _known("controller", scenario.controller, KERNEL_CONTROLLERS)
     if not isinstance(scenario.reference, ReferenceSignal):
@@ -123,17 +124,22 @@ def check_compilable(scenario: Scenario) -> ModuleType:
     for vehicle in (scenario.vehicle, scenario.plant_vehicle):
         if vehicle.model not in PLANT_MODELS:
             raise ConfigError("vehicle.model", vehicle.model, f"must be one of {PLANT_MODELS}")
+    if module is not None:
+        return module
     return kernel_for(scenario)  # refuses a plug-in of plain Python
 
 
 def compile_run(
-    scenario: Scenario, seed: int | np.random.SeedSequence | None = None
+    scenario: Scenario,
+    seed: int | np.random.SeedSequence | None = None,
+    kernel_module: ModuleType | None = None,
 ) -> CompiledRun:
-    """Lay out ``scenario`` as kernel arrays; ``seed`` overrides the disturbance seed.
+    """Lay out ``scenario`` as kernel arrays; ``seed`` overrides the disturbance seed;
+    ``kernel_module`` is the kernel to fly it (default: the one made for its composition).
 
     Refuses (ConfigError) a controller, reference or disturbance term the kernel does not know.
     """
-    module = check_compilable(scenario)
+    module = check_compilable(scenario, kernel_module)
     x0 = initial_state(scenario)  # the reference model's: one definition of the start
     controller = scenario.controller
     plant = scenario.plant_vehicle
@@ -264,6 +270,7 @@ def simulate(
     stream_to: str | Path | None = None,
     progress: Callable[[float, float], None] | None = None,
     chunk_steps: int = CHUNK_STEPS,
+    kernel_module: ModuleType | None = None,
 ) -> SimulationResult:
     """Run one closed loop and return its :class:`SimulationResult`.
 
@@ -284,6 +291,9 @@ def simulate(
         Called as ``progress(t_done, t_total)`` (s) after each chunk.
     chunk_steps
         Steps per call of the compiled runner.
+    kernel_module
+        The compiled kernel to fly it (default: the one made for the scenario's parts;
+        :func:`rotorsmc.kernel_variants.kernels_for` makes one for several scenarios).
 
     A run that diverges is not an error: its status says when and why, and the data up to
     that point is kept. Ctrl-C during a compiled run ends it at the next chunk (well under a
@@ -312,17 +322,21 @@ def simulate(
         if stream_to is not None:
             raise ConfigError("stream_to", str(stream_to), "needs the compiled backend")
         return simulate_reference(scenario, seed=seed, log_every=log_every)
-    return _CompiledRunner(scenario, seed, le, stream_to, progress, int(chunk_steps)).run()
+    return _CompiledRunner(
+        scenario, seed, le, stream_to, progress, int(chunk_steps), kernel_module
+    ).run()
 
 
 class _CompiledRunner:
     """One compiled run advanced chunk by chunk, its log gathered or streamed."""
 
-    def __init__(self, scenario, seed, log_every, stream_to, progress, chunk_steps) -> None:
+    def __init__(
+        self, scenario, seed, log_every, stream_to, progress, chunk_steps, kernel_module=None
+    ) -> None:
         self.scenario, self.le, self.progress = scenario, log_every, progress
         self.n, self.h = scenario.n_steps, scenario.step
         self.chunk = chunk_steps
-        self.run_arrays = compile_run(scenario, seed)
+        self.run_arrays = compile_run(scenario, seed, kernel_module)
         self.tableau = get_integrator(scenario.integrator).arrays()
         n_buf = (min(self.chunk, self.n) // log_every + 2) if log_every > 0 else 1
         n_env = n_buf if log_every > 1 else 1  # at log_every = 1 the envelope is the sample

@@ -47,6 +47,7 @@ from pathlib import Path
 from .. import __version__
 from ..compile_status import compile_kernels, notice_if_compiling
 from ..disturbance import RANDOM_READINGS
+from ..kernel_variants import shared_kernel
 from ..results import SimulationResult
 from ..scenario import Scenario
 from ..simulation import simulate
@@ -69,6 +70,7 @@ from .study_setup import (
     resolve_controllers,
     study_controller,
     study_scenario,
+    with_disturbance_reading,
 )
 
 STUDY_FILES = (
@@ -192,28 +194,38 @@ def run_study(
     files: dict[str, Path] = {}
     bar = _progress(len(labels) + 5, progress)
     # Everything is written into a fresh folder beside out, swapped into place at the end.
-    with atomic_directory(out, owned=STUDY_FILES) as work, contextlib.closing(bar):
+    # Only the paper's disturbance preset can be re-read (a scenario file's own terms, e.g. an
+    # audit's best.toml, are flown as written)
+    readings = RANDOM_READINGS if scenario.disturbances.label.startswith("paper") else ()
+    with contextlib.ExitStack() as stack:
+        work = stack.enter_context(atomic_directory(out, owned=STUDY_FILES))
+        stack.enter_context(contextlib.closing(bar))
         (work / "figures").mkdir()
         (work / "runs").mkdir()
-        # The kernels first, as a step of their own: a cold first run compiles them (~45 s)
+        runs = {label: study_controller(scenario, label) for label in labels}
+        # One kernel for every run of the study, the sensitivity batch's readings included:
+        # one compile rather than one per controller and reading.
+        variants = list(runs.values()) + [
+            with_disturbance_reading(sc, r) for sc in runs.values() for r in readings
+        ]
+        stack.enter_context(shared_kernel(variants))
+        # The kernels first, as a step of their own: a cold first run compiles them
         bar.set_description("loading the kernels")
         kernels = ("single", "batch") if backend == "compiled" else ()
-        notice_if_compiling(kernels=kernels)  # --out and the options are valid by now
-        compile_kernels(kernels)
+        first = list(runs.values())[:1]
+        notice_if_compiling(kernels=kernels, scenarios=first)  # --out and options are valid
+        compile_kernels(kernels, scenarios=first)
         bar.update()
         results: dict[str, SimulationResult] = {}
         for label in labels:
             bar.set_description(f"simulating {label}")
-            results[label] = simulate(study_controller(scenario, label), backend=backend)
+            results[label] = simulate(runs[label], backend=backend)
             if results[label].status == "interrupted":  # Ctrl-C stops the study, not a run
                 raise KeyboardInterrupt
             bar.update()
 
         bar.set_description("sensitivity (batch)")
         known = {(label, reading): r.scenario.controller for label, r in results.items()}
-        # Only the paper's disturbance preset can be re-read (a scenario file's own terms,
-        # e.g. an audit's best.toml, are flown as written)
-        readings = RANDOM_READINGS if scenario.disturbances.label.startswith("paper") else ()
         sensitivity = (
             run_sensitivity(scenario, labels, known=known, readings=readings, backend=backend)
             if readings
