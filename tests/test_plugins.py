@@ -22,7 +22,7 @@ import pytest
 import rotorsmc
 from rotorsmc.cli import main
 from rotorsmc.errors import ConfigError
-from rotorsmc.kernel_variants import generated_source, kernel_for, kernel_key
+from rotorsmc.kernel_variants import kernel_for, kernel_key
 from rotorsmc.lti import StateSpaceController, SubsystemLTI
 from rotorsmc.plugins import load_attribute
 
@@ -94,17 +94,26 @@ def test_super_twisting_compiled_and_its_python_prototype_agree_on_a_closed_loop
     assert _worst_relative(b.metrics, a.metrics) <= 1e-6
 
 
-def test_the_generated_kernel_is_the_kernel_with_only_its_hook_replaced():
+def test_a_plugin_kernel_is_the_template_with_only_its_hooks_bound():
+    """GIVEN a plug-in controller's kernel THEN each of its compiled functions runs the
+    template's own code (the same code object), and only the hooks name other parts."""
+    from numba.core.registry import CPUDispatcher
+
     cls = type(_plugin("UserPD"))
-    text = generated_source(cls)
-    kernel_text = Path(rotorsmc.kernel.__file__).read_text()
-    outside = kernel_text.split("# >>> plug-in hook")[0].replace("from .", "from rotorsmc.")
-    assert outside.split("\n", 1)[1] in text  # everything before the hook, verbatim
-    tail = kernel_text.split("# <<< plug-in hook")[1].replace("from .", "from rotorsmc.")
-    assert tail in text
-    assert (
-        "CONTROLLER_HOOK = SUBSYSTEM_PLUGIN" in text and "subsystem_law = _controller.law" in text
-    )
+    module = kernel_for(cls())
+    template = rotorsmc.kernel
+    copies = 0
+    for name, obj in vars(template).items():
+        if isinstance(obj, CPUDispatcher) and obj.py_func.__module__ == template.__name__:
+            mine = getattr(module, name)
+            if name in ("subsystem_law", "subsystem_start", "subsystem_update"):
+                continue
+            assert mine is not obj  # compiled again, with this kernel's globals
+            assert mine.py_func.__code__ is obj.py_func.__code__
+            copies += 1
+    assert copies > 10
+    assert module.CONTROLLER_HOOK == template.SUBSYSTEM_PLUGIN
+    assert module.subsystem_law is cls.law
 
 
 def test_the_kernel_key_follows_the_plugin_file(tmp_path):
@@ -119,18 +128,17 @@ def test_the_kernel_key_follows_the_plugin_file(tmp_path):
     assert kernel_key(cls) != key  # an edit of the law names a new kernel
 
 
-KERNEL_FILE_PROBE = """
+KERNEL_KEY_PROBE = """
 import sys
 import rotorsmc
 from rotorsmc.kernel_variants import kernel_for
 from rotorsmc.plugins import load_attribute
 module = kernel_for(load_attribute(sys.argv[1] + ":SuperTwisting")())
-from pathlib import Path
-print(Path(module.__file__).stat().st_mtime_ns)
+print(module.key, module.run_one._cache._cache_path)
 """
 
 
-def test_the_generated_kernel_file_is_the_same_whatever_copy_of_the_plugin_is_loaded(tmp_path):
+def test_the_kernel_is_the_same_whatever_copy_of_the_plugin_is_loaded(tmp_path):
     # GIVEN the same plug-in file in two folders (as a Dask worker's uploaded copy is), loaded
     # by one process from the first, by the next from the second
     source = (EXAMPLES / "super_twisting.py").read_text()
@@ -140,18 +148,20 @@ def test_the_generated_kernel_file_is_the_same_whatever_copy_of_the_plugin_is_lo
         copy.write_text(source)
     env = {**os.environ, "ROTORSMC_CACHE_DIR": str(tmp_path / "cache")}
 
-    def kernel_mtime(copy: Path) -> int:
+    def kernel_of(copy: Path) -> tuple[str, str]:
         proc = subprocess.run(
-            [sys.executable, "-c", KERNEL_FILE_PROBE, str(copy)],
+            [sys.executable, "-c", KERNEL_KEY_PROBE, str(copy)],
             capture_output=True, text=True, env=env, timeout=300,
         )  # fmt: skip
         assert proc.returncode == 0, proc.stderr
-        return int(proc.stdout.split()[-1])
+        key, folder = proc.stdout.split()[-2:]
+        return key, folder
 
-    first = kernel_mtime(copies[0])
-    # THEN the second does not rewrite the generated kernel (its mtime is numba's cache stamp:
-    # a rewrite would make each process compile the kernel again)
-    assert kernel_mtime(copies[1]) == first
+    # THEN both name one kernel, cached in one folder (a path in its key would make every
+    # worker compile a kernel of its own)
+    first = kernel_of(copies[0])
+    assert kernel_of(copies[1]) == first
+    assert first[1].endswith(first[0])
 
 
 def test_lti_pd_of_order_zero_gives_the_built_in_pd(paper_runs):
@@ -490,3 +500,47 @@ def test_a_discrete_controller_from_python_control_and_a_bad_sample_period():
     bad = DiscreteSubsystemLTI(systems=LTI_PD, sample_period=0.0015)
     with pytest.raises(ConfigError, match="whole number .* integration steps"):
         rotorsmc.simulate(sc.replace(controller=bad))
+
+
+EDITED_PROBE = """
+import sys
+import numpy as np
+import rotorsmc
+from rotorsmc.plugins import load_attribute
+cls = load_attribute(sys.argv[1] + ":SuperTwisting")
+sc = rotorsmc.paper_scenario("pd").replace(controller=cls(), duration=0.3, log_every=0)
+a = rotorsmc.simulate(sc)
+b = rotorsmc.simulate(sc, backend="reference")
+print(repr(a.metrics["iae"]), repr(b.metrics["iae"]))
+"""
+
+
+def test_a_plugin_edited_after_its_import_is_refused_and_a_fresh_process_flies_the_edit(
+    tmp_path,
+):
+    # GIVEN a compiled plug-in imported in this process and its kernel made
+    source = (EXAMPLES / "super_twisting.py").read_text()
+    path = tmp_path / "st_edit_test.py"
+    path.write_text(source)
+    cls = load_attribute(f"{path}:SuperTwisting")
+    before = kernel_for(cls()).key
+    # WHEN its file is edited (the law's switching gain doubled) and this process asks again
+    edited = source.replace("k2 * sign_s", "2.0 * k2 * sign_s")
+    assert edited != source
+    path.write_text(edited)
+    # THEN it is refused in one line (flying the imported law under the edited text's name
+    # would serve the old law to every later process)
+    with pytest.raises(ConfigError, match="changed on disk since it was imported"):
+        kernel_for(cls())
+    # AND a fresh process flies the edited law: a kernel of another name, equal to the
+    # reference backend (which runs the edited Python)
+    env = {**os.environ, "ROTORSMC_CACHE_DIR": str(tmp_path / "cache")}
+    proc = subprocess.run(
+        [sys.executable, "-c", EDITED_PROBE, str(path)],
+        capture_output=True, text=True, env=env, timeout=600,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    compiled, reference = (float(v) for v in proc.stdout.split()[-2:])
+    assert abs(compiled - reference) <= 1e-9 * abs(reference)
+    keys = [p.name for p in (tmp_path / "cache" / "kernels").iterdir()]
+    assert before not in keys and len(keys) == 1

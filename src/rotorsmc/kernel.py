@@ -572,7 +572,8 @@ O_UNTIL_ANCHOR = 4  # steps until the carried phases are evaluated afresh
 O_STARTED = 5  # 1 once the start-up pass has run
 O_FINISHED = 6  # 1 once the run has ended (completed or diverged)
 O_ENV_COUNT = 7  # samples in the current envelope interval
-N_COUNTERS = 8
+O_LOG_BASE = 8  # where this call's first logged sample goes in the log buffers (set by caller)
+N_COUNTERS = 9
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False)
@@ -583,8 +584,9 @@ def run_one(x0, h, n, k_stop, tableau, model, log_every, hp_alpha, logs, acc, ou
 
     Metrics accumulate into ``acc`` (metrics.N_ACC) at every step; every ``log_every``-th
     sample (0: none) and the last one go to ``logs = (log_t, log_x, log_sig, log_min,
-    log_max, log_mean)``, from index 0 in each call, with the min, max and mean of every
-    signal since the previous logged sample. ``out`` holds the run's counters (``O_*``; all
+    log_max, log_mean)``, from index ``out[O_LOG_BASE]`` in each call (0: buffers reused by
+    every chunk; the samples logged so far: buffers for the whole run), with the min, max and
+    mean of every signal since the previous logged sample. ``out`` holds the run's counters (``O_*``; all
     zero before the first call); ``scratch`` (:func:`make_scratch`) carries the state between
     calls. This function allocates nothing, so it runs without numba's reference counting.
     """
@@ -609,7 +611,8 @@ def run_one(x0, h, n, k_stop, tableau, model, log_every, hp_alpha, logs, acc, ou
     nx = x.size if n_rot > 0 or x.size > N_STATE else ROTOR_OFFSET
     pos_bound = arch[A_POS_BOUND]
     sample_steps = model.plugin_sizes[PLUGIN_SAMPLE_STEPS]
-    j = 0
+    base = out[O_LOG_BASE]
+    j = base
     out[O_LOGGED] = 0
     if out[O_FINISHED] != 0:
         return
@@ -720,7 +723,7 @@ def run_one(x0, h, n, k_stop, tableau, model, log_every, hp_alpha, logs, acc, ou
             x[i] = y[i]
         k += 1
     out[O_STEP] = k
-    out[O_LOGGED] = j
+    out[O_LOGGED] = j - base
     out[O_UNTIL_LOG] = until_log
     out[O_UNTIL_ANCHOR] = until_anchor
     out[O_ENV_COUNT] = count

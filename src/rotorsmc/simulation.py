@@ -338,7 +338,13 @@ class _CompiledRunner:
         self.chunk = chunk_steps
         self.run_arrays = compile_run(scenario, seed, kernel_module)
         self.tableau = get_integrator(scenario.integrator).arrays()
-        n_buf = (min(self.chunk, self.n) // log_every + 2) if log_every > 0 else 1
+        # Without streaming the log buffers hold the whole run (the log budget bounds them):
+        # the kernel writes each chunk after the last, and the result holds the buffers
+        # themselves (copying each chunk and joining them cost more than the loop, at
+        # log_every = 10). A streamed log reuses one chunk's buffers.
+        self.whole = stream_to is None
+        span = self.n if self.whole else min(self.chunk, self.n)
+        n_buf = (span // log_every + 2) if log_every > 0 else 1
         n_env = n_buf if log_every > 1 else 1  # at log_every = 1 the envelope is the sample
         self.logs = (
             np.zeros(n_buf),
@@ -366,6 +372,7 @@ class _CompiledRunner:
         self.kept = 0  # logged samples seen so far (for the preview stride)
 
     def _call(self, n: int, k_stop: int) -> None:
+        self.counters[kernel.O_LOG_BASE] = self.kept if self.whole else 0
         # run_one itself: a wrapper entry point would re-optimise its code (~2.5 s of compile)
         self.kernel.run_one(
             self.run_arrays.x0,
@@ -384,12 +391,13 @@ class _CompiledRunner:
         j = int(self.counters[kernel.O_LOGGED])
         if j == 0:
             return
+        if self.whole:
+            self.kept += j
+            return
         j_env = j if self.le > 1 else 0
-        whole = self.counters[kernel.O_FINISHED] and not self.parts and self.writer is None
-        # The buffers are reused by the next chunk: keep a copy, unless this was the only one.
+        # The buffers are reused by the next chunk: keep a copy.
         chunk = tuple(
-            a[:m] if whole else a[:m].copy()
-            for a, m in zip(self.logs, (j, j, j, j_env, j_env, j_env), strict=True)
+            a[:m].copy() for a, m in zip(self.logs, (j, j, j, j_env, j_env, j_env), strict=True)
         )
         if self.writer is not None:
             self.writer.write(chunk)
@@ -437,7 +445,13 @@ class _CompiledRunner:
         k_end = int(self.counters[kernel.O_STEP])
         rot = self.run_arrays.rotors.rot
         metrics = summarize(self.acc, k_end * self.h, int(rot[1]) if rot[0] else 0)
-        if len(self.parts) == 1:
+        if self.whole:
+            m = self.kept
+            m_env = m if self.le > 1 else 0
+            log_t, log_x, log_sig, log_min, log_max, log_mean = (
+                a[:k] for a, k in zip(self.logs, (m, m, m, m_env, m_env, m_env), strict=True)
+            )
+        elif len(self.parts) == 1:
             log_t, log_x, log_sig, log_min, log_max, log_mean = self.parts[0]
         elif self.parts:
             log_t, log_x, log_sig, log_min, log_max, log_mean = (
