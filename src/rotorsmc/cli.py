@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import time
 from pathlib import Path
 
 from .compile_status import compile_kernels, notice_if_compiling
@@ -166,7 +167,48 @@ def _parser() -> argparse.ArgumentParser:
     sw.add_argument("--workers", type=_positive_int, help="local Dask workers (0: in-process)")
     sw.add_argument("--scheduler", help="address of an existing Dask scheduler")
     sw.add_argument("--no-progress", action="store_true", help="no progress display")
+
+    ca = sub.add_parser("cache", help="the compiled kernels on disk: where, how big, which stale")
+    ca.add_argument(
+        "action", nargs="?", default="info", choices=("info", "clear"), help="(default: info)"
+    )
+    ca.add_argument("--stale", action="store_true", help="clear: only the stale kernels")
     return p
+
+
+def _cache(args: argparse.Namespace) -> int:
+    """``rotorsmc cache [info|clear [--stale]]``: the compiled kernels in rotorsmc's cache
+    folder (one per composition of parts a run used), their size, and which are stale (made
+    from sources or plug-in files that have changed since: nothing can load them again)."""
+    from .kernel_variants import cache_dir, cache_entries, clear
+
+    if args.action == "clear":
+        removed = clear(stale_only=args.stale)
+        size = sum(e.size_bytes for e in removed)
+        what = "stale kernels" if args.stale else "kernels"
+        print(f"removed {len(removed)} {what} ({size / 1e6:.1f} MB) from {cache_dir()}")
+        return 0
+    entries = cache_entries()
+    total = sum(e.size_bytes for e in entries)
+    stale = [e for e in entries if e.stale]
+    print(f"kernels: {cache_dir()}")
+    print(
+        f"{len(entries)} kernels, {total / 1e6:.1f} MB; {len(stale)} stale "
+        f"({sum(e.size_bytes for e in stale) / 1e6:.1f} MB)"
+    )
+    for e in entries:
+        c = e.composition
+        parts = ", ".join(
+            f"{k} {'+'.join(map(str, v)) if isinstance(v, list) else v}"
+            for k, v in c.items()
+            if v not in ([], False)
+        )
+        used = time.strftime("%Y-%m-%d %H:%M", time.localtime(e.last_used))
+        flag = f"  STALE: {e.why}" if e.stale else ""
+        print(f"  {e.key}  {e.size_bytes / 1e6:6.1f} MB  used {used}  {parts}{flag}")
+    if stale:
+        print("rotorsmc cache clear --stale removes the stale ones")
+    return 0
 
 
 def _simulate(args: argparse.Namespace) -> int:
@@ -442,6 +484,7 @@ COMMANDS = {
     "study": _study,
     "sweep": _sweep,
     "audit": _audit,
+    "cache": _cache,
 }
 
 

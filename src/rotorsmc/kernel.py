@@ -586,9 +586,10 @@ def run_one(x0, h, n, k_stop, tableau, model, log_every, hp_alpha, logs, acc, ou
     sample (0: none) and the last one go to ``logs = (log_t, log_x, log_sig, log_min,
     log_max, log_mean)``, from index ``out[O_LOG_BASE]`` in each call (0: buffers reused by
     every chunk; the samples logged so far: buffers for the whole run), with the min, max and
-    mean of every signal since the previous logged sample. ``out`` holds the run's counters (``O_*``; all
-    zero before the first call); ``scratch`` (:func:`make_scratch`) carries the state between
-    calls. This function allocates nothing, so it runs without numba's reference counting.
+    mean of every signal since the previous logged sample. ``out`` holds the run's counters
+    (``O_*``; all zero before the first call); ``scratch`` (:func:`make_scratch`) carries the
+    state between calls. This function allocates nothing, so it runs without numba's
+    reference counting.
     """
     ta, tb, tc = tableau
     kst, x, y, sig, stage_sig, ws, offsets, ref_trig, dist_trig, hta, phase, env = scratch

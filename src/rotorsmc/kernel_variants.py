@@ -624,8 +624,9 @@ def cache_entries() -> list[CacheEntry]:
     return sorted(entries, key=lambda e: -e.last_used)
 
 
-PRUNE_AFTER_S = 7 * 24 * 3600.0
-"""A stale kernel unused this long (s) is removed when another is made."""
+PRUNE_AFTER_S = 3600.0
+"""A stale kernel (one the current sources can no longer reach) unused this long (s) is removed
+when another kernel is made; the hour spares a second installation sharing the cache."""
 
 
 def prune(keep: str | None = None, older_than_s: float = PRUNE_AFTER_S) -> list[CacheEntry]:
