@@ -102,7 +102,8 @@ W_ROTOR = W_WRENCH + 4
 W_ERROR = W_ROTOR + W_ROTOR_SCRATCH  # a plug-in law's error (e, ė) of one subsystem
 W_ACTION = W_ERROR + 2  # a full-state plug-in's actions (ū_z, τφ, τθ, τψ)
 W_SAMPLE = W_ACTION + 4  # 1 during a sample pass: a sampled plug-in updates its states
-N_WORK = W_SAMPLE + 1
+W_TORQUE = W_SAMPLE + 1  # the three attitude laws' torques (τφ, τθ, τψ)
+N_WORK = W_TORQUE + 3
 
 # RunModel.plugin_sizes: a plug-in's states and diagnostics per subsystem (subsystem laws; for
 # a full-state law the totals), and their totals, which follow the built-in state and signals.
@@ -269,11 +270,12 @@ def _cascade(t, x, model, ws, rf, dx, row, sig, g, cphi, sphi, cth, sth, cpsi, s
     if arch[A_RATE_FILTERED] == 0.0:
         dphi_ref = 0.0
         dtheta_ref = 0.0
-    tau_phi = _subsystem(t, model, 1, phi - phi_ref, x[S.P] - dphi_ref, x, ws, dx, row, sig)
-    tau_theta = _subsystem(t, model, 2, theta - theta_ref, x[S.Q] - dtheta_ref, x, ws, dx, row, sig)
-    tau_psi = _subsystem(
-        t, model, 3, psi - ws[rf + R_PSI], x[S.R] - ws[rf + R_DPSI], x, ws, dx, row, sig
-    )
+    # The three attitude laws through one inlined copy of the law (a loop, not three copies).
+    e1s = (phi - phi_ref, theta - theta_ref, psi - ws[rf + R_PSI])
+    e2s = (x[S.P] - dphi_ref, x[S.Q] - dtheta_ref, x[S.R] - ws[rf + R_DPSI])
+    for k in range(3):
+        ws[W_TORQUE + k] = _subsystem(t, model, k + 1, e1s[k], e2s[k], x, ws, dx, row, sig)
+    tau_phi, tau_theta, tau_psi = ws[W_TORQUE], ws[W_TORQUE + 1], ws[W_TORQUE + 2]
 
     return uz_bar, tau_phi, tau_theta, tau_psi, phi_ref, theta_ref, dphi_ref, dtheta_ref
 

@@ -357,7 +357,9 @@ class _CompiledRunner:
         self.acc = np.zeros(N_ACC)
         self.counters = np.zeros(kernel.N_COUNTERS, dtype=np.int64)
         self.kernel = self.run_arrays.kernel_module
-        self.scratch = self.kernel.make_scratch(
+        # make_scratch's Python body: its numpy allocations need no compile (~1.5 s cold);
+        # the batch kernel compiles it for its threads.
+        self.scratch = self.kernel.make_scratch.py_func(
             len(self.tableau[1]), self.run_arrays.drows, self.run_arrays.plugin_sizes
         )
         self.parts: list[tuple[np.ndarray, ...]] = []

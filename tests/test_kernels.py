@@ -1,0 +1,152 @@
+"""Kernels made per composition of parts: the general kernel bit for bit, holding only their parts.
+
+The general kernel (every built-in kind, selected by kind codes) is what the differential tests
+hold to the reference model over random configurations. A kernel made for a composition
+(``rotorsmc.kernel_variants``) compiles the same functions with the run's parts bound to its
+hooks and the other kinds' branches pruned; GIVEN a scenario, WHEN it flies in its own kernel
+and in the general one, THEN every logged number agrees exactly. The paper's four controllers
+are the regression anchors; two mixed compositions cover every role's other kinds (the rigid
+body, every reference kind but Table 2 among them, every disturbance kind, the rotor stage).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import rotorsmc
+from rotorsmc import controllers, disturbance, kernel, reference, vehicle
+from rotorsmc.controllers import ISMC, RobustController
+from rotorsmc.disturbance import (
+    BandLimitedNoise,
+    Constant,
+    Cosine,
+    Disturbances,
+    Pulse,
+    RandomHold,
+    Sawtooth,
+    paper_disturbances,
+)
+from rotorsmc.kernel_variants import (
+    Composition,
+    composition_of,
+    kernel_for,
+    kernel_key,
+    kernels_for,
+    shared_kernel,
+)
+from rotorsmc.reference import Lissajous, Step
+from rotorsmc.rotor_config import RotorConfig
+from rotorsmc.rotors import RotorFailure, hexa_x
+from rotorsmc.vehicle import Vehicle
+
+ANCHORS = {  # scenarios/paper.toml, metrics only (docs/paper-notes.md)
+    "pd": ("completed", 253.1262641037176),
+    "ismc": ("completed", 19.992339139497712),
+    "rc-designed": ("completed", 20.512793120368745),
+}
+
+
+def _fly(sc, policy):
+    return rotorsmc.simulate(sc, kernel_module=kernel_for(sc, policy))
+
+
+def _same(a, b):
+    assert (a.status, a.t_end) == (b.status, b.t_end)
+    assert a.metrics == b.metrics
+    np.testing.assert_array_equal(a.states, b.states)
+    np.testing.assert_array_equal(a.controller_states, b.controller_states)
+    np.testing.assert_array_equal(a.signals, b.signals)
+
+
+@pytest.mark.parametrize("controller", ["pd", "ismc", "rc-designed", "rc-paper"])
+def test_the_paper_controllers_fly_their_own_kernels_as_the_general_one(controller):
+    sc = rotorsmc.paper_scenario(controller).replace(log_every=50)
+    own = kernel_for(sc, "specialised")
+    assert own is not kernel
+    a, b = _fly(sc, "specialised"), _fly(sc, "general")
+    _same(a, b)
+    if controller in ANCHORS:
+        assert (a.status, a.metrics["iae"]) == ANCHORS[controller]
+    else:  # the paper's RC gains diverge (docs/paper-notes.md)
+        assert a.status == "diverged" and round(a.t_end, 3) == 8.223
+
+
+MIXED = {
+    "rigid-body-ismc-lissajous-rotors": dict(
+        controller=ISMC(switching="tanh", boundary_layer=0.05),
+        vehicle=Vehicle(model="rigid_body"),
+        reference=Lissajous(),
+        disturbances=Disturbances(
+            (
+                Constant("accel_x", 0.05),
+                Pulse("control_tau_phi", 0.2, 0.3, 0.8),
+                BandLimitedNoise("accel_z", 0.1, 2.0),
+            )
+        ),
+        rotors=RotorConfig(hexa_x(), failure=RotorFailure(2, 0.8, 0.5, True)),
+    ),
+    "rc-step-paper-terms": dict(
+        controller=RobustController.paper(law="printed", switching="saturation"),
+        reference=Step(),
+        disturbances=Disturbances(
+            (
+                *paper_disturbances("per_step").terms,
+                Cosine("accel_y", 0.02, 1.0, 0.3, 0.01),
+                Sawtooth("accel_psi", 0.1, 2.0),
+                RandomHold("accel_x", 0.1, 5.0),
+            )
+        ),
+    ),
+}
+
+
+@pytest.mark.parametrize("case", sorted(MIXED))
+def test_other_kinds_of_every_role_fly_their_own_kernels_as_the_general_one(case):
+    sc = rotorsmc.paper_scenario().replace(duration=1.5, log_every=1, **MIXED[case])
+    _same(_fly(sc, "specialised"), _fly(sc, "general"))
+
+
+def test_a_kernel_binds_only_the_parts_of_its_runs():
+    """GIVEN the paper's PD scenario THEN its kernel binds the PD law, the paper plant, Table 2
+    and no rotor stage, and only the disturbance kinds it has can be met."""
+    sc = rotorsmc.paper_scenario("pd")
+    k = kernel_for(sc, "specialised")
+    assert k.builtin_law is not controllers.pd_law  # a copy compiled with this kernel's globals
+    assert k.builtin_law.py_func.__code__ is controllers.pd_law.py_func.__code__
+    assert k.plant_accelerations is vehicle.paper_plant_accel
+    assert k.reference_function is reference.table2_eval
+    assert k.reference_stages is reference.table2_eval_stages
+    assert k.ROTORS is False
+    terms = k.disturbance_eval_stages.py_func.__globals__
+    present = {"COSINE_TERMS", "SAWTOOTH_TERMS", "RANDOM_HOLD_TERMS"}
+    for flag in disturbance.TERM_FLAGS.values():
+        assert terms[flag] is (flag in present), flag
+    # the general kernel is the template itself, every kind of every role
+    assert kernel_for(sc, "general") is kernel
+    assert kernel.ROTORS is True and kernel.builtin_law is controllers.controller_law
+
+
+def test_a_batch_and_a_study_share_one_kernel_for_their_compositions():
+    pd, ismc = rotorsmc.paper_scenario("pd"), rotorsmc.paper_scenario("ismc")
+    band = pd.replace(disturbances=paper_disturbances("band_limited"))
+    mods = kernels_for([pd, ismc, band], "specialised")
+    assert mods[0] is mods[1] is mods[2]
+    comp = mods[0].composition
+    assert comp.controllers == {controllers.PD_KIND, controllers.ISMC_KIND}
+    assert disturbance.BAND_LIMITED in comp.terms and disturbance.COSINE in comp.terms
+    laws = mods[0].controller_law.py_func.__globals__
+    assert (laws["PD_LAWS"], laws["ISMC_LAWS"], laws["RC_LAWS"]) == (True, True, False)
+    # within a study's scope a run of any covered composition flies the shared kernel
+    with shared_kernel([pd, ismc, band]):
+        assert kernel_for(ismc) is mods[0]
+    assert kernel_for(ismc, "specialised") is not mods[0]
+
+
+def test_a_kernels_key_is_its_compiled_sources_its_composition_and_its_plugins():
+    pd, ismc = rotorsmc.paper_scenario("pd"), rotorsmc.paper_scenario("ismc")
+    a, b = composition_of(pd, "specialised"), composition_of(ismc, "specialised")
+    assert kernel_key(a) == kernel_key(composition_of(pd, "specialised"))
+    assert kernel_key(a) != kernel_key(b)
+    assert kernel_key(a) != kernel_key(Composition())
+    assert a.union(b).covers(a) and a.union(b).covers(b) and not a.covers(b)
