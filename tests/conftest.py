@@ -7,6 +7,12 @@ import os
 import pytest
 from hypothesis import settings
 
+# The suite flies its many compositions of built-in parts in the general kernel (one compile
+# for all of them; the differential tests hold it to the reference model). A user's run gets a
+# kernel of its own composition: test_kernels.py holds those to the general kernel bit for
+# bit and runs the CLI on them. Set before rotorsmc is used; subprocesses inherit it.
+os.environ.setdefault("ROTORSMC_KERNEL", "general")
+
 import rotorsmc
 from rotorsmc.disturbance import Disturbances
 from rotorsmc.reference import Hover

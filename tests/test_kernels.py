@@ -150,3 +150,33 @@ def test_a_kernels_key_is_its_compiled_sources_its_composition_and_its_plugins()
     assert kernel_key(a) != kernel_key(b)
     assert kernel_key(a) != kernel_key(Composition())
     assert a.union(b).covers(a) and a.union(b).covers(b) and not a.covers(b)
+
+
+def test_the_cli_flies_a_kernel_of_the_scenarios_own_composition(tmp_path):
+    """GIVEN the default policy (what a user gets) WHEN ``rotorsmc simulate`` flies the paper's
+    scenario THEN its metrics are the general kernel's, and the cache holds its kernel."""
+    import json
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    paper = Path(__file__).resolve().parents[1] / "scenarios" / "paper.toml"
+    env = {**os.environ, "ROTORSMC_KERNEL": "specialised"}
+    out = tmp_path / "run"
+    proc = subprocess.run(
+        [sys.executable, "-m", "rotorsmc", "simulate", str(paper), "--duration", "2",
+         "--out", str(out)],
+        capture_output=True, text=True, env=env, timeout=600,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    metrics = json.loads((out / "metrics.json").read_text())
+    sc = rotorsmc.load_scenario(paper).replace(duration=2.0)
+    general = rotorsmc.simulate(sc, kernel_module=kernel)
+    assert metrics["metrics"]["iae"] == general.metrics["iae"]
+    listing = subprocess.run(
+        [sys.executable, "-m", "rotorsmc", "cache", "info"],
+        capture_output=True, text=True, env=env, timeout=120,
+    )  # fmt: skip
+    assert listing.returncode == 0
+    assert kernel_for(sc, "specialised").key in listing.stdout
