@@ -26,7 +26,7 @@ from .errors import ConfigError
 from .integrator import get_integrator
 from .kernel_variants import kernels_for
 from .metrics import N_ACC, high_pass_alpha, summarize
-from .rotor_config import RotorArrays
+from .rotor_config import R_ENABLED, R_N, RotorArrays
 from .scenario import Scenario
 from .simulation import (
     BACKENDS,
@@ -99,7 +99,7 @@ _ROTOR_FIELDS = {
 
 
 def _n_rotors(run: CompiledRun) -> int:
-    return int(run.rotors.rot[1]) if run.rotors.rot[0] else 0
+    return int(run.rotors.rot[R_N]) if run.rotors.rot[R_ENABLED] else 0
 
 
 def _stack(runs: list[CompiledRun]) -> tuple[np.ndarray, kernel.RunModel]:

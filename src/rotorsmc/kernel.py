@@ -60,6 +60,7 @@ from .integrator import MAX_STAGES
 from .kernel_model import MODEL_FIELDS, RunModel  # noqa: F401 - MODEL_FIELDS: re-exported
 from .metrics import N_ACC, accumulate_sample, accumulate_weighted
 from .reference import (
+    N_REF_OUT,
     R_AX,
     R_AY,
     R_AZ,
@@ -83,6 +84,7 @@ from .results import (  # noqa: F401 - STATUS_NAMES and STATUS_REASONS: the kern
     STATUS_POSITION,
     STATUS_REASONS,
 )
+from .rotor_config import R_ENABLED, R_N
 from .rotor_kernel import W_ROTOR_SCRATCH, rotor_stage
 from .trig import sincos
 from .vehicle import V_G, V_MASS, plant_accel
@@ -92,7 +94,7 @@ W_E0 = 0  # initial errors, 2 per subsystem (ISMC)
 W_INIT = 8  # 1 while the initial errors are being recorded
 W_TIME = 9  # per stage: the reference (12, R_* order) then the disturbances (N_CHANNELS)
 T_REFERENCE = 0  # offsets inside one stage's time block
-T_DISTURBANCE = 12
+T_DISTURBANCE = N_REF_OUT
 TIME_BLOCK = T_DISTURBANCE + N_CHANNELS
 W_ACC = W_TIME + MAX_STAGES * TIME_BLOCK  # plant accelerations (ẍ, ÿ, z̈, φ̈, θ̈, ψ̈)
 W_DST = W_ACC + 6
@@ -287,7 +289,7 @@ def _full_state(t, x, model, ws, rf, dx, row, sig):
     sizes = model.plugin_sizes
     n, nd = sizes[PLUGIN_TOTAL_STATES], sizes[PLUGIN_TOTAL_DIAGNOSTICS]
     params = model.controller[0]
-    reference = ws[rf : rf + 12]
+    reference = ws[rf : rf + N_REF_OUT]
     state = x[N_STATE : N_STATE + n]
     if ws[W_INIT] != 0.0:
         full_state_start(x[:N_PLANT], reference, params, state)
@@ -344,7 +346,7 @@ def closed_loop_rhs(t, x, model, ws, toff, dx, row, sig):
     ws[wr + U_TAU_THETA] = tau_theta + ws[ds + CH_TAU_THETA]
     ws[wr + U_TAU_PSI] = tau_psi + ws[ds + CH_TAU_PSI]
     sat = 0.0
-    if ROTORS and model.rotor[0] != 0.0:
+    if ROTORS and model.rotor[R_ENABLED] != 0.0:
         sat = rotor_stage(
             t,
             x,
@@ -555,9 +557,9 @@ def _time_signals(t, model, ws):
     """The reference and disturbances at one time ``t`` into the first time block of ``ws``."""
     if REFERENCE_HOOK != 0:
         o = W_TIME + T_REFERENCE
-        for i in range(12):
+        for i in range(N_REF_OUT):
             ws[o + i] = 0.0
-        plugin_reference(t, model.plugin_reference, ws[o : o + 12])
+        plugin_reference(t, model.plugin_reference, ws[o : o + N_REF_OUT])
     else:
         reference_function(model.reference_kind, model.reference, t, ws, W_TIME + T_REFERENCE)
     disturbance_eval(model.disturbance_rows, model.disturbance_table, t, ws, W_TIME + T_DISTURBANCE)
@@ -609,7 +611,7 @@ def run_one(x0, h, n, k_stop, tableau, model, log_every, hp_alpha, logs, acc, ou
             hta[s, q] = h * ta[s, q]
     reference_rotation(ref_kind, rp, offsets, h, ref_trig)
     stage_rotations(drows, dtable, offsets, h, dist_trig)
-    n_rot = int(rot[1]) if rot[0] != 0.0 else 0
+    n_rot = int(rot[R_N]) if rot[R_ENABLED] != 0.0 else 0
     # Rotor states are integrated only when the rotor model is on (or a plug-in's follow them).
     nx = x.size if n_rot > 0 or x.size > N_STATE else ROTOR_OFFSET
     pos_bound = arch[A_POS_BOUND]
@@ -649,9 +651,9 @@ def run_one(x0, h, n, k_stop, tableau, model, log_every, hp_alpha, logs, acc, ou
         if REFERENCE_HOOK != 0:
             for s in range(ns):
                 o = W_TIME + s * TIME_BLOCK + T_REFERENCE
-                for i in range(12):
+                for i in range(N_REF_OUT):
                     ws[o + i] = 0.0
-                plugin_reference(t + offsets[s], model.plugin_reference, ws[o : o + 12])
+                plugin_reference(t + offsets[s], model.plugin_reference, ws[o : o + N_REF_OUT])
         elif REFERENCE_STAGED:
             reference_stages(
                 ref_kind, rp, t, offsets, ref_trig, phase[-1], anchor, ws, W_TIME + T_REFERENCE,

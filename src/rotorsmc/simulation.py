@@ -34,7 +34,7 @@ from .plugins import PluginTerm, ReferenceSignal, is_plugin
 from .reference import REFERENCES
 from .reference_model.runner import initial_state, simulate_reference
 from .results import STATUS_INTERRUPTED, STATUS_NAMES, SimulationResult, status_message
-from .rotor_config import RotorArrays
+from .rotor_config import R_ENABLED, R_N, RotorArrays
 from .scenario import Scenario
 from .vehicle import PLANT_MODELS
 
@@ -446,7 +446,7 @@ class _CompiledRunner:
         code = STATUS_INTERRUPTED if interrupted else int(self.counters[kernel.O_STATUS])
         k_end = int(self.counters[kernel.O_STEP])
         rot = self.run_arrays.rotors.rot
-        metrics = summarize(self.acc, k_end * self.h, int(rot[1]) if rot[0] else 0)
+        metrics = summarize(self.acc, k_end * self.h, int(rot[R_N]) if rot[R_ENABLED] else 0)
         if self.whole:
             m = self.kept
             m_env = m if self.le > 1 else 0
