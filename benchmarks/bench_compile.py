@@ -47,22 +47,26 @@ import rotorsmc
 from rotorsmc import paper_scenario, simulate
 from rotorsmc.batch import simulate_batch
 t_import = time.perf_counter() - t0
-def timed(fn):
-    t = time.perf_counter()
+cpu = {}
+def timed(fn, name=None):
+    t, c = time.perf_counter(), time.process_time()
     fn()
+    if name:
+        cpu[name] = time.process_time() - c  # this process's CPU: the compile's own work
     return time.perf_counter() - t
 out = {"import": t_import}
 scs = {}
 out["load_scenario"] = timed(lambda: scs.update(pd=paper_scenario("pd")))
 scs["ismc"] = paper_scenario("ismc")
 scs["rc"] = paper_scenario("rc")
-out["first_run"] = timed(lambda: simulate(scs["pd"], log_every=0))
+out["first_run"] = timed(lambda: simulate(scs["pd"], log_every=0), "first_run")
 out["second_run"] = timed(lambda: simulate(scs["pd"], log_every=0))
-out["first_run_ismc"] = timed(lambda: simulate(scs["ismc"], log_every=0))
-out["first_run_rc"] = timed(lambda: simulate(scs["rc"], log_every=0))
+out["first_run_ismc"] = timed(lambda: simulate(scs["ismc"], log_every=0), "first_run_ismc")
+out["first_run_rc"] = timed(lambda: simulate(scs["rc"], log_every=0), "first_run_rc")
 short = [scs["pd"].replace(duration=1.0, log_every=0)] * 2
-out["first_batch"] = timed(lambda: simulate_batch(short, seed=0))
+out["first_batch"] = timed(lambda: simulate_batch(short, seed=0), "first_batch")
 out["second_batch"] = timed(lambda: simulate_batch(short, seed=0))
+out.update({f"cpu_{k}": v for k, v in cpu.items()})
 print("RESULT " + json.dumps(out))
 """
 
@@ -125,6 +129,10 @@ LABELS = {
     "first_batch": "first simulate_batch() (2 runs of 1 s)",
     "second_batch": "second simulate_batch()",
     "process": "whole process (interpreter start to exit)",
+    "cpu_first_run": "CPU time of the first simulate() (the compile's work, whatever the load)",
+    "cpu_first_run_ismc": "CPU time of the first ISMC simulate()",
+    "cpu_first_run_rc": "CPU time of the first RC simulate()",
+    "cpu_first_batch": "CPU time of the first simulate_batch()",
 }
 
 
@@ -138,6 +146,8 @@ def sources_stamp() -> float:
 def child(cache_dir: str | None) -> dict:
     """Run :data:`CHILD` in a fresh interpreter; its timings plus the process wall time."""
     env = dict(os.environ)
+    for name in ("ROTORSMC_CACHE_DIR", "ROTORSMC_KERNEL"):  # the defaults: kernels in the cache
+        env.pop(name, None)
     if cache_dir is None:
         env.pop("NUMBA_CACHE_DIR", None)
     else:

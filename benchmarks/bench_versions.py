@@ -122,6 +122,15 @@ def measure(
         out[f"run_{name}_steps"] = round(res.t_end / sc.step)
         out[f"run_{name}_status"] = res.status
         out[f"run_{name}_iae"] = float(res.metrics["iae"])
+    # The paper file's default logging (every 10th step, with the interval envelopes).
+    logged = scenarios["pd"]
+    simulate(logged, log_every=10)
+    times = []
+    for _ in range(max(repeats, 1)):
+        t = time.perf_counter()
+        simulate(logged, log_every=10)
+        times.append(time.perf_counter() - t)
+    out["run_pd_logged"] = min(times)
 
     # bench_batch.py's batch: disturbance scale 0.5..1.5 and true mass -10 %..+10 % per run.
     import dataclasses
@@ -157,6 +166,8 @@ def child(tree: Path, cache: Path, phase: str, args) -> dict:
     """Run :func:`measure` for ``tree`` in a fresh interpreter with ``cache`` as numba's cache."""
     src = tree / "src"
     env = dict(os.environ, PYTHONPATH=str(src), NUMBA_CACHE_DIR=str(cache))
+    for name in ("ROTORSMC_CACHE_DIR", "ROTORSMC_KERNEL"):  # the tree's defaults, in `cache`
+        env.pop(name, None)
     cmd = [
         sys.executable,
         str(Path(__file__).resolve()),
@@ -223,6 +234,8 @@ ROWS = [
     ("tput:run_pd", "paper run, PD, 100 s, metrics only", "ms"),
     ("tput:run_ismc", "paper run, ISMC", "ms"),
     ("tput:run_rc-designed", "paper run, designed RC", "ms"),
+    ("tput:run_pd_logged", "paper run, PD, logged every 10 steps", "ms"),
+    ("tput:logged_ratio", "logged / metrics-only (PD)", "ratio"),
     ("tput:rate_pd", "PD paper run, steps/s", "rate"),
     ("tput:rate_ismc", "ISMC paper run, steps/s", "rate"),
     ("tput:rate_rc-designed", "designed RC paper run, steps/s", "rate"),
@@ -235,6 +248,8 @@ def fmt(value: float, kind: str) -> str:
         return f"{value:.2f} s" if value >= 1 else f"{value * 1e3:.0f} ms"
     if kind == "ms":
         return f"{value * 1e3:.1f} ms"
+    if kind == "ratio":
+        return f"{value:.2f} x"
     return f"{value / 1e6:.2f} M"
 
 
@@ -242,6 +257,8 @@ def scaled(value: float, kind: str) -> tuple[float, str]:
     """(value, unit) for the JSON figures."""
     if kind == "ms":
         return value * 1e3, "ms"
+    if kind == "ratio":
+        return value, "x"
     return (value, "s") if kind == "time" else (value, "steps/s")
 
 
@@ -257,6 +274,8 @@ def flatten(rounds: list[dict]) -> list[dict]:
         d = {f"{phase}:{k}": v for phase, res in r.items() for k, v in res.items()}
         for name in CONTROLLERS:
             d[f"tput:rate_{name}"] = d[f"tput:run_{name}_steps"] / d[f"tput:run_{name}"]
+        if "tput:run_pd_logged" in d:
+            d["tput:logged_ratio"] = d["tput:run_pd_logged"] / d["tput:run_pd"]
         out.append(d)
     return out
 

@@ -138,8 +138,8 @@ def test_a_batch_and_a_study_share_one_kernel_for_their_compositions():
     laws = mods[0].controller_law.py_func.__globals__
     assert (laws["PD_LAWS"], laws["ISMC_LAWS"], laws["RC_LAWS"]) == (True, True, False)
     # within a study's scope a run of any covered composition flies the shared kernel
-    with shared_kernel([pd, ismc, band]):
-        assert kernel_for(ismc) is mods[0]
+    with shared_kernel([pd, ismc, band], "specialised"):
+        assert kernel_for(ismc, "specialised") is mods[0]
     assert kernel_for(ismc, "specialised") is not mods[0]
 
 

@@ -219,6 +219,7 @@ def simulate_batch(
     backend: str = "compiled",
     log_budget: int = DEFAULT_LOG_BUDGET,
     kernels: Sequence | None = None,
+    kernel_policy: str | None = None,
 ) -> BatchResult:
     """Run every scenario (same duration, step and integrator) in parallel.
 
@@ -229,7 +230,9 @@ def simulate_batch(
     logs would take more than ``log_budget`` bytes is refused (metrics-only batches take
     constant memory per run). ``kernels`` (one kernel module per scenario, from
     :func:`rotorsmc.kernel_variants.kernels_for`) flies the runs in kernels made for more
-    scenarios than this batch's (a study's single runs and batches sharing one compile).
+    scenarios than this batch's (a study's single runs and batches sharing one compile);
+    ``kernel_policy`` (``"specialised"`` or ``"general"``, default ``ROTORSMC_KERNEL``) how
+    the batch's kernel is made when ``kernels`` is not given.
     """
     scenarios = list(scenarios)
     if not scenarios:
@@ -259,7 +262,7 @@ def simulate_batch(
         return _reference_batch(scenarios, seeds, log_every)
     # One kernel for the batch's compositions (per set of plug-ins): one compile, not one per
     # composition.
-    modules = kernels_for(scenarios) if kernels is None else list(kernels)
+    modules = kernels_for(scenarios, kernel_policy) if kernels is None else list(kernels)
     runs = [
         compile_run(sc, None if seeds is None else seeds[i], modules[i])
         for i, sc in enumerate(scenarios)

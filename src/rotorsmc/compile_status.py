@@ -81,11 +81,12 @@ def _default_scenarios():
     return [paper_scenario()]
 
 
-def _kernel_module(scenario=None):
-    """The kernel module that flies ``scenario`` (default: the paper's PD scenario)."""
+def _kernel_module(scenario=None, kernel_policy: str | None = None):
+    """The kernel module that flies ``scenario`` (default: the paper's PD scenario) under
+    ``kernel_policy`` (default: ``ROTORSMC_KERNEL``)."""
     from .kernel_variants import kernel_for
 
-    return kernel_for(_default_scenarios()[0] if scenario is None else scenario)
+    return kernel_for(_default_scenarios()[0] if scenario is None else scenario, kernel_policy)
 
 
 def _seconds(module, name: str) -> float:
@@ -134,7 +135,9 @@ def _state(dispatcher) -> str:
     return "compile"
 
 
-def kernel_status(kernel: str = "single", scenario=None) -> KernelStatus:
+def kernel_status(
+    kernel: str = "single", scenario=None, kernel_policy: str | None = None
+) -> KernelStatus:
     """Whether the entry point ``kernel`` (``"single"`` or ``"batch"``) of the kernel that
     flies ``scenario`` (default: the paper's PD scenario) compiles if called now.
 
@@ -145,7 +148,7 @@ def kernel_status(kernel: str = "single", scenario=None) -> KernelStatus:
         from .errors import ConfigError
 
         raise ConfigError("kernel", kernel, f"must be one of {list(KERNELS)}")
-    module = _kernel_module(scenario)
+    module = _kernel_module(scenario, kernel_policy)
     name = KERNELS[kernel]
     entry = _dispatcher(name, module)
     state = _state(entry)
@@ -163,29 +166,31 @@ def kernel_status(kernel: str = "single", scenario=None) -> KernelStatus:
     return KernelStatus(kernel, state, seconds, path)
 
 
-def _distinct(scenarios) -> list:
+def _distinct(scenarios, kernel_policy: str | None = None) -> list:
     """One scenario per distinct kernel of ``scenarios`` (default: the paper's PD)."""
     if scenarios is None:
         return _default_scenarios()
     seen, out = set(), []
     for sc in scenarios:
-        key = id(_kernel_module(sc))
+        key = id(_kernel_module(sc, kernel_policy))
         if key not in seen:
             seen.add(key)
             out.append(sc)
     return out
 
 
-def compile_estimate(kernels: Iterable[str] = ("single",), scenarios=None) -> float | None:
+def compile_estimate(
+    kernels: Iterable[str] = ("single",), scenarios=None, kernel_policy: str | None = None
+) -> float | None:
     """Seconds of compiling before the entry points ``kernels`` can run the ``scenarios``
     (default: the paper's PD scenario): 0 if none compiles, None if that cannot be told.
     Each kernel's ``run_one`` is counted once: its entry points share it."""
     total = 0.0
-    for sc in _distinct(scenarios):
-        module = _kernel_module(sc)
+    for sc in _distinct(scenarios, kernel_policy):
+        module = _kernel_module(sc, kernel_policy)
         closed_loop = False  # whether run_one, which every entry point needs, compiles
         for k in kernels:
-            st = kernel_status(k, sc)
+            st = kernel_status(k, sc, kernel_policy)
             if st.state == "unknown":
                 return None
             if st.state == "compile":
@@ -204,7 +209,11 @@ def _rounded(seconds: float) -> int:
 
 
 def notice_if_compiling(
-    stream: TextIO | None = None, *, kernels: Iterable[str] = ("single",), scenarios=None
+    stream: TextIO | None = None,
+    *,
+    kernels: Iterable[str] = ("single",),
+    scenarios=None,
+    kernel_policy: str | None = None,
 ) -> bool:
     """Print one line on ``stream`` (default ``sys.stderr``) if running ``kernels`` on the
     ``scenarios`` is going to compile for :data:`NOTICE_MIN_SECONDS` or more; return whether
@@ -212,7 +221,7 @@ def notice_if_compiling(
 
     ``rotorsmc: compiling the simulation kernels, first run only, about 20 s``
     """
-    seconds = compile_estimate(tuple(kernels), scenarios)
+    seconds = compile_estimate(tuple(kernels), scenarios, kernel_policy)
     if seconds is None or seconds < NOTICE_MIN_SECONDS:
         return False
     out = sys.stderr if stream is None else stream
@@ -234,10 +243,12 @@ def compile_kernels(kernels: Iterable[str] = ("single",), scenarios=None) -> flo
     """
     kernels = tuple(kernels)
     t0 = time.perf_counter()
+    ran = False
     for sc in _distinct(scenarios):
         pending = [k for k in kernels if kernel_status(k, sc).state != "ready"]
         if not pending:
             continue
+        ran = True
         one_step = sc.replace(duration=sc.step, log_every=0)
         for k in pending:
             if k == "single":
@@ -248,4 +259,4 @@ def compile_kernels(kernels: Iterable[str] = ("single",), scenarios=None) -> flo
                 from .batch import simulate_batch
 
                 simulate_batch([one_step])
-    return time.perf_counter() - t0
+    return time.perf_counter() - t0 if ran else 0.0

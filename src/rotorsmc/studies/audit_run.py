@@ -156,12 +156,18 @@ def reading_table(reading: Mapping, *, seeds: int = DEFAULT_SEEDS, duration=None
     """The twelve cells rotorsmc gives for one full reading (simulated and scoring choices),
     medians over seeds 0 .. seeds-1: a synthetic "paper table" for a planted reading."""
     from ..batch import simulate_batch
+    from .sweep_run import SWEEP_KERNEL_POLICY
 
     base = audit_base(duration)
     sim = {k: v for k, v in reading.items() if k != "error_total"}
     seed_list = list(range(seeds))
     scs = [reading_scenario(base, sim, c) for c in AUDIT_CONTROLLERS for _ in seed_list]
-    res = simulate_batch(scs, seeds=seed_list * len(AUDIT_CONTROLLERS), log_every=0)
+    res = simulate_batch(
+        scs,
+        seeds=seed_list * len(AUDIT_CONTROLLERS),
+        log_every=0,
+        kernel_policy=SWEEP_KERNEL_POLICY,
+    )
     runs = {
         (c, s): rec
         for (c, s), rec in zip(
@@ -560,6 +566,7 @@ def run_audit(
     from ..compile_status import notice_if_compiling
     from ..io import atomic_directory
     from .audit_report import AUDIT_FILES, write_audit_files
+    from .sweep_run import SWEEP_KERNEL_POLICY
 
     options = options or AuditOptions()
     if workers is not None and scheduler is not None:
@@ -573,7 +580,7 @@ def run_audit(
     parts = _Parts(out, fingerprint(base, options.seeds), token)
     parts.load()
     out.mkdir(parents=True, exist_ok=True)
-    notice_if_compiling(kernels=("batch",))
+    notice_if_compiling(kernels=("batch",), kernel_policy=SWEEP_KERNEL_POLICY)
     bar = tqdm(
         total=int(options.budget),
         unit="reading",

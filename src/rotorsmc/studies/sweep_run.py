@@ -75,6 +75,12 @@ def _worker_threads() -> int | None:
     return max(1, min(int(n), numba.config.NUMBA_NUM_THREADS))
 
 
+SWEEP_KERNEL_POLICY = "general"
+"""How a sweep's (and an audit's) chunks are flown: the general kernel, one compile for every
+chunk on every worker whatever its mix of controllers and disturbance readings (a kernel per
+chunk's composition would compile once per distinct mix, on each worker)."""
+
+
 def run_chunk(
     items: list[tuple[str, Scenario, np.random.SeedSequence]], on_worker: bool = False
 ) -> list[dict]:
@@ -90,7 +96,11 @@ def run_chunk(
     threads = _worker_threads() if on_worker else None
     with _KERNEL_LOCK:
         res = simulate_batch(
-            [sc for _, sc, _ in items], seeds=[s for _, _, s in items], log_every=0, threads=threads
+            [sc for _, sc, _ in items],
+            seeds=[s for _, _, s in items],
+            log_every=0,
+            threads=threads,
+            kernel_policy=SWEEP_KERNEL_POLICY,
         )
     return [
         {"run_id": rid, "status_code": int(code), **rec}
@@ -446,7 +456,8 @@ def run_sweep(
     else:
         use_dask = workers > 0
     out.mkdir(parents=True, exist_ok=True)
-    notice_if_compiling(kernels=("batch",))  # --out and the file are valid by now
+    # --out and the file are valid by now
+    notice_if_compiling(kernels=("batch",), kernel_policy=SWEEP_KERNEL_POLICY)
     backend = "in-process"
     executed = 0
     started = time.time()
