@@ -13,9 +13,9 @@ from pathlib import Path
 import pytest
 
 import rotorsmc
-from rotorsmc import compile_status
+from rotorsmc import compile_status, kernel_variants
+from rotorsmc.compile_status import COMPILE_SECONDS as SPECIALISED
 from rotorsmc.compile_status import (
-    COMPILE_SECONDS,
     compile_estimate,
     compile_kernels,
     kernel_status,
@@ -61,6 +61,10 @@ def test_a_ready_kernel_says_nothing(paper):
 def test_the_estimate_counts_the_shared_closed_loop_once(monkeypatch):
     states = {"run_batch": "compile", "run_one": "compile"}
     monkeypatch.setattr(compile_status, "_state", lambda d: states[d.__name__])
+    # The paper's PD scenario flies the general kernel under the suite's policy (conftest),
+    # a kernel of its own composition under the default one.
+    general = kernel_variants.policy() == "general"
+    COMPILE_SECONDS = compile_status.GENERAL_COMPILE_SECONDS if general else SPECIALISED
     full = COMPILE_SECONDS["run_one"]
     assert compile_estimate(("single",)) == full
     assert compile_estimate(("batch",)) == full + COMPILE_SECONDS["run_batch"]
