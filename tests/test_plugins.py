@@ -116,6 +116,14 @@ def test_a_plugin_kernel_is_the_template_with_only_its_hooks_bound():
     assert module.subsystem_law is cls.law
 
 
+KEY_PROBE = """
+import sys
+from rotorsmc.kernel_variants import kernel_key
+from rotorsmc.plugins import load_attribute
+print(kernel_key(load_attribute(sys.argv[1] + ":SuperTwisting")))
+"""
+
+
 def test_the_kernel_key_follows_the_plugin_file(tmp_path):
     src = (EXAMPLES / "super_twisting.py").read_text()
     first = tmp_path / "a" / "st_key_test.py"
@@ -124,17 +132,18 @@ def test_the_kernel_key_follows_the_plugin_file(tmp_path):
     cls = load_attribute(f"{first}:SuperTwisting")
     key = kernel_key(cls)
     assert kernel_key(cls) == key  # unchanged file, same kernel (numba's cache then loads it)
-    # the same module with an edited law (in another folder: one process loads it as a new
-    # class) names a new kernel
-    edited = tmp_path / "b" / "st_key_test_edited.py"
-    edited.parent.mkdir()
-    edited.write_text(src.replace("k2 * sign_s", "k2 * sign_s * 1.0"))
-    same = tmp_path / "c" / "st_key_test_edited.py"
-    same.parent.mkdir()
-    same.write_text(src)
-    assert kernel_key(load_attribute(f"{edited}:SuperTwisting")) != kernel_key(
-        load_attribute(f"{same}:SuperTwisting")
-    )
+
+    def fresh_key() -> str:  # the key a new process gives the file as it is now
+        proc = subprocess.run(
+            [sys.executable, "-c", KEY_PROBE, str(first)],
+            capture_output=True, text=True, timeout=120,
+        )  # fmt: skip
+        assert proc.returncode == 0, proc.stderr
+        return proc.stdout.split()[-1]
+
+    assert fresh_key() == key
+    first.write_text(src.replace("k2 * sign_s", "k2 * sign_s * 1.0"))
+    assert fresh_key() != key  # an edit of the law names a new kernel
 
 
 KERNEL_KEY_PROBE = """
