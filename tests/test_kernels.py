@@ -188,3 +188,22 @@ def test_the_cli_flies_a_kernel_of_the_scenarios_own_composition(tmp_path):
     )  # fmt: skip
     assert listing.returncode == 0
     assert kernel_for(sc, "specialised").key in listing.stdout
+
+
+def test_a_kernel_without_a_writable_cache_folder_is_not_cached_anywhere_else(
+    tmp_path, monkeypatch
+):
+    """GIVEN a cache folder that cannot be made (its parent is a file) THEN the kernel's
+    functions are not cached (numba's other locators would put every kernel's copy of a
+    function under one key beside kernel.py, and load one composition's code for another)."""
+    from numba.core import caching
+
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    monkeypatch.setenv("ROTORSMC_CACHE_DIR", str(blocker / "cache"))
+    from rotorsmc import kernel_variants
+
+    monkeypatch.setattr(kernel_variants, "_built", {})  # made afresh, not this process's copy
+    k = kernel_for(rotorsmc.paper_scenario("pd"), "specialised")
+    assert isinstance(k.run_one._cache, caching.NullCache)
+    assert isinstance(k.run_batch._cache, caching.NullCache)

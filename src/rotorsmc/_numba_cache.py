@@ -170,10 +170,9 @@ def _kernel_locator(base: type) -> type:
             if getattr(py_func, "_rotorsmc_kernel_key", None) is None:
                 return None
             self = cls(py_func, py_file)
-            try:
-                self.ensure_cache_path()
-            except OSError:
-                return None
+            # No fall-through to numba's other locators for a kernel's copy: they would cache
+            # every kernel's copy of a function under one key beside kernel.py.
+            self.ensure_cache_path()
             return self
 
     return KernelLocator

@@ -372,6 +372,11 @@ def _rebind(comp: Composition, key: str, folder: Path) -> ModuleType:
     returns the kernel namespace (a module named after the key)."""
     overrides = _hooks(comp)
     kernel_hooks = overrides[kernel]
+    # Cached only in the kernel's own folder: numba's other locators would put every kernel's
+    # copy of a function in one index beside kernel.py, under one key (same code, same
+    # signature), and load one composition's machine code for another. No writable folder:
+    # no cache (the kernel compiles in every process).
+    cacheable = _writable(folder)
     spaces: dict[ModuleType, dict] = {}
     made: dict[int, CPUDispatcher] = {}
     name = f"rotorsmc_kernel_{key}"
@@ -420,7 +425,7 @@ def _rebind(comp: Composition, key: str, folder: Path) -> ModuleType:
             copy._rotorsmc_kernel_key = key
             copy._rotorsmc_kernel_dir = str(folder)
             options = {k: v for k, v in obj.targetoptions.items() if k != "nopython"}
-            made[id(obj)] = njit(cache=True, **options)(copy)
+            made[id(obj)] = njit(cache=cacheable, **options)(copy)
             space[attr] = made[id(obj)]
     # Every name that held a template function, in any of the spaces, now holds its copy.
     for space in spaces.values():
@@ -431,6 +436,17 @@ def _rebind(comp: Composition, key: str, folder: Path) -> ModuleType:
     module.composition = comp
     module.key = key
     return module
+
+
+def _writable(folder: Path) -> bool:
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        probe = folder / f".probe.{os.getpid()}.{threading.get_ident()}"
+        probe.write_bytes(b"")
+        probe.unlink()
+        return True
+    except OSError:
+        return False
 
 
 def _write_manifest(folder: Path, comp: Composition, key: str) -> None:
@@ -514,7 +530,8 @@ def build_kernel(comp: Composition) -> ModuleType:
         if module is not None:
             return module
         folder = cache_dir() / key
-        _write_manifest(folder, comp, key)
+        if _writable(folder):
+            _write_manifest(folder, comp, key)
         module = _rebind(comp, key, folder)
         _built[key] = module
     prune(keep=key)
