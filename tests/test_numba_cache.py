@@ -117,3 +117,40 @@ def test_install_leaves_numba_alone_if_its_caching_internals_differ(monkeypatch,
     assert _numba_cache.install(tmp_path) is False
     assert caching.CacheImpl._locator_classes == classes
     assert str(tmp_path.resolve()) not in _numba_cache._roots
+
+
+def test_the_import_scan_finds_what_the_syntax_tree_says_each_module_imports() -> None:
+    """The stamp's import scan (a regular expression over column-0 relative imports, cheap at
+    import time) against Python's own parser: for every module of the package, the package
+    files its module-level code imports (not under ``if TYPE_CHECKING:``, not in a function)."""
+    import ast
+
+    root = _numba_cache.PACKAGE_ROOT
+
+    def by_syntax_tree(path: Path) -> set[Path]:
+        parts = list(path.relative_to(root).with_suffix("").parts)
+        found = set()
+        stack = list(ast.parse(path.read_bytes()).body)
+        while stack:
+            node = stack.pop()
+            if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test):
+                stack += node.orelse
+                continue
+            if isinstance(node, ast.Try | ast.If | ast.With):
+                stack += node.body + getattr(node, "orelse", []) + getattr(node, "finalbody", [])
+                for h in getattr(node, "handlers", []):
+                    stack += h.body
+            if not isinstance(node, ast.ImportFrom) or node.level == 0:
+                continue
+            module = parts[: len(parts) - node.level] + (
+                node.module.split(".") if node.module else []
+            )
+            for name in [module] + [module + [a.name] for a in node.names]:
+                for cand in (root.joinpath(*name).with_suffix(".py"),
+                             root.joinpath(*name, "__init__.py")):  # fmt: skip
+                    if name and cand.is_file():
+                        found.add(cand)
+        return found
+
+    for path in sorted(root.rglob("*.py")):
+        assert set(_numba_cache._package_imports(path, root)) == by_syntax_tree(path), path

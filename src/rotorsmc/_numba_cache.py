@@ -21,9 +21,9 @@ Only functions whose source lies under a registered root are affected; a user's 
 
 from __future__ import annotations
 
-import ast
 import hashlib
 import os
+import re
 from functools import cache
 from pathlib import Path
 
@@ -46,43 +46,31 @@ def source_stamp(root: str) -> str:
     return digest.hexdigest()
 
 
-def _module_level(tree: ast.Module):
-    """The statements run at import: the module's, and those inside if/try/with blocks (not
-    under ``if TYPE_CHECKING``)."""
-    stack = list(tree.body)
-    while stack:
-        node = stack.pop()
-        yield node
-        if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef):
-            continue
-        fields = ("body", "orelse", "finalbody", "handlers")
-        if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test):
-            fields = ("orelse",)  # imports for annotations only: never run
-        for field in fields:
-            stack += [n for n in getattr(node, field, []) if isinstance(n, ast.AST)]
+_RELATIVE_IMPORT = re.compile(r"^from (\.+)([\w.]*) import (\([^)]*\)|[^\n#]*)", re.M)
+"""A relative import at column 0: the module-level ones (an import inside a function, or under
+``if TYPE_CHECKING:``, is indented, and is not run when the module is imported)."""
 
 
-def _package_imports(path: Path, root: Path) -> list[Path]:
-    """The files under ``root`` that ``path`` imports relatively at module level."""
-    tree = ast.parse(path.read_bytes())
+@cache
+def _package_imports(path: Path, root: Path) -> tuple[Path, ...]:
+    """The files under ``root`` that ``path`` imports relatively at module level (read once
+    per process: every compiled function's stamp is made when it is decorated; a regular
+    expression, as parsing every module's syntax tree took ~0.4 s of ``import rotorsmc``)."""
     parts = list(path.relative_to(root).with_suffix("").parts)
-    if parts[-1] == "__init__":
-        parts = parts[:-1] + ["__init__"]
     found = []
-    for node in _module_level(tree):
-        if not isinstance(node, ast.ImportFrom) or node.level == 0:
-            continue
-        base = parts[: len(parts) - node.level]
-        module = base + (node.module.split(".") if node.module else [])
-        names = [module] + [module + [a.name] for a in node.names]
-        for name in names:
+    for match in _RELATIVE_IMPORT.finditer(path.read_text(encoding="utf-8")):
+        dots, module, names = match.groups()
+        base = parts[: len(parts) - len(dots)]
+        module = base + (module.split(".") if module else [])
+        imported = [n.split(" as ")[0].strip() for n in names.strip("()").split(",")]
+        for name in [module] + [module + [n] for n in imported if n]:
             for cand in (
                 root.joinpath(*name).with_suffix(".py"),
                 root.joinpath(*name, "__init__.py"),
             ):
                 if name and cand.is_file():
                     found.append(cand)
-    return found
+    return tuple(found)
 
 
 @cache
@@ -110,9 +98,14 @@ def closure_stamp(py_file: str) -> str:
     for p in closure_files(py_file):
         digest.update(p.relative_to(root).as_posix().encode())
         digest.update(b"\0")
-        digest.update(p.read_bytes())
+        digest.update(_file_digest(p))
         digest.update(b"\0")
     return digest.hexdigest()
+
+
+@cache
+def _file_digest(path: Path) -> bytes:
+    return hashlib.sha256(path.read_bytes()).digest()
 
 
 def _root_of(py_file: str) -> str | None:
