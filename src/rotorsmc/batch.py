@@ -24,6 +24,7 @@ from . import kernel
 from .conventions import N_PLANT, N_SIGNALS
 from .errors import ConfigError
 from .integrator import get_integrator
+from .kernel_model import RunModel
 from .kernel_variants import kernels_for
 from .metrics import N_ACC, high_pass_alpha, summarize
 from .rotor_config import R_ENABLED, R_N, RotorArrays
@@ -303,11 +304,25 @@ def simulate_batch(
         )
         g_acc = np.zeros((len(idx), N_ACC))
         g_out = np.zeros((len(idx), kernel.N_COUNTERS), dtype=np.int64)
-        with _threads(threads):
-            group[0].kernel_module.run_batch(
-                x0, h, n, (ta, tb, tc), models, log_every, high_pass_alpha(h), g_log, g_acc,
-                g_out,
-            )  # fmt: skip
+        module = group[0].kernel_module
+        if threads == 1:
+            # One thread: each run through run_one here, the single runs' compiled code (no
+            # parallel entry point to compile: ~10 s cold), on the same stacked arrays as
+            # run_batch gives it, so the same numbers.
+            for j in range(len(idx)):
+                model = RunModel(*(getattr(models, f)[j] for f in RunModel._fields))
+                scratch = module.make_scratch.py_func(tb.size, model.disturbance_rows,
+                                                      model.plugin_sizes)  # fmt: skip
+                module.run_one(
+                    x0[j], h, n, n, (ta, tb, tc), model, log_every, high_pass_alpha(h),
+                    tuple(a[j] for a in g_log), g_acc[j], g_out[j], scratch,
+                )  # fmt: skip
+        else:
+            with _threads(threads):
+                module.run_batch(
+                    x0, h, n, (ta, tb, tc), models, log_every, high_pass_alpha(h), g_log, g_acc,
+                    g_out,
+                )  # fmt: skip
         acc[idx], out[idx] = g_acc, g_out
         if log_every > 0:
             log_t[idx] = g_log[0]

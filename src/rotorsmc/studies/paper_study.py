@@ -211,8 +211,11 @@ def run_study(
         stack.enter_context(shared_kernel(variants))
         # The kernels first, as a step of their own: a cold first run compiles them
         bar.set_description("loading the kernels")
-        kernels = ("single", "batch") if backend == "compiled" else ()
         first = list(runs.values())[:1]
+        # The sensitivity batch's few dozen runs go one after another through the single runs'
+        # compiled code (threads=1: the same numbers as on every core): its parallel entry
+        # point would compile for ~10 s on a fresh install to save ~1 s of runs.
+        kernels = ("single",) if backend == "compiled" else ()
         notice_if_compiling(kernels=kernels, scenarios=first)  # --out and options are valid
         compile_kernels(kernels, scenarios=first)
         bar.update()
@@ -227,7 +230,14 @@ def run_study(
         bar.set_description("sensitivity (batch)")
         known = {(label, reading): r.scenario.controller for label, r in results.items()}
         sensitivity = (
-            run_sensitivity(scenario, labels, known=known, readings=readings, backend=backend)
+            run_sensitivity(
+                scenario,
+                labels,
+                known=known,
+                readings=readings,
+                backend=backend,
+                threads=1,
+            )
             if readings
             else ()
         )

@@ -55,13 +55,16 @@ def run_sensitivity(
     readings: Sequence[str] = RANDOM_READINGS,
     known: Mapping[tuple[str, str], object] | None = None,
     backend: str = "compiled",
+    threads: int | None = None,
 ) -> tuple[SensitivityRow, ...]:
     """Headline metrics of every controller under every reading and seed (one batch).
 
     ``seeds`` default to ``SENSITIVITY_SEED_COUNT`` seeds from the scenario's own; each run uses
     its seed as the scenario seed would (so the run for the scenario's reading and seed equals
     the main run bit for bit). ``known`` maps (label, reading) to a controller already built, so
-    a designed controller is not designed twice.
+    a designed controller is not designed twice. ``threads`` as for
+    :func:`rotorsmc.batch.simulate_batch` (1: the runs one after another through the single
+    runs' compiled code).
     """
     from ..batch import simulate_batch
 
@@ -82,7 +85,9 @@ def run_sensitivity(
                 scenarios.append(sc)
                 run_seeds.append(s)
                 keys.append((label, reading))
-    batch = simulate_batch(scenarios, seeds=run_seeds, log_every=0, backend=backend)
+    batch = simulate_batch(
+        scenarios, seeds=run_seeds, log_every=0, backend=backend, threads=threads
+    )
     rows = []
     for reading in readings:
         for label in controllers:
