@@ -73,20 +73,24 @@ def _package_imports(path: Path, root: Path) -> tuple[Path, ...]:
     return tuple(found)
 
 
+def transitive(start: Path, imports) -> list[Path]:
+    """``start`` and every file ``imports(file)`` reaches from it, in the order first met."""
+    seen: list[Path] = []
+    stack = [start]
+    while stack:
+        p = stack.pop()
+        if p not in seen:
+            seen.append(p)
+            stack += imports(p)
+    return seen
+
+
 @cache
 def closure_files(py_file: str) -> tuple[Path, ...]:
     """``py_file`` and every module of its root it imports, transitively (sorted)."""
     path = Path(os.path.realpath(py_file))
     root = Path(_root_of(str(path)) or path.parent)
-    seen: set[Path] = set()
-    stack = [path]
-    while stack:
-        p = stack.pop()
-        if p in seen:
-            continue
-        seen.add(p)
-        stack += _package_imports(p, root)
-    return tuple(sorted(seen))
+    return tuple(sorted(transitive(path, lambda p: _package_imports(p, root))))
 
 
 @cache

@@ -419,18 +419,14 @@ def _local_imports(path: Path) -> list[Path]:
 def plugin_source_files(cls: type) -> list[Path]:
     """The file that defines ``cls`` and the files of its folder it imports (transitively):
     the code a compiled plug-in's kernel is keyed on."""
+    from ._numba_cache import transitive
+
     first = _module_file(cls)
     if first is None:
         return []
-    seen: list[Path] = []
-    stack = [first]
-    while stack:
-        path = stack.pop()
-        if path in seen:
-            continue
-        seen.append(path)
-        stack += [p for p in _local_imports(path) if p.parent == first.parent]
-    return seen
+    return transitive(
+        first, lambda path: [p for p in _local_imports(path) if p.parent == first.parent]
+    )
 
 
 def _files_digest(files: list[Path]) -> str:
