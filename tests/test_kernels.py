@@ -7,9 +7,10 @@ hooks and the other kinds' branches pruned; GIVEN a scenario, WHEN it flies in i
 and in the general one, THEN the same code runs on the same numbers: the two agree to rounding
 (LLVM may contract a multiply-add to an FMA in one kernel and not in the other, so a last bit
 may differ; a change of any coefficient moves them far more), and the paper's anchors are
-exact in both. The paper's four controllers are the regression anchors; two mixed
-compositions cover every role's other kinds (the rigid body, Lissajous and step references,
-the constant, pulse, band-limited, cosine, sawtooth and held-random terms, the rotor stage).
+exact in both. The paper's four controllers are the regression anchors; one mixed
+composition covers every role's other kinds (the rigid body, a reference evaluated stage by
+stage, the constant, pulse, band-limited, cosine, sawtooth and held-random terms, the rotor
+stage).
 """
 
 from __future__ import annotations
@@ -38,7 +39,7 @@ from rotorsmc.kernel_variants import (
     kernels_for,
     shared_kernel,
 )
-from rotorsmc.reference import Lissajous, Step
+from rotorsmc.reference import Lissajous
 from rotorsmc.rotor_config import RotorConfig
 from rotorsmc.rotors import RotorFailure, hexa_x
 from rotorsmc.vehicle import Vehicle
@@ -81,33 +82,34 @@ def test_the_paper_controllers_fly_their_own_kernels_as_the_general_one(controll
         assert a.status == "diverged" and round(a.t_end, 3) == 8.223
 
 
-MIXED = {
-    "rigid-body-ismc-lissajous-rotors": dict(
+MIXED = {  # one kernel for the other kinds of every role (a compile costs ~15-30 s)
+    "rigid-body-ismc-lissajous-rotors-every-term": dict(
         controller=ISMC(switching="tanh", boundary_layer=0.05),
         vehicle=Vehicle(model="rigid_body"),
         reference=Lissajous(),
         disturbances=Disturbances(
             (
+                *paper_disturbances("per_step").terms,
                 Constant("accel_x", 0.05),
                 Pulse("control_tau_phi", 0.2, 0.3, 0.8),
                 BandLimitedNoise("accel_z", 0.1, 2.0),
-            )
-        ),
-        rotors=RotorConfig(hexa_x(), failure=RotorFailure(2, 0.8, 0.5, True)),
-    ),
-    "rc-step-paper-terms": dict(
-        controller=RobustController.paper(law="printed", switching="saturation"),
-        reference=Step(),
-        disturbances=Disturbances(
-            (
-                *paper_disturbances("per_step").terms,
                 Cosine("accel_y", 0.02, 1.0, 0.3, 0.01),
                 Sawtooth("accel_psi", 0.1, 2.0),
                 RandomHold("accel_x", 0.1, 5.0),
             )
         ),
+        rotors=RotorConfig(hexa_x(), failure=RotorFailure(2, 0.8, 0.5, True)),
     ),
 }
+
+
+def test_the_printed_rc_law_flies_the_paper_rc_kernel_as_the_general_one():
+    """Another law and switching function are parameters of the RC's compiled law, not parts:
+    the paper RC's kernel flies them (no compile of its own), as the general kernel does."""
+    rc = RobustController.paper(law="printed", switching="saturation")
+    sc = rotorsmc.paper_scenario().replace(duration=1.5, log_every=1, controller=rc)
+    assert kernel_for(sc, "specialised") is kernel_for(rotorsmc.paper_scenario("rc"), "specialised")
+    _same(_fly(sc, "specialised"), _fly(sc, "general"))
 
 
 @pytest.mark.parametrize("case", sorted(MIXED))

@@ -60,8 +60,9 @@ from .plugins import (
 TEMPLATE_MODULES = (kernel, disturbance, controllers)
 """The modules whose compiled functions a kernel makes again with its hooks bound."""
 POLICIES = ("specialised", "general")
-"""``ROTORSMC_KERNEL``: a kernel per composition (default), or the general kernel for every
-built-in part (plug-ins are still bound into a kernel of their own)."""
+"""``ROTORSMC_KERNEL``: a kernel per composition (default), or the general kernel for the runs
+of built-in parts only (a run with a plug-in needs a kernel of its own either way, and gets
+one of its composition)."""
 
 _lock = threading.Lock()
 _built: dict[str, ModuleType] = {}
@@ -234,8 +235,8 @@ def _class_name(cls: type) -> str:
 def composition_of(scenario, kernel_policy: str | None = None) -> Composition:
     """The composition that flies ``scenario`` under ``kernel_policy`` (default: :func:`policy`)."""
     parts = plugin_parts(scenario)
-    if (kernel_policy or policy()) == "general":
-        return Composition(plugins=parts)
+    if (kernel_policy or policy()) == "general" and parts.empty:
+        return Composition()
     ctrl = frozenset() if parts.controller else frozenset({int(scenario.controller.kind)})
     ref = frozenset() if parts.reference else frozenset({int(scenario.reference.kind)})
     kinds = frozenset(
