@@ -40,11 +40,12 @@ KERNELS = {"single": "run_one", "batch": "run_batch"}
 """The entry points, by what they run: one scenario (``simulate``) or a batch (sweeps,
 the study's sensitivity runs). ``run_batch`` calls ``run_one``, so a batch needs both."""
 
-COMPILE_SECONDS = {"run_one": 20.0, "run_batch": 8.0}
+COMPILE_SECONDS = {"run_one": 15.0, "run_batch": 8.0}
 """Seconds a compile of each dispatcher of a kernel specialised to one run takes with an
 empty cache on this project's 2-core machine, idle (AMD EPYC, numba 0.68, 2026-12-21,
-``benchmarks/bench_compile.py``: the paper's PD kernel). ``run_one`` (the closed loop, shared
-by both entry points) is most of it; ISMC's and the RC's kernels take a few seconds more."""
+``benchmarks/bench_compile.py``: the paper's PD kernel 13.7 s, ISMC's 14.7 s, the RC's 16.3 s;
+the first batch after it 7.4 s). ``run_one`` (the closed loop, shared
+by both entry points) is most of it."""
 GENERAL_COMPILE_SECONDS = {"run_one": 45.0, "run_batch": 12.0}
 """The same for the general kernel (every built-in kind; ``ROTORSMC_KERNEL=general``)."""
 
