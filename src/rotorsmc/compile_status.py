@@ -1,10 +1,10 @@
 """Will the simulation kernels compile in this process? Told cheaply, without compiling.
 
-A cold first run (an empty or stale numba cache: a fresh install, or any edit to the package,
-which :mod:`rotorsmc._numba_cache` stamps into every cached kernel) compiles the closed loop
-for tens of seconds before the first step. :func:`kernel_status` tells whether
-:func:`rotorsmc.kernel.run_one` (one run) or :func:`rotorsmc.kernel.run_batch` (batches and
-sweeps) is already compiled in this process, will load from numba's disk cache, or must
+A cold first run (an empty or stale cache: a fresh install, a new composition of parts, or an
+edit of a compiled source, which :mod:`rotorsmc._numba_cache` stamps into every cached kernel)
+compiles the closed loop for ~15 s before the first step. :func:`kernel_status` tells whether
+``run_one`` (one run) or ``run_batch`` (batches and sweeps) of the kernel that flies a
+scenario (:mod:`rotorsmc.kernel_variants`) is already compiled in this process, will load from numba's disk cache, or must
 compile, by reading the dispatcher's cache index (the same file, stamp and key that numba
 checks when it loads: the index file of the dispatcher's ``_cache``, its source stamp, and an
 entry for this machine's code generator and the function's bytecode whose data file exists).
