@@ -5,8 +5,8 @@ edit of a compiled source, which :mod:`rotorsmc._numba_cache` stamps into every 
 compiles the closed loop for ~15 s before the first step. :func:`kernel_status` tells whether
 ``run_one`` (one run) or ``run_batch`` (batches and sweeps) of the kernel that flies a
 scenario (:mod:`rotorsmc.kernel_variants`) is already compiled in this process, will load
-from numba's disk cache, or must compile, by reading the dispatcher's cache index (the same file, stamp and key that numba
-checks when it loads: the index file of the dispatcher's ``_cache``, its source stamp, and an
+from numba's disk cache, or must compile, by reading the dispatcher's cache index (the same
+file, stamp and key that numba checks when it loads: the index file of the dispatcher's ``_cache``, its source stamp, and an
 entry for this machine's code generator and the function's bytecode whose data file exists).
 Reading it takes well under a millisecond; anything unexpected gives ``"unknown"``, and then
 nothing is said.
