@@ -3,13 +3,13 @@
 A cold first run (an empty or stale cache: a fresh install, a new composition of parts, or an
 edit of a compiled source, which :mod:`rotorsmc._numba_cache` stamps into every cached kernel)
 compiles the closed loop for ~15 s before the first step. :func:`kernel_status` tells whether
-``run_one`` (one run) or ``run_batch`` (batches and sweeps) of the kernel that flies a
-scenario (:mod:`rotorsmc.kernel_variants`) is already compiled in this process, will load
-from numba's disk cache, or must compile, by reading the dispatcher's cache index (the same
-file, stamp and key that numba checks when it loads: the index file of the dispatcher's ``_cache``, its source stamp, and an
-entry for this machine's code generator and the function's bytecode whose data file exists).
-Reading it takes well under a millisecond; anything unexpected gives ``"unknown"``, and then
-nothing is said.
+``run_one`` (one run) or ``run_batch`` (batches and sweeps) of the kernel that flies a scenario
+(:mod:`rotorsmc.kernel_variants`) is already compiled in this process, will load from numba's
+disk cache, or must compile, by reading the dispatcher's cache index (the same file, stamp and
+key that numba checks when it loads: the index file of the dispatcher's ``_cache``, its source
+stamp, and an entry for this machine's code generator and the function's bytecode whose data
+file exists). Reading it takes well under a millisecond; anything unexpected gives
+``"unknown"``, and then nothing is said.
 
 :func:`notice_if_compiling` prints the one line before a compile;
 :func:`compile_kernels` compiles (or loads) them now, so that a progress display can count the
