@@ -331,3 +331,27 @@ def test_study_paper_flies_best_toml_and_cites_the_audit(planted_audit):
         assert study.metrics[label]["itse"] == row[f"{c}_itse"]
     report = (res.out.parent / "study" / "report.md").read_text()
     assert "## Reproduction audit" in report and "`../audit`" in report
+
+
+def test_an_audit_rerun_after_its_base_scenario_changed_is_refused(tmp_path, monkeypatch, capsys):
+    # GIVEN a finished (tiny) audit of a copy of the paper scenario
+    import rotorsmc.scenario as scenario_module
+
+    copy = tmp_path / "paper.toml"
+    copy.write_text(scenario_module.paper_scenario_path().read_text())
+    monkeypatch.setattr(scenario_module, "paper_scenario_path", lambda: copy)
+    out = tmp_path / "audit"
+    args = ["audit", "paper", "--out", str(out), "--budget", "2", "--seeds", "1"]
+    args += ["--duration", "1", "--workers", "0", "--no-progress", "--choices=plant=paper"]
+    assert main(args) == 0
+    parts = {p.name: p.read_bytes() for p in _parts(out)}
+    report = (out / "audit.md").read_bytes()
+    capsys.readouterr()
+    # WHEN the scenario's vehicle changes and the audit is run again on the same folder
+    copy.write_text(copy.read_text().replace("mass = 3.091", "mass = 3.5"))
+    code = main(args)
+    # THEN it is refused in one line, nothing already there lost
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and len(err.splitlines()) == 1 and "another audit" in err, err
+    assert {p.name: p.read_bytes() for p in _parts(out)} == parts
+    assert (out / "audit.md").read_bytes() == report

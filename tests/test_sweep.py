@@ -471,3 +471,99 @@ def test_shipped_sweeps_are_valid():
     errs = {a.name: a.values for a in unc.grid}
     assert max(map(abs, errs["mass_error"])) == 0.2 == max(map(abs, errs["inertia_error"]))
     assert np.isclose(pert.base.duration, 100.0) and unc.base.step == 0.001
+
+
+# ------------------------------------------------------------------ resume keys cover inputs
+
+TABULATED_BASE_TERM = (
+    "\n[[disturbances.terms]]\ntype = 'tabulated'\nchannel = 'accel_x'\nfile = 'wind.csv'\n"
+    "column = 'v'\n"
+)
+
+
+def _tabulated_sweep(tmp_path: Path) -> Path:
+    from rotorsmc.scenario import paper_scenario_path
+
+    (tmp_path / "wind.csv").write_text("t,v\n0,0.0\n1,0.5\n2,0.0\n")
+    text = paper_scenario_path().read_text().replace("duration = 100.0", "duration = 2.0")
+    (tmp_path / "base.toml").write_text(text + TABULATED_BASE_TERM)
+    return write(
+        tmp_path,
+        'name = "tab"\nbase = "base.toml"\nchunk_size = 2\n[grid]\ncontroller = ["pd", "ismc"]\n',
+    )
+
+
+def test_a_rerun_after_the_base_scenarios_table_changed_is_refused(tmp_path, capsys):
+    # GIVEN a finished sweep whose base scenario reads a CSV wind
+    sweep = _tabulated_sweep(tmp_path)
+    out = tmp_path / "out"
+    assert main(["sweep", str(sweep), "--out", str(out), "--workers", "0"]) == 0
+    before = (out / RESULTS_FILE).read_bytes()
+    parts = part_snapshot(out)
+    capsys.readouterr()
+    # WHEN the CSV is edited (same header, other numbers) and the sweep is run again
+    (tmp_path / "wind.csv").write_text("t,v\n0,0.0\n1,3.0\n2,0.0\n")
+    code = main(["sweep", str(sweep), "--out", str(out), "--workers", "0"])
+    # THEN it is refused in one line, and nothing already there is lost or changed
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and len(err.splitlines()) == 1 and "holds results of another sweep" in err
+    assert (out / RESULTS_FILE).read_bytes() == before and part_snapshot(out) == parts
+
+
+PLUGIN_WITH_HELPER = """
+from dataclasses import dataclass
+from rotorsmc import SubsystemController
+from {helper} import GAIN
+
+
+def _law(t, error, state, params, subsystem, state_rate, diagnostics):
+    return -GAIN * error[0] - 2.0 * error[1]
+
+
+@dataclass(frozen=True)
+class HelperPD(SubsystemController):
+    law = _law
+"""
+
+
+def _plugin_folder(tmp_path: Path, stem: str) -> Path:
+    (tmp_path / f"{stem}_gains.py").write_text("GAIN = 1.0\n")
+    (tmp_path / f"{stem}.py").write_text(PLUGIN_WITH_HELPER.format(helper=f"{stem}_gains"))
+    return tmp_path / f"{stem}.py"
+
+
+def test_the_sweep_key_covers_a_base_plugin_and_the_files_it_imports(tmp_path):
+    # GIVEN a base scenario flying a plug-in whose law reads a constant from a file beside it
+    from rotorsmc.scenario import paper_scenario_path
+
+    plugin = _plugin_folder(tmp_path, "base_helper_pd")
+    text = paper_scenario_path().read_text().replace("duration = 100.0", "duration = 2.0")
+    text = text.replace(
+        '[controller]\nkind = "pd"',
+        f'[controller]\nkind = "plugin"\npath = "{plugin.name}"\nname = "HelperPD"',
+    )
+    (tmp_path / "base.toml").write_text(text)
+    sweep = write(tmp_path, 'name = "p"\nbase = "base.toml"\n[grid]\ndisturbance_scale = [1.0]\n')
+    first = load_sweep(sweep).fingerprint
+    assert load_sweep(sweep).fingerprint == first  # the key is stable
+    # WHEN only the imported helper changes, THEN the sweep's key does
+    (tmp_path / "base_helper_pd_gains.py").write_text("GAIN = 2.0\n")
+    assert load_sweep(sweep).fingerprint != first
+
+
+def test_an_edited_plugin_on_the_controller_axis_gets_new_run_ids(tmp_path):
+    # GIVEN a sweep whose controller axis names a plug-in file (which imports a helper)
+    plugin = _plugin_folder(tmp_path, "axis_helper_pd")
+    sweep = write(
+        tmp_path,
+        f'name = "a"\nbase = "paper"\n[grid]\ncontroller = ["pd", "{plugin.name}:HelperPD"]\n',
+    )
+    spec = load_sweep(sweep)
+    ids = {r.params["controller"]: r.run_id for r in expand(spec)}
+    # WHEN the helper the plug-in imports is edited
+    (tmp_path / "axis_helper_pd_gains.py").write_text("GAIN = 3.0\n")
+    spec2 = load_sweep(sweep)
+    ids2 = {r.params["controller"]: r.run_id for r in expand(spec2)}
+    # THEN the plug-in's runs are new runs (done again), the built-in ones are resumed
+    assert spec2.fingerprint == spec.fingerprint
+    assert ids2["pd"] == ids["pd"] and ids2["HelperPD"] != ids["HelperPD"]

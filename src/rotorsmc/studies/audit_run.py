@@ -180,17 +180,25 @@ def _digest(obj) -> str:
     return hashlib.sha256(json.dumps(obj, sort_keys=True).encode()).hexdigest()[:16]
 
 
-def fingerprint(base, seeds: int) -> str:
-    """What every run of a folder shares: base scenario's timing and the parts' layout."""
-    return _digest(
-        {
-            "format": AUDIT_FORMAT,
-            "base": base.name,
-            "duration": base.duration,
-            "step": base.step,
-            "integrator": base.integrator,
-        }
-    )
+def fingerprint(base, seeds: int, source: Path | None = None) -> str:
+    """What every run of a folder shares: the base scenario (its timing, the text of its file
+    ``source`` and the contents of the data and plug-in files it reads) and the parts'
+    layout. A folder of another key is refused, never reused."""
+    from ..inputs import file_digest, inputs_digest
+
+    key = {
+        "format": AUDIT_FORMAT,
+        "base": base.name,
+        "duration": base.duration,
+        "step": base.step,
+        "integrator": base.integrator,
+    }
+    if source is not None:
+        key["source"] = file_digest(source)
+    inputs = inputs_digest(base)
+    if inputs:
+        key["inputs"] = inputs
+    return _digest(key)
 
 
 def run_key(cid: str, controller: str, seed: int) -> str:
@@ -216,7 +224,8 @@ class _Parts:
             self.dir,
             "rotorsmc_audit",
             self.fp,
-            "holds runs of another audit (other duration or layout); choose another folder",
+            "holds runs of another audit (other duration or layout, or the base scenario or a "
+            "file it reads has changed); choose another folder",
         )
         for t in tables:
             for rec in t.to_pylist():
@@ -570,7 +579,9 @@ def run_audit(
     out = Path(out)
     base = audit_base(options.duration)
     token = uuid.uuid4().hex[:8]
-    parts = _Parts(out, fingerprint(base, options.seeds), token)
+    from ..scenario import paper_scenario_path
+
+    parts = _Parts(out, fingerprint(base, options.seeds, paper_scenario_path()), token)
     parts.load()
     out.mkdir(parents=True, exist_ok=True)
     notice_if_compiling(kernels=("batch",))

@@ -95,6 +95,11 @@ def is_plugin_label(label: str) -> bool:
     return label in _plugin_labels
 
 
+def plugin_spec(label: str) -> str | None:
+    """The ``file.py:Name`` that :func:`plugin_label` registered as ``label`` (else None)."""
+    return _plugin_labels.get(label)
+
+
 def plugin_files(controllers) -> list[str]:
     """The files defining the plug-in controllers among ``controllers`` (what a Dask worker
     must import to unpickle them)."""

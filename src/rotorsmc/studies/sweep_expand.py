@@ -38,7 +38,8 @@ class SweepRun:
     ``params`` maps every swept parameter to its value (``None`` where a gain axis does not
     apply to the run's controller), plus ``controller``, ``replicate`` and, with random axes,
     ``sample``. ``run_id`` is the first 16 hex digits of the SHA-256 of ``params`` as canonical
-    JSON; ``index`` is the position in :func:`expand`'s list.
+    JSON (with a plug-in controller's code hash, :attr:`SweepSpec.controller_inputs`);
+    ``index`` is the position in :func:`expand`'s list.
     """
 
     run_id: str
@@ -101,6 +102,7 @@ def expand(spec: SweepSpec) -> list[SweepRun]:
     grid_names = [a.name for a in spec.grid]
     has_ctrl = "controller" in grid_names
     default_ctrl = next(iter(kinds))
+    code = dict(spec.controller_inputs)  # a plug-in's code hash, part of its runs' ids
     runs: list[SweepRun] = []
     seen: set[str] = set()
     for j in range(spec.samples) if spec.samples else [None]:
@@ -116,7 +118,10 @@ def expand(spec: SweepSpec) -> list[SweepRun]:
                 params["replicate"] = r
                 if j is not None:
                     params["sample"] = j
-                rid = digest({k: v for k, v in params.items() if v is not None})
+                keyed = {k: v for k, v in params.items() if v is not None}
+                if code.get(ctrl):
+                    keyed["inputs"] = code[ctrl]
+                rid = digest(keyed)
                 if rid in seen:
                     continue
                 seen.add(rid)

@@ -175,8 +175,8 @@ def _read_parts(spec: SweepSpec, parts: Path):
         parts,
         "rotorsmc_sweep",
         spec.fingerprint,
-        "holds results of another sweep (different base scenario, [simulation] or seed); "
-        "choose another folder",
+        "holds results of another sweep (different base scenario, [simulation] or seed, or a "
+        "data or plug-in file the base scenario reads has changed); choose another folder",
     )
     if not tables:
         return None

@@ -106,8 +106,13 @@ class SweepSpec:
     summary_metrics
         Metrics of ``summary.md`` and the plots.
     fingerprint
-        Hash of the base scenario file, the ``[simulation]`` overrides and the root seed: the
-        results in an output folder belong to one fingerprint.
+        Hash of the base scenario file, the contents of the files it reads (tabulated data,
+        plug-in code: :mod:`rotorsmc.inputs`), the ``[simulation]`` overrides and the root
+        seed: the results in an output folder belong to one fingerprint.
+    controller_inputs
+        ``(label, digest)`` of each plug-in controller of the ``controller`` axis: the hash of
+        its code (its file and the files it imports from its folder), part of its runs' ids, so
+        an edited plug-in's runs are done again rather than reused.
     """
 
     name: str
@@ -122,6 +127,7 @@ class SweepSpec:
     summary_metrics: tuple[str, ...] = DEFAULT_SUMMARY_METRICS
     description: str = ""
     fingerprint: str = ""
+    controller_inputs: tuple[tuple[str, str], ...] = ()
 
     @property
     def axis_names(self) -> tuple[str, ...]:
@@ -396,7 +402,20 @@ def sweep_from_dict(data: dict, *, source: str | None = None) -> SweepSpec:
                 f"summary.metrics[{i}]", m, f"unknown metric; valid: {', '.join(METRIC_NAMES)}"
             )
 
-    fingerprint = digest({"base": base_doc, "simulation": sim, "seed": seed}, 32)
+    from ..inputs import inputs_digest
+    from .study_setup import plugin_spec
+
+    key = {"base": base_doc, "simulation": sim, "seed": seed}
+    inputs = inputs_digest(base)  # "" without data or plug-in files: the key as before
+    if inputs:
+        key["inputs"] = inputs
+    fingerprint = digest(key, 32)
+    names = next((a.values for a in grid if a.name == "controller"), ())
+    controller_inputs = tuple(
+        (n, inputs_digest(scenario.plugin_controller(plugin_spec(n), base)))
+        for n in names
+        if plugin_spec(n) is not None
+    )
     return SweepSpec(
         name=name,
         base=base,
@@ -410,6 +429,7 @@ def sweep_from_dict(data: dict, *, source: str | None = None) -> SweepSpec:
         summary_metrics=tuple(metrics),
         description=description,
         fingerprint=fingerprint,
+        controller_inputs=controller_inputs,
     )
 
 
