@@ -366,3 +366,48 @@ def test_a_rerun_with_fewer_controllers_leaves_no_stale_run_data(tmp_path):
         )  # fmt: skip
     assert code == 0
     assert sorted(p.name for p in (out / "runs").iterdir()) == ["mine.parquet", "pd.parquet"]
+
+
+# ----------------------------------------------------------------------- every study variant
+
+VARIANTS = {
+    "realistic": (2.0, ["--actuators", "realistic"]),
+    # 51 s: rotor 1 is lost at 50 s, so the failure itself is flown and drawn
+    "rotor-failure": (51.0, ["--actuators", "rotor-failure"]),
+    "per_step": (2.0, ["--disturbance-reading", "per_step"]),
+    "band_limited": (2.0, ["--disturbance-reading", "band_limited"]),
+    "plugin": (2.0, ["--controllers", "pd,ismc,examples/super_twisting.py:SuperTwisting"]),
+}
+"""The study's options beside the default (ideal actuators, zoh: the ``study`` fixture)."""
+
+
+@pytest.mark.parametrize("variant", sorted(VARIANTS))
+def test_every_study_variant_runs_and_writes_its_figures(tmp_path, variant, monkeypatch):
+    # GIVEN a short study with one option off its default
+    from pathlib import Path
+
+    monkeypatch.chdir(Path(__file__).resolve().parents[1])  # the plug-in path is the README's
+    duration, args = VARIANTS[variant]
+    out = tmp_path / "out"
+    buf = io.StringIO()
+    # WHEN it is run from the command line
+    with contextlib.redirect_stdout(buf):
+        code = main(
+            ["study", "paper", "--out", str(out), "--duration", str(duration), "--no-progress"]
+            + args
+        )
+    # THEN it completes with every figure, one metrics row per controller, and the report
+    assert code == 0, buf.getvalue()
+    for stem in FIGURES:
+        img = mpimg.imread(out / "figures" / f"{stem}.png")
+        assert img.shape[0] > 100 and img.std() > 0.01, stem
+    with open(out / "metrics.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    expected = args[1].split(",") if args[0] == "--controllers" else list(DEFAULT_CONTROLLERS)
+    assert len(rows) == len(expected)
+    settings = json.loads((out / "study.json").read_text())["settings"]
+    if args[0] == "--actuators":
+        assert settings["actuators"] == args[1]
+    if args[0] == "--disturbance-reading":
+        assert settings["disturbance_reading"] == args[1]
+    assert (out / "report.html").stat().st_size > 1000

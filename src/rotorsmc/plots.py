@@ -566,8 +566,12 @@ def figure6_controls(
                     )  # fmt: skip
                     a.plot(tm, mm, color=colour(label), lw=0.8, alpha=0.85, zorder=1.5, gid=label)
                 else:
-                    kw = style(label)
-                    draw_band(a, tb, lo, hi, mb, alpha=0.3, gid=label, fill_zorder=1.1, **kw)
+                    kw = style(label)  # its alpha is the line's (ISMC's), the band's is 0.3
+                    line_alpha = kw.pop("alpha", None)
+                    draw_band(
+                        a, tb, lo, hi, mb, alpha=0.3, alpha_line=line_alpha, gid=label,
+                        fill_zorder=1.1, **kw,
+                    )  # fmt: skip
             for label, res in results.items():
                 if res.status != "completed":
                     a.axvline(res.t_end, color=colour(label), ls=":", lw=0.9)
