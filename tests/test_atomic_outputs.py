@@ -1,9 +1,10 @@
 """Atomic outputs: every command builds its folder beside DIR and swaps it into place.
 
-An interrupted (SIGINT), killed (SIGKILL) or failed ``simulate``, ``design`` or ``study`` over
-a complete result leaves that result byte for byte as it was; an interrupted ``simulate`` is
-itself a result (the run so far, marked interrupted) and replaces the folder as a whole; a
-sweep interrupted over a complete result still resumes. The subprocess tests start the real
+An interrupted (SIGINT, SIGTERM, SIGHUP), killed (SIGKILL) or failed ``simulate``, ``design``,
+``study`` or ``sweep`` over a complete result leaves that result byte for byte as it was; an
+interrupted ``simulate`` is itself a result (the run so far, marked interrupted), written
+beside a complete earlier one (``DIR.partial``) or into DIR when there is none; a sweep
+interrupted over a complete result still resumes. The subprocess tests start the real
 command, wait until it is midway (its temporary folder, or a file in it, exists) and signal it.
 """
 
@@ -235,9 +236,9 @@ def _finish(proc: subprocess.Popen, sig: int) -> tuple[str, str, float]:
     t0 = time.perf_counter()
     stdout, stderr = proc.communicate(timeout=120)
     waited = time.perf_counter() - t0
-    expected = 130 if sig == signal.SIGINT else -signal.SIGKILL
+    expected = -signal.SIGKILL if sig == signal.SIGKILL else 128 + sig
     assert proc.returncode == expected, stdout + stderr
-    if sig == signal.SIGINT:
+    if sig != signal.SIGKILL:
         assert "Traceback" not in stderr, stderr
     return stdout, stderr, waited
 
@@ -257,7 +258,11 @@ def complete_study(tmp_path_factory) -> Path:
     return out
 
 
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGKILL], ids=["SIGINT", "SIGKILL"])
+STOPS = [signal.SIGINT, signal.SIGTERM, signal.SIGHUP]
+"""The signals a command stops on cleanly (exit 128 + the signal, no temporaries left)."""
+
+
+@pytest.mark.parametrize("sig", [*STOPS, signal.SIGKILL], ids=lambda s: signal.Signals(s).name)
 def test_a_signal_during_a_study_rerun_leaves_the_previous_result_byte_identical(
     tmp_path, complete_study, sig
 ):
@@ -273,8 +278,9 @@ def test_a_signal_during_a_study_rerun_leaves_the_previous_result_byte_identical
     _, stderr, end = _finish(proc, sig)
     _report(f"study {signal.Signals(sig).name}", midway, end)
     assert snapshot(out) == before
-    if sig == signal.SIGINT:
-        assert stderr.strip().endswith("rotorsmc: interrupted")
+    if sig != signal.SIGKILL:
+        name = "" if sig == signal.SIGINT else f" by {signal.Signals(sig).name}"
+        assert stderr.strip().endswith(f"rotorsmc: interrupted{name}")
         assert siblings(out) == []
     else:  # no clean-up at all: the unfinished new folder stays beside it
         assert [s.startswith(".out.tmp-") for s in siblings(out)] == [True]
@@ -330,29 +336,44 @@ def test_sigkill_during_a_simulate_rerun_leaves_the_previous_result_byte_identic
     assert snapshot(out) == before
 
 
-def test_sigint_during_a_simulate_rerun_replaces_the_result_by_the_interrupted_run(
-    tmp_path, complete_simulate
+@pytest.mark.parametrize("sig", STOPS, ids=lambda s: signal.Signals(s).name)
+def test_a_stop_during_a_simulate_rerun_keeps_the_complete_result_and_the_partial_beside_it(
+    tmp_path, complete_simulate, sig
 ):
+    # GIVEN a complete simulate result, rerun on the same --out as a long run
     out = tmp_path / "out"
     shutil.copytree(complete_simulate, out)
+    before = snapshot(out)
     proc = _long_simulate(out, tmp_path)
-    midway = _signal_when(proc, out, STREAMING, signal.SIGINT, min_size=STREAMED)
-    stdout, _, end = _finish(proc, signal.SIGINT)
-    _report("simulate SIGINT", midway, end)
-    # THEN the folder is the interrupted run as a whole: its metrics and log, the user's
-    # file, and no quick look of the earlier run beside them
-    assert sorted(p.name for p in out.iterdir()) == [
-        "metrics.json",
-        "notes.txt",
-        "timeseries.parquet",
-    ]
-    data = json.loads((out / "metrics.json").read_text())
+    # WHEN the rerun is stopped midway
+    midway = _signal_when(proc, out, STREAMING, sig, min_size=STREAMED)
+    stdout, stderr, end = _finish(proc, sig)
+    _report(f"simulate {signal.Signals(sig).name}", midway, end)
+    # THEN the complete result is kept byte for byte, the partial run is beside it, whole,
+    # one line on stderr says where, and no temporary folder is left
+    assert snapshot(out) == before
+    partial = tmp_path / "out.partial"
+    assert sorted(p.name for p in partial.iterdir()) == ["metrics.json", "timeseries.parquet"]
+    data = json.loads((partial / "metrics.json").read_text())
     assert data["status"] == "interrupted" and 2.0 < data["t_end"] < 20000
-    cols, meta = read_timeseries(out / "timeseries.parquet")
+    cols, meta = read_timeseries(partial / "timeseries.parquet")
     assert meta["status"] == "interrupted" and cols["time"][-1] == pytest.approx(data["t_end"])
-    assert (out / "notes.txt").read_text() == "the user's"
-    assert f"wrote {out / 'metrics.json'}" in stdout
-    assert siblings(out) == []
+    lines = stderr.strip().splitlines()
+    assert len(lines) == 1 and f"is in {partial}" in lines[0] and str(out) in lines[0], stderr
+    assert f"wrote {partial / 'metrics.json'}" in stdout
+    assert siblings(out) == [] and siblings(partial) == []
+
+
+def test_sigterm_during_a_first_simulate_writes_the_partial_run_into_out(tmp_path):
+    # GIVEN no earlier result, WHEN a long run gets SIGTERM midway
+    out = tmp_path / "out"
+    proc = _long_simulate(out, tmp_path)
+    _signal_when(proc, out, STREAMING, signal.SIGTERM, min_size=STREAMED)
+    _finish(proc, signal.SIGTERM)
+    # THEN the run so far is the result in out (nothing complete to keep), exit 143
+    data = json.loads((out / "metrics.json").read_text())
+    assert data["status"] == "interrupted" and (out / "timeseries.parquet").exists()
+    assert not (tmp_path / "out.partial").exists() and siblings(out) == []
 
 
 @pytest.fixture(scope="module")
@@ -425,17 +446,17 @@ def test_a_sweep_interrupted_over_a_complete_result_resumes(tmp_path):
         if done >= 10:
             raise KeyboardInterrupt
 
+    before = {k: v for k, v in snapshot(out).items() if not k.startswith(PARTS_DIR)}
     # WHEN the larger sweep is interrupted after one of its two new chunks
     with pytest.raises(KeyboardInterrupt):
         run_sweep(larger, out, workers=0, progress=False, on_chunk=stop_after_one_chunk)
-    # THEN the finished parts are there, the results so far and the session are readable,
-    # marked not completed, and no summary or plot of the earlier session stays beside them
+    # THEN the finished parts are there, and the complete earlier result (results, session,
+    # summary, plots) is kept byte for byte: a partial one never replaces it
     after = _parts(out)
     assert {k: after[k] for k in parts} == parts and len(after) == len(parts) + 1
-    assert pq.read_table(out / RESULTS_FILE).num_rows == 10
-    sessions = json.loads((out / "sweep.json").read_text())["sessions"]
-    assert [s["completed"] for s in sessions] == [True, False]
-    assert not (out / "summary.md").exists() and not (out / "boxplots.png").exists()
+    assert {k: v for k, v in snapshot(out).items() if not k.startswith(PARTS_DIR)} == before
+    assert pq.read_table(out / RESULTS_FILE).num_rows == 8
+    assert (out / "summary.md").exists() and (out / "boxplots.png").exists()
     assert (out / "notes.txt").read_text() == "the user's" and siblings(out) == []
     # AND a rerun does only the two missing runs and writes everything
     res = run_sweep(larger, out, workers=0, progress=False)
@@ -472,7 +493,8 @@ def test_a_sweep_whose_plots_fail_leaves_the_previous_result(tmp_path, monkeypat
     assert pq.read_table(out / RESULTS_FILE).num_rows == 8
 
 
-def test_sigint_to_a_real_sweep_keeps_its_finished_parts_and_a_rerun_resumes(tmp_path):
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_a_stop_to_a_real_sweep_keeps_its_finished_parts_and_a_rerun_resumes(tmp_path, sig):
     # GIVEN a sweep of 120 runs in chunks of 2, run in process (no Dask)
     spec = tmp_path / "sweep.toml"
     spec.write_text(SMALL.format(replicate=30))
@@ -480,11 +502,11 @@ def test_sigint_to_a_real_sweep_keeps_its_finished_parts_and_a_rerun_resumes(tmp
     proc = _start(["sweep", str(spec), "--out", str(out), "--workers", "0", "--no-progress"],
                   tmp_path)  # fmt: skip
     # WHEN it gets SIGINT once a finished part is on disk
-    _signal_when(proc, out, f"{out.name}/{PARTS_DIR}/*", signal.SIGINT)
+    _signal_when(proc, out, f"{out.name}/{PARTS_DIR}/*", sig)
     _, stderr = proc.communicate(timeout=120)
     # THEN it stops with the interrupt's exit code, one line, and keeps its finished parts
-    assert proc.returncode == 130, stderr
-    assert "Traceback" not in stderr
+    assert proc.returncode == 128 + sig, stderr
+    assert "Traceback" not in stderr and len(stderr.strip().splitlines()) == 1, stderr
     kept = _parts(out)
     assert kept and not list(tmp_path.glob(".out.tmp-*"))
     assert not [name for name in kept if name.endswith(".tmp")], kept

@@ -355,3 +355,15 @@ def test_an_audit_rerun_after_its_base_scenario_changed_is_refused(tmp_path, mon
     assert code == 2 and len(err.splitlines()) == 1 and "another audit" in err, err
     assert {p.name: p.read_bytes() for p in _parts(out)} == parts
     assert (out / "audit.md").read_bytes() == report
+
+
+def test_sigterm_stops_an_audit_like_ctrl_c(tmp_path):
+    # GIVEN an audit, WHEN it gets SIGTERM (timeout, Slurm, docker stop) once a part exists
+    out = tmp_path / "audit"
+    proc = _interrupt_after(out, 1, signal.SIGTERM)
+    # THEN it exits 143 with one line, keeps its finished runs, and leaves no temporaries
+    err = proc.stderr.decode().strip()
+    assert proc.returncode == 128 + signal.SIGTERM, err
+    assert len(err.splitlines()) == 1 and "interrupted by SIGTERM" in err and "Traceback" not in err
+    assert _parts(out) and not (out / "audit.md").exists()
+    assert not [p.name for p in tmp_path.iterdir() if p.name.startswith(".audit.")]

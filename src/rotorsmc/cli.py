@@ -11,6 +11,7 @@ line on stderr and exit code 2; a run that diverges writes its results and exits
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -20,6 +21,64 @@ from .errors import ConfigError, RotorsmcError
 EXIT_ERROR = 2
 EXIT_DIVERGED = 3
 EXIT_INTERRUPTED = 130
+"""128 + SIGINT; SIGTERM gives 143 and SIGHUP 129 (128 + the signal, the shell's rule)."""
+
+
+class _Stops:
+    """SIGTERM (``timeout``, Slurm, systemd, ``docker stop``) and SIGHUP (a closed terminal)
+    handled as Ctrl-C: each is passed to whatever handles SIGINT at that moment (the runner's
+    flag between chunks, the commit's hold, else KeyboardInterrupt), so the same rule keeps
+    what is complete and removes the temporaries; the exit code is 128 + the signal."""
+
+    SIGNALS = ("SIGTERM", "SIGHUP")
+
+    def __init__(self) -> None:
+        self.received: int | None = None
+        self._previous: dict[int, object] = {}
+
+    def __enter__(self) -> _Stops:
+        import signal
+        import threading
+
+        if threading.current_thread() is threading.main_thread():
+            for name in self.SIGNALS:
+                sig = getattr(signal, name, None)
+                if sig is not None and signal.getsignal(sig) is signal.SIG_DFL:
+                    self._previous[sig] = signal.signal(sig, self._handle)
+        return self
+
+    def _handle(self, signum, frame) -> None:
+        import signal
+
+        if self.received is None:
+            self.received = signum
+        handler = signal.getsignal(signal.SIGINT)
+        if callable(handler):
+            handler(signal.SIGINT, frame)
+        else:
+            raise KeyboardInterrupt
+
+    def __exit__(self, *exc) -> None:
+        import signal
+
+        for sig, previous in self._previous.items():
+            signal.signal(sig, previous)
+
+    @property
+    def exit_code(self) -> int:
+        return EXIT_INTERRUPTED if self.received is None else 128 + int(self.received)
+
+    @property
+    def text(self) -> str:
+        import signal
+
+        if self.received is None:
+            return "interrupted"
+        return f"interrupted by {signal.Signals(self.received).name}"
+
+
+_STOPS = _Stops()
+"""The stop signals of this command (one per process: the CLI's entry point sets them)."""
 
 
 def _positive_int(text: str) -> int:
@@ -173,8 +232,11 @@ def _simulate(args: argparse.Namespace) -> int:
     """``rotorsmc simulate SCENARIO.toml --out DIR``: ``metrics.json``, ``timeseries.parquet``
     and ``quicklook.png``, built beside DIR and swapped into place when written
     (:func:`rotorsmc.io.atomic_directory`; other files already in DIR are kept). An
-    interrupted run (Ctrl-C) is a result: the run up to there, marked interrupted (exit 130),
-    without quick look; anything else that stops the command leaves DIR as it was."""
+    interrupted run (Ctrl-C, SIGTERM, SIGHUP) is a result: the run up to there, marked
+    interrupted (exit 128 + the signal), without quick look. It goes to DIR unless DIR holds a
+    complete result, which is never replaced by a partial one: then it goes to ``DIR.partial``
+    beside it, and one line says so. Anything else that stops the command leaves DIR as it
+    was."""
     from .io import atomic_directory, write_json
     from .plots import quicklook
     from .scenario import load_scenario
@@ -195,49 +257,64 @@ def _simulate(args: argparse.Namespace) -> int:
     # bounded, and an interrupted run has its file written up to the interruption.
     stream = args.backend == "compiled" and log_every > 0
     files = ("metrics.json", "timeseries.parquet", "quicklook.png")
-    with atomic_directory(out, owned=files) as work:
-        if stream:
-            import shutil
+    earlier_complete = _complete_simulate_result(out)
+    partial_out = None
+    try:
+        with atomic_directory(out, owned=files) as work:
+            if stream:
+                import shutil
 
-            free = shutil.disk_usage(work).free
-            if need > free:
-                raise ConfigError(
-                    "simulation.log_every",
-                    log_every,
-                    f"a {scenario.duration:g} s run logged every {log_every} steps writes up "
-                    f"to {need / 1e9:.3g} GB, more than the {free / 1e9:.3g} GB free under "
-                    "--out; log less often (--log-every) or shorten the run (--duration)",
+                free = shutil.disk_usage(work).free
+                if need > free:
+                    raise ConfigError(
+                        "simulation.log_every",
+                        log_every,
+                        f"a {scenario.duration:g} s run logged every {log_every} steps writes up "
+                        f"to {need / 1e9:.3g} GB, more than the {free / 1e9:.3g} GB free under "
+                        "--out; log less often (--log-every) or shorten the run (--duration)",
+                    )
+            if args.backend == "compiled":
+                from .simulation import check_compilable
+
+                check_compilable(scenario)  # bad input first: its one line, then no notice
+            if args.backend == "compiled" and notice_if_compiling():
+                compile_kernels()  # before the progress display starts
+            progress = _SimulatedTime(scenario.n_steps)
+            try:
+                result = simulate(
+                    scenario,
+                    seed=args.seed,
+                    log_every=args.log_every,
+                    backend=args.backend,
+                    log_budget=budget,
+                    stream_to=work / "timeseries.parquet" if stream else None,
+                    progress=progress,
                 )
-        if args.backend == "compiled":
-            from .simulation import check_compilable
-
-            check_compilable(scenario)  # bad input first: its one line, then no notice
-        if args.backend == "compiled" and notice_if_compiling():
-            compile_kernels()  # before the progress display starts
-        progress = _SimulatedTime(scenario.n_steps)
-        try:
-            result = simulate(
-                scenario,
-                seed=args.seed,
-                log_every=args.log_every,
-                backend=args.backend,
-                log_budget=budget,
-                stream_to=work / "timeseries.parquet" if stream else None,
-                progress=progress,
-            )
-        finally:
-            progress.close()
-        summary = result.summary()
-        summary["controller"] = label
-        write_json(work / "metrics.json", summary)
-        written = [files[0]]
-        if result.time.size:
-            if result.log_file is None:
-                result.save(work / "timeseries.parquet")
-            written.append(files[1])
-            if result.status != "interrupted":  # an interrupted command returns at once
-                quicklook(result, work / "quicklook.png", label=label)
-                written.append(files[2])
+            finally:
+                progress.close()
+            summary = result.summary()
+            summary["controller"] = label
+            write_json(work / "metrics.json", summary)
+            written = [files[0]]
+            if result.time.size:
+                if result.log_file is None:
+                    result.save(work / "timeseries.parquet")
+                written.append(files[1])
+                if result.status != "interrupted":  # an interrupted command returns at once
+                    quicklook(result, work / "quicklook.png", label=label)
+                    written.append(files[2])
+            if result.status == "interrupted" and earlier_complete:
+                # A complete earlier result is never replaced by a partial one: the partial
+                # run goes beside it, and out stays as it was.
+                partial_out = out.with_name(out.name + ".partial")
+                with atomic_directory(partial_out, owned=files) as pwork:
+                    for name in written:
+                        os.replace(work / name, pwork / name)
+                raise _KeepEarlier
+    except _KeepEarlier:
+        pass
+    if partial_out is not None:
+        out = partial_out
     written = [out / name for name in written]
     if not result.time.size and log_every == 0:
         print("  metrics only (log_every = 0): no time series or quick look written")
@@ -250,8 +327,32 @@ def _simulate(args: argparse.Namespace) -> int:
     )
     print(f"  wrote {', '.join(str(w) for w in written)}")
     if result.status == "interrupted":
-        return EXIT_INTERRUPTED
+        kept = (
+            f"; the complete earlier result in {Path(args.out)} is kept, this run's partial "
+            f"one is in {partial_out}"
+            if partial_out is not None
+            else ""
+        )
+        print(f"rotorsmc: {_STOPS.text}{kept}", file=sys.stderr)
+        return _STOPS.exit_code
     return EXIT_DIVERGED if result.status != "completed" else 0
+
+
+class _KeepEarlier(Exception):
+    """Leaves --out as it was (atomic_directory drops its new folder): the partial result
+    was written beside it."""
+
+
+def _complete_simulate_result(out: Path) -> bool:
+    """Whether ``out`` holds a complete ``simulate`` result (its metrics.json says a status
+    other than interrupted: completed, diverged or failed are results of a whole run)."""
+    import json
+
+    try:
+        status = json.loads((out / "metrics.json").read_text()).get("status")
+    except (OSError, ValueError, AttributeError):
+        return False
+    return isinstance(status, str) and status != "interrupted"
 
 
 def _design(args: argparse.Namespace) -> int:
@@ -447,15 +548,22 @@ COMMANDS = {
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``rotorsmc`` console script."""
+    global _STOPS
     args = _parser().parse_args(argv)
+    _STOPS = _Stops()
+    with _STOPS:
+        return _run(args)
+
+
+def _run(args: argparse.Namespace) -> int:
     try:
         return COMMANDS[args.command](args)
     except RotorsmcError as exc:
         print(f"rotorsmc: error: {exc}", file=sys.stderr)
         return EXIT_ERROR
     except KeyboardInterrupt:
-        print("rotorsmc: interrupted", file=sys.stderr)
-        return EXIT_INTERRUPTED
+        print(f"rotorsmc: {_STOPS.text}{_kept_text(args)}", file=sys.stderr)
+        return _STOPS.exit_code
     except OSError as exc:
         print(f"rotorsmc: error: {_os_error_text(exc, args)}", file=sys.stderr)
         return EXIT_ERROR
@@ -463,9 +571,19 @@ def main(argv: list[str] | None = None) -> int:
         # Ctrl-C inside a C extension's import (matplotlib's Agg backend, say) surfaces as an
         # ImportError caused by the KeyboardInterrupt: an interruption all the same.
         if _caused_by_interrupt(exc):
-            print("rotorsmc: interrupted", file=sys.stderr)
-            return EXIT_INTERRUPTED
+            print(f"rotorsmc: {_STOPS.text}{_kept_text(args)}", file=sys.stderr)
+            return _STOPS.exit_code
         raise
+
+
+def _kept_text(args: argparse.Namespace) -> str:
+    """What an interrupted command left in --out (docs/outputs: the rule for reruns)."""
+    out = getattr(args, "out", None)
+    if out is None:
+        return ""
+    if args.command in ("sweep", "audit") and (Path(out) / "parts").is_dir():
+        return f"; the finished runs are in {Path(out) / 'parts'}, a rerun does the rest"
+    return ""
 
 
 def _caused_by_interrupt(exc: BaseException) -> bool:

@@ -10,8 +10,10 @@ The parts are the resumable state and go straight to ``DIR/parts/`` as the chunk
 the consolidated files (results, ``sweep.json``, summary, plots) are built in a fresh folder
 beside ``DIR`` and swapped into place together (:func:`rotorsmc.io.atomic_directory`), so
 they always describe one session. An interrupted or failed session writes the results so far
-and its session (``"completed": false``), without summary or plots; a process killed outright
-leaves the consolidated files as they were, and only new parts.
+and its session (``"completed": false``), without summary or plots, unless ``DIR`` holds the
+files of a session that completed: a complete result is never replaced by a partial one, so
+those stay as they were and only the new parts are added. A process killed outright leaves the
+consolidated files as they were, and only new parts.
 """
 
 from __future__ import annotations
@@ -362,6 +364,15 @@ def _session_log(out: Path, spec: SweepSpec, session: dict, dest: Path | None = 
     write_json((dest or out) / LOG_FILE, doc)
 
 
+def _complete_result(out: Path) -> bool:
+    """Whether ``out`` holds the files of a sweep session that completed."""
+    try:
+        sessions = json.loads((out / LOG_FILE).read_text())["sessions"]
+        return bool(sessions[-1]["completed"]) and (out / RESULTS_FILE).is_file()
+    except (OSError, ValueError, KeyError, IndexError, TypeError):
+        return False
+
+
 def _write_outputs(
     spec: SweepSpec, out: Path, runs: list[SweepRun], session: dict, summaries: bool
 ) -> tuple[object, tuple[Path, ...]]:
@@ -492,9 +503,11 @@ def run_sweep(
         }
         if finished:
             table, files = _write_outputs(spec, out, runs, session, summaries)
-        else:
+        elif not _complete_result(out):
             # Keep what finished readable even when interrupted (the results so far and the
             # session, marked not completed; no summary or plots); never mask the interruption.
+            # A complete earlier result is never replaced by a partial one: then only the
+            # new parts are added (in parts/, where a rerun finds them).
             with contextlib.suppress(Exception):
                 _write_outputs(spec, out, runs, session, summaries=False)
     return SweepResult(spec, out, table, len(runs), n_skipped, executed, backend, wall, files)
