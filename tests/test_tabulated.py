@@ -400,3 +400,95 @@ def test_the_designed_rcs_disturbance_bound_converts_a_torque_as_the_plant_does(
     psi = subsystem_disturbance(sc, "psi").contributions
     assert phi["accel_phi"] == pytest.approx(0.4 * v.Izz / a1, rel=1e-15)
     assert psi["accel_psi"] == pytest.approx(0.4 * abs(v.Ixz) / a1, rel=1e-15)
+
+
+# ----------------------------------------------------------------------------- time units
+
+
+def _parquet_time(path: Path, times, kind) -> Path:
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    table = pa.table({"t": pa.array(times, type=kind), "v": [0.0, 0.0, 1.0, 1.0]})
+    pq.write_table(table, path)
+    return path
+
+
+def test_a_parquet_duration_column_is_read_in_seconds(tmp_path):
+    # GIVEN a step at 1 s recorded with a duration[ms] time column
+    import pyarrow as pa
+
+    f = _parquet_time(tmp_path / "step.parquet", [0, 999, 1000, 3000], pa.duration("ms"))
+    # WHEN it is a disturbance term, THEN its times are seconds and the step is at 1 s
+    term = Tabulated("accel_x", str(f), "v", interpolation="zoh")
+    np.testing.assert_array_equal(term.times, [0.0, 0.999, 1.0, 3.0])
+    # AND a time_unit other than seconds is refused for a column that carries its own
+    with pytest.raises(ConfigError) as err:
+        Tabulated("accel_x", str(f), "v", time_unit="ms")
+    assert err.value.field == "disturbance.time_unit" and "duration[ms]" in err.value.reason
+
+
+def test_a_parquet_timestamp_column_is_seconds_from_its_first_row(tmp_path):
+    import datetime as dt
+
+    import pyarrow as pa
+
+    t0 = dt.datetime(2026, 5, 1, 12, 0, 0)
+    stamps = [t0 + dt.timedelta(milliseconds=m) for m in (0, 500, 1000, 2500)]
+    f = _parquet_time(tmp_path / "log.parquet", stamps, pa.timestamp("us"))
+    ref_file = tmp_path / "ref.parquet"
+    import pyarrow.parquet as pq
+
+    pq.write_table(
+        pa.table({"time": pa.array(stamps, type=pa.timestamp("us")), "x": [0.0, 1.0, 2.0, 3.0]}),
+        ref_file,
+    )
+    term = Tabulated("accel_x", str(f), "v")
+    np.testing.assert_array_equal(term.times, [0.0, 0.5, 1.0, 2.5])
+    ref = TabulatedReference(str(ref_file), {"x": "x", "y": "x", "z": "x"}, time_column="time")
+    np.testing.assert_array_equal(ref.times, [0.0, 0.5, 1.0, 2.5])
+
+
+def test_time_unit_scales_a_csv_time_column(tmp_path):
+    f = _csv(tmp_path / "ms.csv", "t,v", [(0, 0), (500, 1), (2000, 3)])
+    term = Tabulated("accel_x", str(f), "v", time_unit="ms", time_offset=0.25)
+    np.testing.assert_allclose(term.times, [-0.25, 0.25, 1.75], rtol=0, atol=1e-15)
+    us = Tabulated("accel_x", str(f), "v", time_unit="us")
+    np.testing.assert_allclose(us.times, [0.0, 5e-4, 2e-3], rtol=0, atol=1e-18)
+    ref = TabulatedReference(str(f), {"x": "v", "y": "v", "z": "v"}, time_unit="ms")
+    np.testing.assert_allclose(ref.times, [0.0, 0.5, 2.0], rtol=0, atol=1e-15)
+
+
+def _ms_scenario(tmp_path: Path, extra: str) -> Path:
+    _csv(tmp_path / "gust.csv", "t,v", [(0, 0), (1000, 1), (2000, 0)])  # 2 s in ms
+    text = paper_scenario_path().read_text().replace("duration = 100.0", "duration = 2.0")
+    text += (
+        "\n[[disturbances.terms]]\ntype = 'tabulated'\nchannel = 'accel_x'\n"
+        f"file = 'gust.csv'\ncolumn = 'v'\n{extra}\n"
+    )
+    (tmp_path / "s.toml").write_text(text)
+    return tmp_path / "s.toml"
+
+
+def test_a_table_whose_span_is_far_from_the_runs_gets_one_warning(tmp_path, capsys):
+    # GIVEN a CSV whose times are in ms, WHEN it is flown without time_unit
+    scen = _ms_scenario(tmp_path, "")
+    assert main(["simulate", str(scen), "--out", str(tmp_path / "a")]) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    # THEN one line says the table spans 2000 s for a run of 2 s and names time_unit
+    warnings = [line for line in err if line.startswith("rotorsmc: warning:")]
+    assert len(warnings) == 1 and "disturbances.terms[" in warnings[0], err
+    assert "spans 2000 s, the run 2 s" in warnings[0] and "time_unit" in warnings[0]
+    # AND with time_unit = "ms" it is read in seconds, without a warning
+    scen = _ms_scenario(tmp_path, "time_unit = 'ms'")
+    assert load_scenario(scen).disturbances.terms[-1].times[-1] == 2.0
+    assert main(["simulate", str(scen), "--out", str(tmp_path / "b")]) == 0
+    assert "warning" not in capsys.readouterr().err
+
+
+def test_a_bad_time_unit_is_one_line_naming_the_field(tmp_path, capsys):
+    scen = _ms_scenario(tmp_path, "time_unit = 'minutes'")
+    code = main(["simulate", str(scen), "--out", str(tmp_path / "o")])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and len(err.splitlines()) == 1, err
+    assert ".time_unit = 'minutes'" in err and "['s', 'ms', 'us']" in err, err

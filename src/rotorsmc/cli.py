@@ -250,6 +250,7 @@ def _simulate(args: argparse.Namespace) -> int:
         scenario = scenario.with_controller(args.controller)
         label = args.controller
     out = Path(args.out)
+    _warn_about_tables(scenario)
     log_every = scenario.log_every if args.log_every is None else args.log_every
     budget = int(args.log_budget * 1e9)
     need = log_bytes(scenario.n_steps, log_every)
@@ -336,6 +337,25 @@ def _simulate(args: argparse.Namespace) -> int:
         print(f"rotorsmc: {_STOPS.text}{kept}", file=sys.stderr)
         return _STOPS.exit_code
     return EXIT_DIVERGED if result.status != "completed" else 0
+
+
+def _warn_about_tables(scenario) -> None:
+    """One line on stderr per recorded table whose time span is far from the run's duration
+    (:func:`rotorsmc.tabulated.span_warning`: a time column in ms read as seconds, say)."""
+    from .disturbance import Tabulated
+    from .reference import TabulatedReference
+    from .tabulated import span_warning
+
+    tables = []
+    if isinstance(scenario.reference, TabulatedReference):
+        tables.append(("reference.file", scenario.reference))
+    for i, term in enumerate(scenario.disturbances.terms):
+        if isinstance(term, Tabulated):
+            tables.append((f"disturbances.terms[{i}].file", term))
+    for name, table in tables:
+        line = span_warning(table.times, scenario.duration, name, table.file)
+        if line is not None:
+            print(f"rotorsmc: warning: {line}", file=sys.stderr)
 
 
 class _KeepEarlier(Exception):
@@ -446,10 +466,13 @@ def _sweep(args: argparse.Namespace) -> int:
     (:func:`~rotorsmc.studies.sweep_run.run_sweep`).
     """
     from .studies.sweep_run import run_sweep
+    from .studies.sweep_spec import load_sweep
     from .studies.sweep_summary import format_stat, summary_rows
 
+    spec = load_sweep(args.sweep)
+    _warn_about_tables(spec.base)
     result = run_sweep(
-        args.sweep,
+        spec,
         args.out,
         workers=args.workers,
         scheduler=args.scheduler,

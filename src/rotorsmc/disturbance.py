@@ -367,7 +367,8 @@ class Pulse(Term):
 @dataclass(frozen=True)
 class Tabulated(Term):
     """A recorded signal: column ``column`` of the CSV or Parquet ``file`` against its
-    ``time_column`` (s), times ``scale``, in ``unit`` (default the channel's).
+    ``time_column`` (in ``time_unit``: ``s`` by default, ``ms`` or ``us``; a Parquet duration
+    or timestamp column in its own unit), times ``scale``, in ``unit`` (default the channel's).
 
     The table is read and checked when the term is built (:mod:`rotorsmc.tabulated`): a file
     that is missing, a column that is not in it, fewer than 2 rows, times that are not finite
@@ -388,6 +389,7 @@ class Tabulated(Term):
     time_offset: float = 0.0
     outside: str = "hold"
     unit: str | None = None
+    time_unit: str = "s"
     times: np.ndarray = field(init=False, repr=False, compare=False)
     values: np.ndarray = field(init=False, repr=False, compare=False)
 
@@ -408,6 +410,7 @@ class Tabulated(Term):
             {"column": self.column},
             prefix="disturbance",
             time_offset=self.time_offset,
+            time_unit=self.time_unit,
         )
         object.__setattr__(self, "times", samples.times)
         object.__setattr__(self, "values", samples.columns["column"])

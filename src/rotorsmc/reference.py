@@ -211,7 +211,9 @@ TAB_HEADER = 2 + N_REF_OUT  # rows, interpolation, then the column slot of each 
 @dataclass(frozen=True)
 class TabulatedReference(Reference):
     """A recorded trajectory: the columns of a CSV or Parquet ``file`` against its
-    ``time_column`` (s); the table's time ``t + time_offset`` plays at simulation time t.
+    ``time_column`` (in ``time_unit``: ``s`` by default, ``ms`` or ``us``; a Parquet duration
+    or timestamp column in its own unit); the table's time ``t + time_offset`` (s) plays at
+    simulation time t.
 
     ``columns`` maps outputs to file columns: ``x``, ``y``, ``z`` (m) are required; ``yaw``
     (rad, 0 when absent) and the derivatives ``vx, vy, vz`` (m/s), ``ax, ay, az`` (m/s²),
@@ -231,6 +233,7 @@ class TabulatedReference(Reference):
     time_column: str = "t"
     interpolation: str = "linear"
     time_offset: float = 0.0
+    time_unit: str = "s"
     kind = TABULATED
     times: np.ndarray = field(init=False, repr=False, compare=False)
     values: dict = field(init=False, repr=False, compare=False)
@@ -268,6 +271,7 @@ class TabulatedReference(Reference):
             dict(self.columns),
             prefix="reference.columns",
             time_offset=self.time_offset,
+            time_unit=self.time_unit,
         )
         object.__setattr__(self, "times", samples.times)
         object.__setattr__(self, "values", samples.columns)

@@ -404,10 +404,18 @@ TIME_OFFSET_KEY = Key("time_offset", "number", "The table's time t + time_offset
 def _table_timing_keys() -> list[Key]:
     """The keys a tabulated reference and a tabulated disturbance term share: how the table's
     time is read and how values between its samples are taken."""
-    from .tabulated import INTERPOLATIONS
+    from .tabulated import INTERPOLATIONS, TIME_UNITS
 
     return [
-        Key("time_column", "string", "The time column.", "s"),
+        Key("time_column", "string", "The time column.", "`time_unit`"),
+        Key(
+            "time_unit",
+            "string",
+            "Unit of a plain numeric time column. A Parquet duration or timestamp column "
+            "carries its own unit and is read in seconds (a timestamp from its first row): "
+            "`ms` or `us` is refused for it.",
+            choices=tuple(TIME_UNITS),
+        ),
         Key(
             "interpolation",
             "string",

@@ -36,7 +36,14 @@ HOLD, ZERO, ERROR = range(3)
 
 SUFFIXES = {".csv": "csv", ".parquet": "parquet", ".pq": "parquet"}
 
-_CACHE: dict[tuple[str, int, int], dict[str, np.ndarray]] = {}
+TIME_UNITS = {"s": 1.0, "ms": 1e-3, "us": 1e-6}
+"""Units a plain numeric time column may be in (``time_unit``): seconds per unit."""
+
+SPAN_WARNING_RATIO = 10.0
+"""A table whose time span is this many times shorter or longer than the run it plays in
+gets a one-line warning (a time column in ms read as s spans 1000 x the run)."""
+
+_CACHE: dict[tuple[str, int, int], tuple[dict[str, np.ndarray | None], dict[str, str]]] = {}
 
 
 def choice(field_name: str, value: object, choices: tuple[str, ...]) -> int:
@@ -96,19 +103,43 @@ def _read_parquet(path: Path, field_name: str) -> dict[str, np.ndarray]:
         raise ConfigError(
             field_name, str(path), f"is not a readable Parquet file ({exc})"
         ) from None
-    out = {}
+    import pyarrow as pa
+
+    out: dict[str, np.ndarray | None] = {}
+    units: dict[str, str] = {}
     for name in table.column_names:
         column = table.column(name)
+        kind = column.type
+        if pa.types.is_duration(kind) or pa.types.is_timestamp(kind):
+            # A time with a unit: converted to seconds (a timestamp from the first row).
+            ticks = np.asarray(column.cast(pa.int64()).to_numpy(zero_copy_only=False))
+            per_s = {"s": 1, "ms": 1_000, "us": 1_000_000, "ns": 1_000_000_000}[kind.unit]
+            if pa.types.is_timestamp(kind) and ticks.size:
+                ticks = ticks - ticks[0]
+            out[name] = ticks.astype(float) / per_s
+            units[name] = str(kind)
+            continue
         try:
             out[name] = np.asarray(column.to_numpy(zero_copy_only=False), dtype=float)
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, pa.ArrowException):
             out[name] = None  # not numeric: an error only if a term reads it
-    return out
+    return out, units
 
 
 def read_columns(path: str | Path, field_name: str) -> dict[str, np.ndarray | None]:
     """Every column of the CSV or Parquet file ``path`` as a float array (None for a
-    non-numeric Parquet column); errors name ``field_name`` (the ``file`` key)."""
+    non-numeric Parquet column; a Parquet duration or timestamp column in seconds, a
+    timestamp from its first row); errors name ``field_name`` (the ``file`` key)."""
+    return _read_table(path, field_name)[0]
+
+
+def typed_time_columns(path: str | Path, field_name: str) -> dict[str, str]:
+    """The Parquet columns of ``path`` whose type carries a time unit (name -> the type, e.g.
+    ``duration[ms]``), read by :func:`read_columns` in seconds."""
+    return _read_table(path, field_name)[1]
+
+
+def _read_table(path: str | Path, field_name: str):
     p = Path(path)
     kind = SUFFIXES.get(p.suffix.lower())
     if kind is None:
@@ -122,7 +153,10 @@ def read_columns(path: str | Path, field_name: str) -> dict[str, np.ndarray | No
     key = (str(p.resolve()), st.st_mtime_ns, st.st_size)
     if key not in _CACHE:  # several terms often read one file
         try:
-            _CACHE[key] = (_read_csv if kind == "csv" else _read_parquet)(p, field_name)
+            if kind == "csv":
+                _CACHE[key] = (_read_csv(p, field_name), {})
+            else:
+                _CACHE[key] = _read_parquet(p, field_name)
         except OSError as exc:
             raise ConfigError(field_name, str(path), f"cannot be read ({exc.strerror})") from None
     return _CACHE[key]
@@ -155,16 +189,33 @@ def load_samples(
     *,
     prefix: str,
     time_offset: float = 0.0,
+    time_unit: str | None = None,
 ) -> Samples:
     """Read ``path`` and check its ``time_column`` and ``columns`` (key -> column name).
 
     Errors name the field under ``prefix`` (``disturbance`` -> ``disturbance.file``,
     ``disturbance.time_column``, ``disturbance.column``; a reference's ``reference.columns.x``).
-    The returned times are the table's minus ``time_offset`` (s): the table's time
+    A plain numeric time column is in ``time_unit`` (:data:`TIME_UNITS`, default seconds); a
+    Parquet duration or timestamp column carries its own unit and is converted to seconds (a
+    timestamp from the first row), so ``time_unit`` must then be ``s`` or None. The returned times
+    are the table's in seconds minus ``time_offset`` (s): the table's time
     ``t + time_offset`` plays at simulation time ``t``.
     """
+    unit_field = prefix.partition(".")[0] + ".time_unit"
+    if time_unit is not None and time_unit not in TIME_UNITS:
+        raise ConfigError(unit_field, time_unit, f"must be one of {list(TIME_UNITS)}")
     table = read_columns(path, f"{prefix}.file")
     times = _column(table, time_column, f"{prefix}.time_column", str(path))
+    typed = typed_time_columns(path, f"{prefix}.file").get(time_column)
+    if typed is not None and time_unit not in (None, "s"):
+        raise ConfigError(
+            unit_field,
+            time_unit,
+            f"the time column {time_column!r} of {path} is a {typed} column and carries its "
+            "own unit; leave time_unit out (or 's')",
+        )
+    if time_unit is not None and time_unit != "s":
+        times = times * TIME_UNITS[time_unit]
     if times.size < 2:
         raise ConfigError(f"{prefix}.file", str(path), f"has {times.size} rows; at least 2 needed")
     bad = np.flatnonzero(~np.isfinite(times))
@@ -190,6 +241,20 @@ def load_samples(
             raise ConfigError(f, name, f"has a NaN or infinite value in row {int(bad[0]) + 1}")
         out[key] = np.array(values, dtype=float)
     return Samples(np.array(times - time_offset, dtype=float), out)
+
+
+def span_warning(times: np.ndarray, duration: float, field_name: str, path: str) -> str | None:
+    """One line when a table's time span (s) is far (:data:`SPAN_WARNING_RATIO`) from the
+    run's ``duration`` (s): the usual sign of a time column in ms or us read as seconds."""
+    span = float(times[-1] - times[0])
+    if duration <= 0 or span <= 0:
+        return None
+    if span > SPAN_WARNING_RATIO * duration or span * SPAN_WARNING_RATIO < duration:
+        return (
+            f"{field_name} = {path!r}: the table spans {span:.6g} s, the run {duration:g} s; "
+            "if its time column is not in seconds, give time_unit ('ms' or 'us')"
+        )
+    return None
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False, inline="always")
