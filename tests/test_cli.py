@@ -270,7 +270,18 @@ FILE_FAULTS = [
     ("design", "malformed", "is not valid TOML"),
     ("sweep", "malformed", "is not valid TOML"),
     ("sweep", "missing", "cannot be read"),
+    ("simulate", "latin1", "is not UTF-8 text: it looks like Latin-1 or Windows-1252"),
+    ("simulate", "utf16", "is not UTF-8 text: it looks like UTF-16 (it starts with a UTF-16"),
+    ("simulate", "utf16-no-bom", "is not UTF-8 text: it looks like UTF-16 without a byte-order"),
+    ("design", "latin1", "byte 0xf6 on line 1; save it as UTF-8"),
+    ("sweep", "latin1", "is not UTF-8 text: it looks like Latin-1"),
+    ("sweep", "utf16", "is not UTF-8 text: it looks like UTF-16"),
 ]
+ENCODED = {
+    "latin1": ("# Größe in kg\n", "latin-1"),
+    "utf16": ("# Größe in kg\n", "utf-16"),
+    "utf16-no-bom": ("# Größe in kg\n", "utf-16-le"),
+}
 
 
 @pytest.mark.parametrize(("command", "fault", "needle"), FILE_FAULTS)
@@ -280,6 +291,9 @@ def test_an_unreadable_input_file_is_one_line(tmp_path, capsys, command, fault, 
         path.mkdir()
     elif fault == "malformed":
         path.write_text('name = "x"\n[simulation\nstep = 1\n')
+    elif fault in ENCODED:
+        comment, encoding = ENCODED[fault]
+        path.write_bytes((comment + 'name = "x"\n').encode(encoding))
     out = tmp_path / "out"
     assert main([command, str(path), "--out", str(out)]) == 2
     lines = capsys.readouterr().err.strip().splitlines()
@@ -301,3 +315,28 @@ def test_bad_study_and_simulate_options_are_one_line_before_any_work(tmp_path, c
     lines = capsys.readouterr().err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("rotorsmc: error: "), lines
     assert not out.exists()
+
+
+@pytest.mark.parametrize("encoding", ["latin-1", "utf-16"])
+def test_a_table_that_is_not_utf8_is_one_line_naming_file_and_encoding(tmp_path, capsys, encoding):
+    # GIVEN a recorded wind in Latin-1 or UTF-16 (a comment with non-ASCII letters)
+    table = tmp_path / "wind.csv"
+    table.write_bytes("# Böe in m/s², Größe\nt,v\n0,0\n1,1\n".encode(encoding))
+    text = _short() + (
+        "\n[[disturbances.terms]]\ntype = 'tabulated'\nchannel = 'accel_x'\n"
+        "file = 'wind.csv'\ncolumn = 'v'\n"
+    )
+    scen = _write(tmp_path, text)
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "metrics.json").write_text('{"an": "earlier result"}')
+    # WHEN it is flown, THEN one line names the field, the file and the encoding found
+    assert main(["simulate", str(scen), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in err, err
+    assert lines[0].startswith("rotorsmc: error: disturbances.terms[") and str(table) in lines[0]
+    found = "Latin-1" if encoding == "latin-1" else "UTF-16"
+    assert f"is not UTF-8 text: it looks like {found}" in lines[0], lines[0]
+    # AND nothing earlier is lost
+    assert (out / "metrics.json").read_text() == '{"an": "earlier result"}'

@@ -252,15 +252,46 @@ def _jsonable(obj):
     return obj
 
 
+def _encoding_found(data: bytes) -> str:
+    """A guess at the encoding of bytes that are not UTF-8, in words."""
+    if data.startswith((b"\xff\xfe", b"\xfe\xff")):
+        return "UTF-16 (it starts with a UTF-16 byte-order mark)"
+    if data.startswith((b"\xff\xfe\x00\x00", b"\x00\x00\xfe\xff")):
+        return "UTF-32"  # pragma: no cover - caught by the UTF-16 mark above
+    head = data[:4096]
+    if head and head.count(b"\x00") > len(head) // 4:
+        return "UTF-16 without a byte-order mark (every other byte is 0)"
+    return "Latin-1 or Windows-1252 (bytes above 0x7f that are not UTF-8)"
+
+
+def read_text(path: str | Path, field: str) -> str:
+    """The text of ``path`` decoded as UTF-8 (a UTF-8 byte-order mark is dropped). A file in
+    another encoding (Latin-1, UTF-16, ...) is a ConfigError on ``field`` naming the file and
+    the encoding found, with where the first byte that is not UTF-8 is; unreadable is too."""
+    p = Path(path)
+    try:
+        data = p.read_bytes()
+    except OSError as exc:
+        raise ConfigError(field, str(p), f"cannot be read ({exc.strerror})") from None
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        line = data[: exc.start].count(b"\n") + 1
+        raise ConfigError(
+            field,
+            str(p),
+            f"is not UTF-8 text: it looks like {_encoding_found(data)}; byte "
+            f"0x{data[exc.start]:02x} on line {line}; save it as UTF-8",
+        ) from None
+
+
 def read_toml(path: str | Path, field: str) -> dict:
-    """Parse a TOML file; an unreadable or invalid file is a ConfigError on ``field``."""
+    """Parse a TOML file; an unreadable, non-UTF-8 or invalid file is a ConfigError on
+    ``field``."""
     import tomllib
 
     p = Path(path)
-    try:
-        text = p.read_text()
-    except OSError as exc:
-        raise ConfigError(field, str(p), f"cannot be read ({exc.strerror})") from None
+    text = read_text(p, field)
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

@@ -54,7 +54,11 @@ def choice(field_name: str, value: object, choices: tuple[str, ...]) -> int:
 
 
 def _read_csv(path: Path, field_name: str) -> dict[str, np.ndarray]:
-    with path.open(newline="") as fh:
+    import io
+
+    from .io import read_text
+
+    with io.StringIO(read_text(path, field_name), newline="") as fh:
         lines = [
             (i, line)
             for i, line in enumerate(fh, start=1)

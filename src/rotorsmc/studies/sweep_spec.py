@@ -308,10 +308,13 @@ def _resolve_base(base: object, source: str | None) -> tuple[Scenario, dict, str
         path = Path(base)
         if not path.is_absolute() and source is not None:
             path = Path(source).parent / path
+    from ..io import read_text
+
     try:
-        text = path.read_text()
+        path.stat()
     except OSError as exc:
         raise ConfigError("base", base, f"cannot be read as {path} ({exc.strerror})") from None
+    text = read_text(path, "base")
     scenario = load_scenario(path)
     return scenario, tomllib.loads(text), base
 
