@@ -271,6 +271,7 @@ def test_an_interrupted_audit_resumes_evaluating_every_candidate_once(tmp_path):
         (["--choices", "ixz_sign=negative:positive"], "choices.ixz_sign"),
         (["--budget", "0"], "--budget = 0"),
         (["--budget", "-5"], "--budget = -5"),
+        (["--budget", "1000000000"], "--budget = 1000000000: would allocate about"),
         (["--seeds", "0"], "--seeds = 0"),
     ],
 )

@@ -158,6 +158,19 @@ BAD = [
         "seed = 0\n\n[rotors.failure]\nrotor = 1\ntime = -1.0",
         "rotors.failure.time = -1.0: must be finite and >= 0",
     ),
+    # Allocations that scale with a parameter: refused up front with the estimate.
+    (
+        "seed = 0",
+        'seed = 0\n\n[[disturbances.terms]]\ntype = "random_hold"\nchannel = "accel_x"'
+        "\namplitude = 1.0\nfrequency = 1e12",
+        "disturbances.terms[0].frequency = 1000000000000.0: would allocate about",
+    ),
+    (
+        "seed = 0",
+        'seed = 0\n\n[[disturbances.terms]]\ntype = "band_limited"\nchannel = "accel_x"'
+        "\namplitude = 1.0\ncomponents = 10000000000",
+        "disturbances.terms[0].components = 10000000000: would allocate about 640 GB",
+    ),
     ("seed = 0", "seed = 0\n\n[design]\ndamping = -0.5", "design.damping = -0.5: must be > 0"),
     (
         "seed = 0",
@@ -172,13 +185,20 @@ def test_bad_input_gives_one_line_naming_field_and_value(tmp_path, capsys, old, 
     text = _short()
     assert old in text
     scen = _write(tmp_path, text.replace(old, new, 1))
-    code = main(["simulate", str(scen), "--out", str(tmp_path / "o")])
+    out = tmp_path / "o"
+    out.mkdir()
+    (out / "metrics.json").write_text('{"an": "earlier result"}')
+    code = main(["simulate", str(scen), "--out", str(out)])
     err = capsys.readouterr().err
     assert code == 2
     lines = err.strip().splitlines()
     assert len(lines) == 1, err
     assert needle in lines[0]
     assert "Traceback" not in err
+    # nothing earlier is lost, and no temporary folder is left beside --out
+    assert [p.name for p in out.iterdir()] == ["metrics.json"]
+    assert (out / "metrics.json").read_text() == '{"an": "earlier result"}'
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["o", "scenario.toml"]
 
 
 def test_unknown_controller_on_the_command_line(tmp_path, capsys):

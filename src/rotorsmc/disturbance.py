@@ -32,6 +32,7 @@ from .errors import ConfigError
 from .tabulated import ZERO as _OUTSIDE_ZERO
 from .tabulated import ZOH as _ZOH
 from .tabulated import segment
+from .validation import check_allocation
 from .validation import number as _num
 from .validation import under as _under
 
@@ -151,6 +152,11 @@ class Term:
         """Row (N_TERM_COLS,) and table for the kernel; amplitudes multiplied by ``scale``."""
         raise NotImplementedError  # pragma: no cover
 
+    def table_bytes(self, duration: float, step: float) -> tuple[float, str, str, str]:
+        """(bytes its draws take at their peak while a run of ``duration`` s is laid out, the
+        key that sets them, what they are, how to lower them): 0 for a term without draws."""
+        return 0.0, "", "", ""
+
     def _row(self, kind: int, *params: float) -> np.ndarray:
         row = np.zeros(N_TERM_COLS)
         row[D_KIND] = kind
@@ -266,6 +272,11 @@ class RandomHold(Term):
         n = int(math.ceil(duration * self.hold_rate(step))) + 2
         return rng.uniform(-1.0, 1.0, n)
 
+    def table_bytes(self, duration: float, step: float) -> tuple[float, str, str, str]:
+        n = math.ceil(duration * self.hold_rate(step)) + 2.0
+        what = f"{n:.3g} held random values of a {duration:g} s run"
+        return 8.0 * n, "frequency", what, "lower the frequency or shorten the run"
+
     def compile(self, scale, duration, step, rng):
         table = self.draw(rng, duration, step)
         return self._row(RANDOM_HOLD, scale * self.amplitude, self.hold_rate(step)), table
@@ -308,6 +319,12 @@ class BandLimitedNoise(Term):
         freqs = rng.uniform(0.0, self.cutoff, self.components)
         phases = rng.uniform(0.0, 2.0 * math.pi, self.components)
         return 2.0 * math.pi * freqs, phases
+
+    def table_bytes(self, duration: float, step: float) -> tuple[float, str, str, str]:
+        # frequencies, phases, angular frequencies and their stacked copy: 4 arrays at once
+        n = float(self.components)
+        what = f"{n:.3g} random frequencies and phases"
+        return 4 * 8.0 * n, "components", what, "use fewer components"
 
     def compile(self, scale, duration, step, rng):
         angular_frequencies, phases = self.draw(rng, duration, step)
@@ -473,13 +490,16 @@ class Disturbances:
     """A sum of terms, scaled by ``scale`` (1 = as specified).
 
     ``seed`` seeds every stochastic term: term ``i`` draws from child ``i`` of
-    ``SeedSequence(seed)`` (the i-th child ``spawn`` would give).
+    ``SeedSequence(seed)`` (the i-th child ``spawn`` would give). ``preset_terms``: how many
+    leading terms a preset made (a file's ``terms[j]`` is term ``preset_terms + j``), for
+    messages that name a term as written in the file.
     """
 
     terms: tuple[Term, ...] = ()
     scale: float = 1.0
     seed: int = 0
     label: str = "custom"
+    preset_terms: int = field(default=0, compare=False, repr=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "terms", tuple(self.terms))
@@ -507,6 +527,7 @@ class Disturbances:
         such a term becomes one row per channel it reaches, all reading one copy of its
         draws. Without such terms the rows are one per term, as they always were.
         """
+        self.check_allocation(duration, step)
         ss = self.seed_sequence(seed)
         rows_list, tables = [], []
         start = 0
@@ -534,6 +555,20 @@ class Disturbances:
         # and so the floating-point sum, is a function of the terms alone).
         order = np.lexsort((rows[:, D_P2], rows[:, D_P1], rows[:, D_KIND]))
         return np.ascontiguousarray(rows[order]), (table if table.size else np.zeros(1))
+
+    def check_allocation(self, duration: float, step: float) -> None:
+        """Refuse up front draws that would not fit in memory (one line with the estimate,
+        naming the key of the term that takes the most): the terms' tables, and their
+        concatenation, are held at once."""
+        sizes = [t.table_bytes(duration, step) for t in self.terms]
+        total = 2.0 * sum(s[0] for s in sizes)
+        if not sizes or total <= 0:
+            return
+        i = max(range(len(sizes)), key=lambda k: sizes[k][0])
+        _, key, what, hint = sizes[i]
+        j = i - self.preset_terms
+        where = f"disturbances.terms[{j}]" if j >= 0 else f"disturbances.{self.label} term {i}"
+        check_allocation(f"{where}.{key}", getattr(self.terms[i], key), total, what, hint)
 
     def seed_sequence(self, seed: int | np.random.SeedSequence | None = None):
         """The run's SeedSequence: ``seed`` if it is one, else ``SeedSequence(seed)`` with
@@ -598,7 +633,9 @@ def paper_disturbances(
         Sawtooth("control_uz_bar", 1.2, 1.5, bipolar=bipolar_sawtooth),
         *random_torques(reading, 2.0),
     ]
-    return Disturbances(tuple(terms), scale=scale, seed=seed, label=f"paper-{reading}")
+    return Disturbances(
+        tuple(terms), scale=scale, seed=seed, label=f"paper-{reading}", preset_terms=len(terms)
+    )
 
 
 def eq49_cosines() -> list[Term]:

@@ -140,6 +140,8 @@ class Scenario:
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
                 raise ConfigError(f"initial_state.{STATE_NAMES[i]}", v, "must be a finite number")
         object.__setattr__(self, "initial_state", tuple(float(v) for v in x0))
+        # Draws that would not fit in memory: refused here, before any work.
+        self.disturbances.check_allocation(self.duration, self.step)
 
     @property
     def n_steps(self) -> int:
@@ -350,7 +352,8 @@ def _disturbances(table: dict, base_dir: Path | None = None) -> Disturbances:
         with _under(f, "disturbance"):  # a term names its fields disturbance.<key>
             terms.append(TERM_TYPES[ttype](**kw))
     label = f"paper-{reading}" if preset == "paper" else "custom"
-    return Disturbances(tuple(terms), scale=scale, seed=seed, label=label)
+    n_preset = len(base.terms) if preset == "paper" else 0
+    return Disturbances(tuple(terms), scale=scale, seed=seed, label=label, preset_terms=n_preset)
 
 
 def _rc_subsystems(base: RobustController, subs: dict | None) -> dict:

@@ -75,3 +75,30 @@ def under(path: str, old: str = "") -> Iterator[None]:
         if new is exc:
             raise
         raise new from None
+
+
+def memory_budget() -> int:
+    """Bytes an allocation that scales with a parameter may take before it is refused up
+    front: half of this machine's physical memory (8 GB where it cannot be read)."""
+    import os
+
+    try:
+        total = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (AttributeError, OSError, ValueError):
+        total = 16 * 10**9
+    return int(total // 2)
+
+
+def check_allocation(
+    field: str, value: object, need: float, what: str, hint: str = "lower it or shorten the run"
+) -> None:
+    """Refuse ``need`` bytes (``what`` they are, e.g. "2e+14 held random values") over
+    :func:`memory_budget`, naming ``field`` = ``value`` and giving the estimate."""
+    budget = memory_budget()
+    if need > budget:
+        raise ConfigError(
+            field,
+            value,
+            f"would allocate about {need / 1e9:.3g} GB ({what}), over the "
+            f"{budget / 1e9:.3g} GB this machine allows (half its memory); {hint}",
+        )

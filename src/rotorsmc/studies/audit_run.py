@@ -44,6 +44,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ConfigError
+from ..validation import check_allocation
 from .audit_score import CELLS, RUN_METRICS, TABLE3_ROWS, ReadingScore, paper_table, score_reading
 from .audit_space import (
     AUDIT_CONTROLLERS,
@@ -58,6 +59,10 @@ DEFAULT_BUDGET = 400
 
 DEFAULT_SEEDS = 10
 """Seeds each candidate is flown with (its cells are the medians over them)."""
+
+RUN_ITEM_BYTES = 8192
+"""Memory one run of a stage takes while the stage is laid out and flown (its scenario,
+about 4 kB measured with tracemalloc, and its record): what ``--budget`` is checked with."""
 
 FILL_FRACTION = 0.4
 """Share of the budget spent on the space-filling sample."""
@@ -120,6 +125,14 @@ class AuditOptions:
         for name, v in (("budget", self.budget), ("seeds", self.seeds)):
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
                 raise ConfigError(f"--{name}", v, "must be an integer >= 1")
+        stage = round(self.budget * FILL_FRACTION) * self.seeds * len(TABLE3_ROWS)
+        check_allocation(
+            "--budget",
+            self.budget,
+            stage * RUN_ITEM_BYTES,
+            f"{stage:.3g} runs of the space-filling stage, held at once",
+            "give a smaller --budget (or fewer --seeds)",
+        )
         s = self.search_seed
         if isinstance(s, bool) or not isinstance(s, (int, np.integer)) or s < 0:
             raise ConfigError("search_seed", s, "must be an integer >= 0")
