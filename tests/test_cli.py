@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -360,3 +361,28 @@ def test_a_table_that_is_not_utf8_is_one_line_naming_file_and_encoding(tmp_path,
     assert f"is not UTF-8 text: it looks like {found}" in lines[0], lines[0]
     # AND nothing earlier is lost
     assert (out / "metrics.json").read_text() == '{"an": "earlier result"}'
+
+
+@pytest.mark.parametrize("backend", ["compiled", "reference"])
+def test_a_run_that_diverges_at_the_first_step_writes_its_result(tmp_path, backend):
+    # GIVEN gains that make the first step overflow
+    huge = ", ".join(f"{s} = [1e300, 1e300]" for s in ("z", "phi", "theta", "psi"))
+    pd = '[controller]\nkind = "pd"'
+    text = _short().replace(pd, f"{pd}\ngains = {{ {huge} }}")
+    scen = _write(tmp_path, text)
+    out = tmp_path / "out"
+    # WHEN it is flown from the command line (a process of its own: its stderr as a user's)
+    captured = subprocess.run(
+        [sys.executable, "-m", "rotorsmc", "simulate", str(scen), "--out", str(out),
+         "--backend", backend],
+        capture_output=True, text=True, env=dict(os.environ, MPLBACKEND="Agg"),
+    )  # fmt: skip
+    # THEN it is a diverged result at the first step, written with its quick look, and the
+    # only lines are the report's (no numpy warnings, no traceback)
+    assert captured.returncode == 3, captured.stderr
+    data = json.loads((out / "metrics.json").read_text())
+    assert data["status"] == "diverged" and data["t_end"] == 0.0  # the last finite state
+    assert (out / "timeseries.parquet").exists() and (out / "quicklook.png").stat().st_size > 0
+    assert "diverged at t = 0.001 s" in captured.stdout
+    err = [ln for ln in captured.stderr.splitlines() if "compiling the simulation kernels" not in ln]
+    assert err == [], captured.stderr

@@ -11,6 +11,7 @@ line on stderr and exit code 2; a run that diverges writes its results and exits
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import sys
 from pathlib import Path
@@ -282,15 +283,16 @@ def _simulate(args: argparse.Namespace) -> int:
                 compile_kernels()  # before the progress display starts
             progress = _SimulatedTime(scenario.n_steps)
             try:
-                result = simulate(
-                    scenario,
-                    seed=args.seed,
-                    log_every=args.log_every,
-                    backend=args.backend,
-                    log_budget=budget,
-                    stream_to=work / "timeseries.parquet" if stream else None,
-                    progress=progress,
-                )
+                with _quiet_numpy():  # a diverging run's overflows: its status says it
+                    result = simulate(
+                        scenario,
+                        seed=args.seed,
+                        log_every=args.log_every,
+                        backend=args.backend,
+                        log_budget=budget,
+                        stream_to=work / "timeseries.parquet" if stream else None,
+                        progress=progress,
+                    )
             finally:
                 progress.close()
             summary = result.summary()
@@ -302,7 +304,8 @@ def _simulate(args: argparse.Namespace) -> int:
                     result.save(work / "timeseries.parquet")
                 written.append(files[1])
                 if result.status != "interrupted":  # an interrupted command returns at once
-                    quicklook(result, work / "quicklook.png", label=label)
+                    with _quiet_numpy():
+                        quicklook(result, work / "quicklook.png", label=label)
                     written.append(files[2])
             if result.status == "interrupted" and earlier_complete:
                 # A complete earlier result is never replaced by a partial one: the partial
@@ -356,6 +359,19 @@ def _warn_about_tables(scenario) -> None:
         line = span_warning(table.times, scenario.duration, name, table.file)
         if line is not None:
             print(f"rotorsmc: warning: {line}", file=sys.stderr)
+
+
+@contextlib.contextmanager
+def _quiet_numpy():
+    """No RuntimeWarning lines from numpy while a run that may diverge is flown or drawn:
+    the overflow of a diverging state is the run's status (one line), not a warning each."""
+    import warnings
+
+    import numpy as np
+
+    with np.errstate(all="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        yield
 
 
 class _KeepEarlier(Exception):
