@@ -384,5 +384,7 @@ def test_a_run_that_diverges_at_the_first_step_writes_its_result(tmp_path, backe
     assert data["status"] == "diverged" and data["t_end"] == 0.0  # the last finite state
     assert (out / "timeseries.parquet").exists() and (out / "quicklook.png").stat().st_size > 0
     assert "diverged at t = 0.001 s" in captured.stdout
-    err = [ln for ln in captured.stderr.splitlines() if "compiling the simulation kernels" not in ln]
+    err = [
+        ln for ln in captured.stderr.splitlines() if "compiling the simulation kernels" not in ln
+    ]
     assert err == [], captured.stderr

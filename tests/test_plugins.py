@@ -248,10 +248,17 @@ BAD_CASES = [
     (f"{BAD}:Raises", "raised ValueError at zero error: gain table is empty"),
     (f"{BAD}:NoLaw", "law = .*is missing"),
     (f"{BAD}:FullStateReturns", "must write the action array and return None"),
+    (f"{BAD}:BuggyRows", "parameter_rows = .*raised KeyError: 'roll'"),
+    (f"{BAD}:WritesStateWithoutStates", "n_states = 0: the law may not write state_rate"),
+    (f"{BAD}:NotADataclass", "is not a dataclass, so kp, kd would not be its parameters"),
+    (f"{BAD}:TableWithRoll", "controller.params.kp.roll = 2.0: unknown subsystem"),
+    (str(BAD), "names a file but not the class in it: write '.*bad_plugins.py:ClassName'"),
 ]
 
 
-@pytest.mark.parametrize(("spec", "reason"), BAD_CASES, ids=[c[0].split(":")[1] for c in BAD_CASES])
+@pytest.mark.parametrize(
+    ("spec", "reason"), BAD_CASES, ids=[c[0].rpartition(":")[2] or c[0] for c in BAD_CASES]
+)
 def test_bad_plugins_give_one_line_naming_the_plugin(spec, reason):
     with pytest.raises(ConfigError, match=re.escape(reason) if "(" in reason else reason) as err:
         rotorsmc.paper_scenario(spec)
@@ -490,3 +497,64 @@ def test_a_discrete_controller_from_python_control_and_a_bad_sample_period():
     bad = DiscreteSubsystemLTI(systems=LTI_PD, sample_period=0.0015)
     with pytest.raises(ConfigError, match="whole number .* integration steps"):
         rotorsmc.simulate(sc.replace(controller=bad))
+
+
+# ------------------------------------------------------------------- a user's law that fails
+
+FAILING_LAW = """
+from dataclasses import dataclass
+from rotorsmc import SubsystemController
+
+
+def _law(t, error, state, params, subsystem, state_rate, diagnostics):
+    if t > 0.5:
+        raise ValueError("gain table ran out")
+    return -(params[0] * error[0] + params[1] * error[1])
+
+
+@dataclass(frozen=True)
+class RunsOut(SubsystemController):
+    kp: float = 2.0
+    kd: float = 1.0
+    law = _law
+"""
+
+
+@pytest.fixture
+def failing_law(tmp_path):
+    path = tmp_path / "runs_out_law.py"
+    path.write_text(FAILING_LAW)
+    return path
+
+
+def test_a_python_law_that_raises_part_way_is_a_failed_result_with_its_data(failing_law):
+    # GIVEN a plug-in law that raises at t > 0.5 s, WHEN it flies on the reference backend
+    controller = load_attribute(f"{failing_law}:RunsOut")()
+    sc = rotorsmc.paper_scenario("pd").replace(duration=1.0, controller=controller)
+    r = rotorsmc.simulate(sc, backend="reference", log_every=1)
+    # THEN the run is a result: status failed, the time, the law's message, the data so far
+    # (the step at 0.5 s raised in its later stages: the last whole step is 0.499 s)
+    assert r.status == "failed" and r.t_end == pytest.approx(0.499)
+    assert "ValueError in runs_out_law.py:" in r.message and "gain table ran out" in r.message
+    assert r.message.startswith("failed at t = 0.5 s")
+    assert r.time[-1] == pytest.approx(r.t_end) and r.time.size == 500
+    assert np.isfinite(r.metrics["iae"]) and r.metrics["iae"] > 0
+
+
+def test_a_study_goes_on_past_a_law_that_fails_and_reports_it(failing_law, tmp_path, capsys):
+    # GIVEN a study of PD and the failing plug-in on the reference backend
+    out = tmp_path / "study"
+    code = main(
+        ["study", "paper", "--out", str(out), "--duration", "1", "--backend", "reference",
+         "--controllers", f"pd,{failing_law}:RunsOut", "--no-progress"]
+    )  # fmt: skip
+    # THEN it completes: PD's run is there, the plug-in's is a failed run with its data,
+    # and the tables and the report say so
+    stdout = capsys.readouterr().out
+    assert code == 0, stdout
+    rows = {r["controller"]: r for r in __import__("csv").DictReader(open(out / "metrics.csv"))}
+    assert rows["pd"]["status"] == "completed" and rows["RunsOut"]["status"] == "failed"
+    assert float(rows["RunsOut"]["t_end"]) == pytest.approx(0.499)
+    assert (out / "runs" / "RunsOut.parquet").exists()
+    assert "failed at t = 0.499 s" in stdout
+    assert "failed at t = 0.499" in (out / "report.md").read_text()

@@ -220,11 +220,29 @@ def _check_signature(controller, what: str, fn, expected: tuple[str, ...], requi
         )
 
 
+def _user_call(controller, what: str, fn, *args):
+    """``fn(*args)``, a user's method (``parameter_rows``); what it raises is one line."""
+    try:
+        return np.asarray(fn(*args), dtype=float)
+    except ConfigError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - any failure of user code is reported in one line
+        detail = str(exc).splitlines()[0] if str(exc) else ""
+        raise controller._fail(
+            what, f"raised {type(exc).__name__}: {detail}".rstrip(": ")
+        ) from None
+
+
 def _call_probe(controller, what: str, fn, *args):
     try:
         return _python_function(fn)(*args)
     except Exception as exc:  # noqa: BLE001 - any failure of user code is reported in one line
         detail = str(exc).splitlines()[0] if str(exc) else ""
+        if isinstance(exc, IndexError) and int(controller.n_states) == 0:
+            detail += (
+                f" (n_states = 0: the {what} may not write state_rate or state; set the class "
+                "attribute n_states to the number of states it integrates)"
+            )
         raise controller._fail(
             what, f"raised {type(exc).__name__} at zero error: {detail}".rstrip(": ")
         ) from None
@@ -233,6 +251,13 @@ def _call_probe(controller, what: str, fn, *args):
 def _row_values(name: str, value: object, subsystem: str) -> list[float]:
     """The entries one dataclass field contributes to a subsystem's parameter row."""
     if isinstance(value, dict):
+        unknown = sorted(str(k) for k in value if k not in SUBSYSTEMS)
+        if unknown:
+            raise ConfigError(
+                f"controller.params.{name}.{unknown[0]}",
+                value[unknown[0]],
+                f"unknown subsystem; valid keys: {list(SUBSYSTEMS)}",
+            )
         if subsystem not in value:
             raise ConfigError(f"controller.params.{name}", value, f"has no entry for {subsystem}")
         value = value[subsystem]
@@ -293,7 +318,7 @@ class SubsystemController(PluginController):
         return tuple(f"plugin_state_{s}_{i}" for s in SUBSYSTEMS for i in range(self.n_states))
 
     def _probe(self, nominal: Vehicle) -> None:
-        rows = self.to_array(nominal)
+        rows = _user_call(self, "parameter_rows", self.to_array, nominal)
         if rows.ndim != 2 or rows.shape[0] != len(SUBSYSTEMS) or not np.all(np.isfinite(rows)):
             raise self._fail("parameter_rows", f"must be 4 finite rows; got shape {rows.shape}")
         n, nd = int(self.n_states), len(self.diagnostics)
@@ -349,7 +374,7 @@ class FullStateController(PluginController):
         return tuple(f"plugin_state_{i}" for i in range(self.n_states))
 
     def _probe(self, nominal: Vehicle) -> None:
-        params = self.to_array(nominal)[0]
+        params = _user_call(self, "parameter_vector", self.to_array, nominal)[0]
         if not np.all(np.isfinite(params)):
             raise self._fail("parameter_vector", "must be finite")
         n, nd = int(self.n_states), len(self.diagnostics)
@@ -439,6 +464,10 @@ def load_module(path: str | Path, field: str = "plugin"):
 def load_attribute(spec: str, base_dir: str | Path | None = None, field: str = "plugin"):
     """The object named by ``spec``: ``"file.py:Name"`` (relative to ``base_dir``) or
     ``"package.module:Name"``."""
+    if isinstance(spec, str) and ":" not in spec and spec.endswith(".py"):
+        raise ConfigError(
+            field, spec, f"names a file but not the class in it: write '{spec}:ClassName'"
+        )
     if not isinstance(spec, str) or ":" not in spec:
         raise ConfigError(field, spec, "must be 'file.py:Name' or 'module:Name'")
     where, _, attr = spec.rpartition(":")
@@ -489,6 +518,20 @@ def make_controller(cls: object, params: dict | None, field: str = "controller")
             getattr(cls, "__name__", repr(cls)),
             "is not a plug-in controller: subclass rotorsmc.SubsystemController or "
             "rotorsmc.FullStateController",
+        )
+    own = {
+        n: a
+        for n, a in vars(cls).get("__annotations__", {}).items()
+        if "ClassVar" not in str(a) and not n.startswith("_")
+    }
+    fields = {f.name for f in dataclasses.fields(cls)} if dataclasses.is_dataclass(cls) else set()
+    lost = [n for n in own if n not in fields]
+    if lost:
+        raise ConfigError(
+            field,
+            cls.__name__,
+            f"is not a dataclass, so {', '.join(lost)} would not be its parameters: decorate "
+            "the class with @dataclasses.dataclass(frozen=True)",
         )
     params = dict(params or {})
     if dataclasses.is_dataclass(cls):

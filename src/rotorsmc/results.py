@@ -19,24 +19,39 @@ if TYPE_CHECKING:  # pragma: no cover
 
 STATUS_COMPLETED, STATUS_NONFINITE, STATUS_ATTITUDE, STATUS_POSITION = 0, 1, 2, 3
 STATUS_INTERRUPTED = 4
-STATUS_CODES = {"completed": 0, "nonfinite": 1, "attitude": 2, "position": 3, "interrupted": 4}
-"""Status code of each way a run ends (the kernel writes codes 0-3; 4 is Ctrl-C)."""
-STATUS_NAMES = ("completed", "diverged", "diverged", "diverged", "interrupted")
+STATUS_FAILED = 5
+STATUS_CODES = {
+    "completed": 0,
+    "nonfinite": 1,
+    "attitude": 2,
+    "position": 3,
+    "interrupted": 4,
+    "failed": 5,
+}
+"""Status code of each way a run ends (the kernel writes codes 0-3; 4 is Ctrl-C; 5 a user's
+plug-in that raised, on the reference backend)."""
+STATUS_NAMES = ("completed", "diverged", "diverged", "diverged", "interrupted", "failed")
 STATUS_REASONS = (
     "",
     "non-finite state",
     "|phi| or |theta| reached pi/2 (outside the model's validity)",
     "position beyond the divergence bound",
     "interrupted (Ctrl-C)",
+    "a plug-in raised an exception",
 )
 
 
-def status_message(status: int, k: int, step: float) -> str:
-    """One line describing how a run ended."""
+def status_message(status: int, k: int, step: float, detail: str = "") -> str:
+    """One line describing how a run ended (``detail``: what a failed plug-in said)."""
     if status == STATUS_COMPLETED:
         return f"completed at t = {k * step:.6g} s"
     if status == STATUS_INTERRUPTED:
         return f"interrupted at t = {k * step:.6g} s (the run up to there is kept)"
+    if status == STATUS_FAILED:
+        return (
+            f"failed at t = {(k + 1) * step:.6g} s: {detail or STATUS_REASONS[status]} "
+            f"(the run up to t = {k * step:.6g} s is kept)"
+        )
     return (
         f"diverged at t = {(k + 1) * step:.6g} s: {STATUS_REASONS[status]} "
         f"(last finite state kept at t = {k * step:.6g} s)"
@@ -64,8 +79,9 @@ class SimulationResult:
         sample (this one included): what a decimated log would otherwise alias (a
         sliding-mode control switching every step). Equal to ``signals`` at log_every = 1.
     status
-        ``"completed"``, ``"diverged"`` or ``"interrupted"``; ``t_end`` the last valid time,
-        s; ``message``.
+        ``"completed"``, ``"diverged"``, ``"interrupted"`` or ``"failed"`` (a user's plug-in
+        raised; ``message`` gives its exception); ``t_end`` the last valid time, s;
+        ``message``.
     metrics
         Metrics over [0, t_end] computed at every step (not from the decimated log).
     log_file, log_stride

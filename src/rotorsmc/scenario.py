@@ -233,8 +233,8 @@ def controller_from_name(name: str, scenario: Scenario | None = None) -> Control
     :func:`rotorsmc.rc_design.designed_rc`) and any added by :func:`register_controller_preset`.
     """
     factory = _CONTROLLER_PRESETS.get(name) if isinstance(name, str) else None
-    if factory is None and isinstance(name, str) and ":" in name:
-        return plugin_controller(name, scenario)
+    if factory is None and isinstance(name, str) and (":" in name or name.endswith(".py")):
+        return plugin_controller(name, scenario)  # FILE.py alone: how to name its class
     if factory is None:
         raise ConfigError(
             "controller", name, f"unknown controller; valid: {list(CONTROLLER_NAMES)}"

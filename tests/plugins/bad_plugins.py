@@ -88,3 +88,52 @@ def _full_state_returns(t, plant_state, reference, params, state, state_rate, di
 @dataclass(frozen=True)
 class FullStateReturns(FullStateController):
     law = _full_state_returns
+
+
+def _pd_law(t, error, state, params, subsystem, state_rate, diagnostics):
+    return -(params[0] * error[0] + params[1] * error[1])
+
+
+@dataclass(frozen=True)
+class BuggyRows(SubsystemController):
+    """parameter_rows with a bug: a missing key."""
+
+    kp: float = 2.0
+    kd: float = 1.0
+    law = _pd_law
+
+    def parameter_rows(self, nominal):
+        return [[self.kp, nominal.input_gains["roll"]]] * 4
+
+
+def _writes_a_state(t, error, state, params, subsystem, state_rate, diagnostics):
+    state_rate[0] = error[0]
+    return -error[0]
+
+
+@dataclass(frozen=True)
+class WritesStateWithoutStates(SubsystemController):
+    """Writes state_rate[0] but declares no state (n_states = 0)."""
+
+    law = _writes_a_state
+
+
+class NotADataclass(SubsystemController):
+    """Fields written as a dataclass's, without the decorator."""
+
+    kp: float = 2.0
+    kd: float = 1.0
+    law = _pd_law
+
+
+@dataclass(frozen=True)
+class TableWithRoll(SubsystemController):
+    """A table keyed by subsystem with a key that is none."""
+
+    kp: dict = None
+    kd: float = 1.0
+    law = _pd_law
+
+    def __post_init__(self):
+        if self.kp is None:
+            object.__setattr__(self, "kp", {"z": 2.0, "roll": 2.0, "theta": 2.0, "psi": 2.0})

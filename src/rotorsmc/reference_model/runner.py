@@ -9,6 +9,8 @@ samples 0..k (:mod:`.metrics`); every ``log_every``-th sample and the last one a
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 from ..conventions import (
@@ -21,9 +23,10 @@ from ..conventions import (
     SUBSYSTEMS,
     Sig,
 )
+from ..errors import ConfigError
 from ..integrator import get_integrator
 from ..plugins import is_plugin
-from ..results import STATUS_CODES, SimulationResult, status_message
+from ..results import STATUS_CODES, STATUS_NAMES, SimulationResult, status_message
 from ..scenario import Scenario
 from .closed_loop import ClosedLoop, Sample
 from .metrics import run_metrics
@@ -66,6 +69,26 @@ def initial_state(scenario: Scenario) -> np.ndarray:
     return x0
 
 
+def plugin_failure(exc: BaseException) -> str | None:
+    """``"ClassName raised ValueError: ..."`` when the innermost frame of ``exc`` that is
+    not rotorsmc's (nor numpy's) is a user's code, else None (rotorsmc's own error)."""
+    import traceback
+
+    package = Path(__file__).resolve().parents[1]
+    frames = traceback.extract_tb(exc.__traceback__)
+    user = [
+        f
+        for f in frames
+        if not Path(f.filename).resolve().is_relative_to(package)
+        and "numpy" not in Path(f.filename).parts
+    ]
+    if not user:
+        return None
+    detail = str(exc).splitlines()[0] if str(exc) else ""
+    where = f"{Path(user[-1].filename).name}:{user[-1].lineno} ({user[-1].name})"
+    return f"{type(exc).__name__} in {where}: {detail}".rstrip(": ")
+
+
 def simulate_reference(
     scenario: Scenario,
     *,
@@ -98,19 +121,36 @@ def simulate_reference(
         envelope.clear()
 
     status = "completed"
+    failure = ""
     k = 0
     slopes = np.zeros((stages, x.size))
+    sample = x_prev = None
     while True:
         t = k * h
-        if loop.sample_steps and k > 0 and k % loop.sample_steps == 0:
-            x = loop.sample(t, x)  # a sampled plug-in's update (at k = 0: in the start-up)
-        for s in range(stages):
-            y = x.copy()
-            if s > 0:
-                y[:nx] += h * (a[s, :s] @ slopes[:s, :nx])
-            slopes[s], stage_sample = loop.derivative(t + c[s] * h, y)
-            if s == 0:
-                sample = stage_sample
+        try:
+            if loop.sample_steps and k > 0 and k % loop.sample_steps == 0:
+                x = loop.sample(t, x)  # a sampled plug-in's update (at k = 0: in the start-up)
+            for s in range(stages):
+                y = x.copy()
+                if s > 0:
+                    y[:nx] += h * (a[s, :s] @ slopes[:s, :nx])
+                slopes[s], stage_sample = loop.derivative(t + c[s] * h, y)
+                if s == 0:
+                    step_sample = stage_sample
+        except Exception as exc:  # noqa: BLE001 - a user's plug-in that raised is a result
+            failure = plugin_failure(exc)
+            if failure is None:
+                raise  # rotorsmc's own error: not a run's outcome
+            if sample is None:  # at t = 0: no step to keep
+                raise ConfigError(
+                    "controller", scenario.controller.name, f"{failure} at t = 0 s"
+                ) from None
+            status = "failed"
+            k -= 1  # the last whole step, whose sample is logged below if it was not
+            if le > 0 and k % le != 0:
+                log(k * h, x_prev, sample)
+            break
+        sample = step_sample
         position_ref = sample.reference.position
         times.append(t)
         errors.append((x[0] - position_ref[0], x[2] - position_ref[1], x[4] - position_ref[2]))
@@ -133,7 +173,7 @@ def simulate_reference(
             if le > 0 and not logged:
                 log(t, x, sample)
             break
-        x = x_next
+        x_prev, x = x, x_next
         k += 1
 
     code = STATUS_CODES[status]
@@ -166,10 +206,10 @@ def simulate_reference(
         ),
         rotor_states=states[:, ROTOR_OFFSET:N_STATE],
         signals=logged(log_sig),
-        status="completed" if code == 0 else "diverged",
+        status=STATUS_NAMES[code],
         status_code=code,
         t_end=t_end,
-        message=status_message(code, k, h),
+        message=status_message(code, k, h, failure),
         metrics=metrics,
         signal_min=logged(log_min) if le > 1 else None,
         signal_max=logged(log_max) if le > 1 else None,

@@ -87,7 +87,8 @@ def _actions_note(same: bool, holds_on_actions: bool) -> str:
 
 
 def _diverged_note(label: str, o: Outcome) -> str:
-    return f"{label} diverged at t = {o.t_end:.4g} s"
+    how = "failed" if o.status == "failed" else "diverged"
+    return f"{label} {how} at t = {o.t_end:.4g} s"
 
 
 def evaluate_claims(outcomes: Mapping[str, Outcome]) -> tuple[Claim, ...]:

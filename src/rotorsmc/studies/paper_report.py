@@ -69,9 +69,11 @@ def _num(v: float, digits: int = 4) -> str:
 
 
 def status_text(r: SimulationResult) -> str:
-    """``completed``, or when the run diverged."""
+    """``completed``, or when the run diverged or failed (a plug-in that raised)."""
     if r.status == "completed":
         return "completed"
+    if r.status == "failed":
+        return f"failed at t = {r.t_end:.4g} s"
     return f"diverged at t = {r.t_end:.4g} s"
 
 

@@ -54,7 +54,7 @@ def resolve_controllers(names: str | Sequence[str] | None) -> tuple[str, ...]:
         if not isinstance(item, str):
             raise ConfigError("controllers", item, "must be controller names")
         name = CONTROLLER_ALIASES.get(item.strip(), item.strip())
-        if ":" in name:
+        if ":" in name or name.endswith(".py"):
             name = plugin_label(name)
         elif name not in DEFAULT_CONTROLLERS and name in _plugin_labels:
             pass  # a plug-in's label, registered by an earlier call

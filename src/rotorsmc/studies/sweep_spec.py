@@ -249,7 +249,12 @@ def _grid_axis(name: str, value: object, base: Scenario, folder: Path | None = N
     out: list = []
     for i, v in enumerate(value):
         f = f"{field}[{i}]"
-        if kind == "controller" and isinstance(v, str) and ":" in v and v not in CONTROLLER_NAMES:
+        if (
+            kind == "controller"
+            and isinstance(v, str)
+            and (":" in v or v.endswith(".py"))
+            and v not in CONTROLLER_NAMES
+        ):
             v = _plugin_axis_value(f, v, folder)
         elif kind == "controller":
             if not isinstance(v, str) or v not in CONTROLLER_NAMES:
