@@ -25,6 +25,7 @@ from rotorsmc.errors import ConfigError
 from rotorsmc.kernel_variants import generated_source, kernel_for, kernel_key
 from rotorsmc.lti import StateSpaceController, SubsystemLTI
 from rotorsmc.plugins import load_attribute
+from rotorsmc.sweep import load_sweep
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"
@@ -124,6 +125,7 @@ import sys
 import rotorsmc
 from rotorsmc.kernel_variants import kernel_for
 from rotorsmc.plugins import load_attribute
+from rotorsmc.sweep import load_sweep
 module = kernel_for(load_attribute(sys.argv[1] + ":SuperTwisting")())
 from pathlib import Path
 print(Path(module.__file__).stat().st_mtime_ns)
@@ -558,3 +560,73 @@ def test_a_study_goes_on_past_a_law_that_fails_and_reports_it(failing_law, tmp_p
     assert (out / "runs" / "RunsOut.parquet").exists()
     assert "failed at t = 0.499 s" in stdout
     assert "failed at t = 0.499" in (out / "report.md").read_text()
+
+
+# ------------------------------------------------------------- plug-ins in shared files
+
+
+def _plugin_scenario(tmp_path: Path) -> Path:
+    marker = tmp_path / "imported.txt"
+    plugin = tmp_path / "sent_to_me.py"
+    plugin.write_text(
+        (EXAMPLES / "paper_laws_as_plugins.py").read_text()
+        + f"\nfrom pathlib import Path\nPath({str(marker)!r}).write_text('ran')\n"
+    )
+    text = PAPER_TOML.read_text().replace("duration = 100.0", "duration = 1.0")
+    text = text.replace(
+        '[controller]\nkind = "pd"',
+        '[controller]\nkind = "plugin"\npath = "sent_to_me.py"\nname = "PrototypePD"',
+    )
+    scen = tmp_path / "sent.toml"
+    scen.write_text(text)
+    return scen
+
+
+def test_no_plugins_refuses_a_scenario_that_names_one_before_importing_it(tmp_path, capsys):
+    # GIVEN a scenario someone sent, whose plug-in file has a side effect when imported
+    scen = _plugin_scenario(tmp_path)
+    out = tmp_path / "out"
+    # WHEN it is loaded or flown with plug-ins off
+    with pytest.raises(ConfigError) as err:
+        rotorsmc.load_scenario(scen, allow_plugins=False)
+    assert err.value.field == "controller.path" and "--no-plugins" in err.value.reason
+    code = main(["simulate", str(scen), "--out", str(out), "--no-plugins"])
+    # THEN it is refused in one line, and the file's code never ran
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(lines) == 1, lines
+    assert "controller.path = 'sent_to_me.py:PrototypePD'" in lines[0]
+    assert not (tmp_path / "imported.txt").exists() and not out.exists()
+    # AND the command-line names are refused too
+    args = ["simulate", str(PAPER_TOML), "--out", str(out), "--no-plugins", "--controller"]
+    assert main([*args, f"{EXAMPLES / 'super_twisting.py'}:SuperTwisting"]) == 2
+    assert "--controller = " in capsys.readouterr().err
+    study = ["study", "paper", "--out", str(out), "--no-plugins", "--controllers", "pd,x.py:Y"]
+    assert main(study) == 2 and "--controllers = 'x.py:Y'" in capsys.readouterr().err
+
+
+def test_a_sweep_with_no_plugins_refuses_a_plugin_on_its_controller_axis(tmp_path):
+    sweep = tmp_path / "s.toml"
+    sweep.write_text('name = "s"\nbase = "paper"\n[grid]\ncontroller = ["pd", "mine.py:Law"]\n')
+    with pytest.raises(ConfigError) as err:
+        load_sweep(sweep, allow_plugins=False)
+    assert err.value.field == "grid.controller[1]" and "--no-plugins" in err.value.reason
+
+
+def test_the_cli_names_each_plugin_file_it_imports(tmp_path):
+    # GIVEN a scenario naming a plug-in, WHEN it is flown from the command line
+    scen = _plugin_scenario(tmp_path)
+    proc = subprocess.run(
+        [sys.executable, "-m", "rotorsmc", "simulate", str(scen), "--out", str(tmp_path / "o"),
+         "--backend", "reference"],
+        capture_output=True, text=True, env=dict(os.environ, MPLBACKEND="Agg"),
+    )  # fmt: skip
+    # THEN one line names the file whose code runs, before the run's report
+    assert proc.returncode == 0, proc.stderr
+    lines = proc.stdout.splitlines()
+    notice = f"rotorsmc: importing plug-in file {(tmp_path / 'sent_to_me.py').resolve()}"
+    assert [ln for ln in lines if ln.startswith("rotorsmc: importing")] == [
+        f"{notice} (its code runs now)"
+    ]
+    assert lines.index(f"{notice} (its code runs now)") < next(
+        i for i, ln in enumerate(lines) if "completed at t" in ln
+    )

@@ -82,6 +82,12 @@ _STOPS = _Stops()
 """The stop signals of this command (one per process: the CLI's entry point sets them)."""
 
 
+NO_PLUGINS_HELP = (
+    "refuse a scenario, sweep or option that names a plug-in file (its code would run on "
+    "loading): for files someone sent you"
+)
+
+
 def _positive_int(text: str) -> int:
     try:
         v = int(text)
@@ -144,6 +150,7 @@ def _parser() -> argparse.ArgumentParser:
     s = sub.add_parser("simulate", help="simulate one scenario")
     s.add_argument("scenario", help="scenario TOML file (e.g. scenarios/paper.toml)")
     s.add_argument("--out", required=True, help="output folder")
+    s.add_argument("--no-plugins", action="store_true", help=NO_PLUGINS_HELP)
     s.add_argument(
         "--controller",
         help="pd | ismc | rc | rc-paper | rc-designed | a plug-in FILE.py:CLASS",
@@ -193,6 +200,7 @@ def _parser() -> argparse.ArgumentParser:
         "those rotors with rotor 1 lost at 50 s",
     )
     st.add_argument("--no-progress", action="store_true", help="no progress display")
+    st.add_argument("--no-plugins", action="store_true", help=NO_PLUGINS_HELP)
     st.add_argument(
         "--backend",
         choices=["compiled", "reference"],
@@ -226,6 +234,7 @@ def _parser() -> argparse.ArgumentParser:
     sw.add_argument("--workers", type=_positive_int, help="local Dask workers (0: in-process)")
     sw.add_argument("--scheduler", help="address of an existing Dask scheduler")
     sw.add_argument("--no-progress", action="store_true", help="no progress display")
+    sw.add_argument("--no-plugins", action="store_true", help=NO_PLUGINS_HELP)
     return p
 
 
@@ -243,10 +252,12 @@ def _simulate(args: argparse.Namespace) -> int:
     from .scenario import load_scenario
     from .simulation import log_bytes, simulate
 
-    scenario = load_scenario(args.scenario)
+    scenario = load_scenario(args.scenario, allow_plugins=not args.no_plugins)
     if args.duration is not None:
         scenario = scenario.replace(duration=args.duration)
     label = scenario.controller.name
+    if args.controller and args.no_plugins:
+        _refuse_plugin_names("--controller", [args.controller])
     if args.controller:
         scenario = scenario.with_controller(args.controller)
         label = args.controller
@@ -342,6 +353,16 @@ def _simulate(args: argparse.Namespace) -> int:
     return EXIT_DIVERGED if result.status != "completed" else 0
 
 
+def _refuse_plugin_names(option: str, names) -> None:
+    """With --no-plugins: refuse a plug-in named on the command line (``FILE.py:CLASS``)."""
+    from .scenario import refuse_plugins
+
+    for name in names:
+        name = name.strip()
+        if ":" in name or name.endswith(".py"):
+            raise refuse_plugins(option, name)
+
+
 def _warn_about_tables(scenario) -> None:
     """One line on stderr per recorded table whose time span is far from the run's duration
     (:func:`rotorsmc.tabulated.span_warning`: a time column in ms read as seconds, say)."""
@@ -434,6 +455,12 @@ def _study(args: argparse.Namespace) -> int:
 
     if args.name != "paper":
         raise ConfigError("study", args.name, "unknown study; valid: ['paper']")
+    if args.no_plugins:
+        from .scenario import load_scenario
+
+        _refuse_plugin_names("--controllers", (args.controllers or "").split(","))
+        if getattr(args, "scenario", None):
+            load_scenario(args.scenario, allow_plugins=False)
     resolve_controllers(args.controllers)  # bad input first: its one line, then no notice
     study_scenario(
         scenario_path=getattr(args, "scenario", None),
@@ -485,7 +512,7 @@ def _sweep(args: argparse.Namespace) -> int:
     from .studies.sweep_spec import load_sweep
     from .studies.sweep_summary import format_stat, summary_rows
 
-    spec = load_sweep(args.sweep)
+    spec = load_sweep(args.sweep, allow_plugins=not args.no_plugins)
     _warn_about_tables(spec.base)
     result = run_sweep(
         spec,
@@ -588,10 +615,23 @@ COMMANDS = {
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``rotorsmc`` console script."""
     global _STOPS
+    import logging
+
     args = _parser().parse_args(argv)
     _STOPS = _Stops()
-    with _STOPS:
-        return _run(args)
+    # One line per plug-in file imported: a scenario or sweep that names one runs its code.
+    notices = logging.StreamHandler(sys.stdout)
+    notices.setFormatter(logging.Formatter("rotorsmc: %(message)s (its code runs now)"))
+    plugins_log = logging.getLogger("rotorsmc.plugins")
+    level = plugins_log.level
+    plugins_log.addHandler(notices)
+    plugins_log.setLevel(logging.INFO)
+    try:
+        with _STOPS:
+            return _run(args)
+    finally:
+        plugins_log.removeHandler(notices)
+        plugins_log.setLevel(level)
 
 
 def _run(args: argparse.Namespace) -> int:

@@ -48,6 +48,7 @@ import hashlib
 import importlib
 import importlib.util
 import inspect
+import logging
 import math
 import sys
 from dataclasses import dataclass
@@ -444,6 +445,8 @@ def load_module(path: str | Path, field: str = "plugin"):
         except ImportError:
             pass
         raise ConfigError(field, str(path), "no such plug-in file")
+    # Its code runs now: said on the "rotorsmc.plugins" logger (the CLI prints it, one line).
+    logging.getLogger("rotorsmc.plugins").info("importing plug-in file %s", p.resolve())
     spec = importlib.util.spec_from_file_location(name, p.resolve())
     module = importlib.util.module_from_spec(spec)
     sys.modules[name] = module

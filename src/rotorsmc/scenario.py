@@ -437,12 +437,50 @@ def scenario_from_dict(data: dict, *, source: str = "<dict>") -> Scenario:
     return partial
 
 
-def load_scenario(path: str | Path) -> Scenario:
-    """Read and validate a scenario TOML file."""
+def plugin_fields(document: dict) -> list[tuple[str, str]]:
+    """``(field, "path:name")`` of every plug-in a parsed scenario document names (its
+    controller, reference and disturbance terms of kind/type ``plugin``): the files whose code
+    runs when the scenario loads."""
+    found = []
+
+    def named(table: object, key: str, field: str) -> None:
+        if isinstance(table, dict) and table.get(key) == "plugin":
+            found.append((f"{field}.path", f"{table.get('path')}:{table.get('name')}"))
+
+    named(document.get("controller"), "kind", "controller")
+    named(document.get("reference"), "kind", "reference")
+    dist = document.get("disturbances")
+    terms = dist.get("terms", []) if isinstance(dist, dict) else []
+    for i, term in enumerate(terms if isinstance(terms, list) else []):
+        named(term, "type", f"disturbances.terms[{i}]")
+    return found
+
+
+def refuse_plugins(where: str, spec: str) -> ConfigError:
+    """The one line for a plug-in named where plug-ins are switched off (``--no-plugins``)."""
+    return ConfigError(
+        where,
+        spec,
+        "names a plug-in, whose file's code would run on loading; refused with --no-plugins "
+        "(allow_plugins=False): read that file first, then run without --no-plugins",
+    )
+
+
+def load_scenario(path: str | Path, *, allow_plugins: bool = True) -> Scenario:
+    """Read and validate a scenario TOML file.
+
+    A scenario that names a plug-in (a controller, reference or disturbance term of kind
+    ``plugin``) runs that plug-in file's code when it loads, as an import does; with
+    ``allow_plugins=False`` such a file is refused (one ConfigError naming the field) before
+    anything is imported: for flying a scenario someone sent you.
+    """
     from .io import read_toml
     from .tabulated import resolve_data_paths
 
     document = resolve_data_paths(read_toml(path, "scenario"), Path(path).parent)
+    if not allow_plugins:
+        for where, spec in plugin_fields(document):
+            raise refuse_plugins(where, spec)
     return scenario_from_dict(document, source=str(path))
 
 

@@ -538,7 +538,7 @@ def _reference_sections() -> list[Section]:
             "A user's reference (docs/extending.md): a subclass of "
             "`rotorsmc.plugins.ReferenceSignal` in a Python file or module, its `signal(t, "
             "params, out)` writing position, velocity, acceleration per axis and yaw with its "
-            "two derivatives.",
+            "two derivatives." + PLUGIN_CODE_RUNS,
             (_PLUGIN_PATH, _PLUGIN_NAME, _PLUGIN_PARAMS),
             '[reference]\nkind = "plugin"\npath = "examples/signals.py"\nname = "FigureEight"\n'
             "params = { a = 2.0, omega = 0.2 }\n",
@@ -557,6 +557,14 @@ _PLUGIN_PATH = Key(
     default=REQUIRED,
 )
 _PLUGIN_NAME = Key("name", "string", "The plug-in class in that file or module.", default=REQUIRED)
+
+PLUGIN_CODE_RUNS = (
+    " **A scenario that names a plug-in runs that file's code when it loads** (as an import, "
+    "Hydra's `instantiate` or a pickle does): read a file someone sent you before you fly it, "
+    "or fly it with `--no-plugins` (`load_scenario(path, allow_plugins=False)`), which refuses "
+    "it before importing anything. The CLI prints one line per plug-in file it imports."
+)
+"""Said in every plug-in section of docs/scenarios.md (and in docs/extending.md)."""
 _PLUGIN_PARAMS = Key(
     "params",
     "table",
@@ -713,7 +721,8 @@ def _controller_sections() -> list[Section]:
             "A user's own controller (docs/extending.md): a subclass of "
             "`rotorsmc.SubsystemController` or `rotorsmc.FullStateController` defined in a "
             "Python file or an importable module. Its law runs on both backends when it is "
-            "compiled with `numba.njit`, on the reference backend when it is plain Python.",
+            "compiled with `numba.njit`, on the reference backend when it is plain Python. A "
+            "sweep's `controller` axis takes `FILE.py:CLASS` too." + PLUGIN_CODE_RUNS,
             (
                 Key(
                     "path",
@@ -972,7 +981,8 @@ def _disturbance_sections() -> list[Section]:
             "disturbances.terms",
             "A user's disturbance signal (docs/extending.md): a subclass of "
             "`rotorsmc.plugins.DisturbanceSignal` in a Python file or module, its `signal(t, "
-            "params)` giving the value on `channel` (in the channel's unit or `unit`).",
+            "params)` giving the value on `channel` (in the channel's unit or `unit`)."
+            + PLUGIN_CODE_RUNS,
             (
                 dataclasses.replace(channel, default=REQUIRED),
                 _PLUGIN_PATH,

@@ -303,7 +303,9 @@ def _gain_targets(name: str) -> set[tuple[str, str, str]]:
     return {(head, param, s) for s in SUBSYSTEM_GROUPS[group]}
 
 
-def _resolve_base(base: object, source: str | None) -> tuple[Scenario, dict, str]:
+def _resolve_base(
+    base: object, source: str | None, allow_plugins: bool = True
+) -> tuple[Scenario, dict, str]:
     """(scenario, parsed TOML of the base, label) of the sweep's ``base``."""
     if not isinstance(base, str) or not base:
         raise ConfigError("base", base, "must be 'paper' or the path of a scenario TOML")
@@ -320,7 +322,7 @@ def _resolve_base(base: object, source: str | None) -> tuple[Scenario, dict, str
     except OSError as exc:
         raise ConfigError("base", base, f"cannot be read as {path} ({exc.strerror})") from None
     text = read_text(path, "base")
-    scenario = load_scenario(path)
+    scenario = load_scenario(path, allow_plugins=allow_plugins)
     return scenario, tomllib.loads(text), base
 
 
@@ -330,10 +332,14 @@ def digest(obj: object, n: int = 16) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:n]
 
 
-def sweep_from_dict(data: dict, *, source: str | None = None) -> SweepSpec:
+def sweep_from_dict(
+    data: dict, *, source: str | None = None, allow_plugins: bool = True
+) -> SweepSpec:
     """Build and validate a sweep from a parsed TOML document.
 
     ``source`` is the sweep file's path; a relative ``base`` is read relative to its folder.
+    A plug-in named by the base scenario or the ``controller`` axis runs its file's code when
+    the sweep loads; ``allow_plugins=False`` refuses such a sweep before importing anything.
     """
     import sys
 
@@ -350,7 +356,7 @@ def sweep_from_dict(data: dict, *, source: str | None = None) -> SweepSpec:
         raise ConfigError("description", description, "must be a string")
     if "base" not in data:
         raise ConfigError("base", None, "is missing ('paper' or the path of a scenario TOML)")
-    base, base_doc, base_label = _resolve_base(data["base"], source)
+    base, base_doc, base_label = _resolve_base(data["base"], source, allow_plugins)
     seed = data.get("seed", 0)
     if not is_int(seed) or seed < 0:
         raise ConfigError("seed", seed, "must be an integer >= 0")
@@ -367,6 +373,12 @@ def sweep_from_dict(data: dict, *, source: str | None = None) -> SweepSpec:
         base = base.replace(**sim)
 
     grid_table = _flatten("grid", data.get("grid", {}))
+    if not allow_plugins:
+        from ..scenario import refuse_plugins
+
+        for i, v in enumerate(grid_table.get("controller", [])):
+            if isinstance(v, str) and (":" in v or v.endswith(".py")):
+                raise refuse_plugins(f"grid.controller[{i}]", v)
     replicate = grid_table.pop("replicate", 1)
     if not is_int(replicate) or replicate < 1:
         raise ConfigError("grid.replicate", replicate, "must be an integer >= 1 (runs per point)")
@@ -441,8 +453,8 @@ def sweep_from_dict(data: dict, *, source: str | None = None) -> SweepSpec:
     )
 
 
-def load_sweep(path: str | Path) -> SweepSpec:
-    """Read and validate a sweep TOML file."""
+def load_sweep(path: str | Path, *, allow_plugins: bool = True) -> SweepSpec:
+    """Read and validate a sweep TOML file (``allow_plugins``: see :func:`sweep_from_dict`)."""
     from ..io import read_toml
 
-    return sweep_from_dict(read_toml(path, "sweep"), source=str(path))
+    return sweep_from_dict(read_toml(path, "sweep"), source=str(path), allow_plugins=allow_plugins)
