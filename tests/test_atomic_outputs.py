@@ -96,6 +96,71 @@ def test_success_replaces_out_keeps_the_users_files_and_drops_stale_owned_ones(t
     assert siblings(out) == []
 
 
+@pytest.fixture
+def out_is_a_mount_point(tmp_path, monkeypatch):
+    """``tmp_path/out`` behaves as a mount point (a Docker volume, an NFS export): it cannot
+    be renamed (EBUSY), and nothing can be renamed onto it."""
+    import errno
+
+    out = tmp_path / "out"
+    real_rename, real_ismount = os.rename, os.path.ismount
+
+    def rename(src, dst, *args, **kwargs):
+        if os.path.abspath(src) == str(out) or os.path.abspath(dst) == str(out):
+            raise OSError(errno.EBUSY, "Device or resource busy", str(src))
+        return real_rename(src, dst, *args, **kwargs)
+
+    monkeypatch.setattr(os, "rename", rename)
+    monkeypatch.setattr(os.path, "ismount", lambda p: str(p) == str(out) or real_ismount(p))
+    return out
+
+
+def test_an_out_on_a_mount_point_is_replaced_by_swapping_its_contents(out_is_a_mount_point):
+    # GIVEN --out a mount point holding an earlier result, the user's files, and a temporary
+    # folder a killed command left inside it
+    out = out_is_a_mount_point
+    (out / "runs").mkdir(parents=True)
+    (out / "metrics.csv").write_text("old")
+    (out / "quicklook.png").write_text("old, not written this time")
+    (out / "runs" / "mine.parquet").write_text("the user's")
+    (out / "notes.txt").write_text("the user's")
+    (out / ".out.tmp-deadbeef").mkdir()
+    owned = ("metrics.csv", "quicklook.png", "runs/pd.parquet")
+    # WHEN a command writes it
+    with atomic_directory(out, owned=owned) as work:
+        assert work.parent == out  # built inside the mount, not beside it
+        (work / "runs").mkdir()
+        (work / "metrics.csv").write_text("new")
+        (work / "runs" / "pd.parquet").write_text("new")
+        assert (out / "metrics.csv").read_text() == "old"
+    # THEN out holds the new result and the user's files, and no temporary anywhere
+    assert {k: v[0] for k, v in snapshot(out).items() if v} == {
+        "metrics.csv": b"new",
+        "notes.txt": b"the user's",
+        "runs/mine.parquet": b"the user's",
+        "runs/pd.parquet": b"new",
+    }
+    assert sorted(p.name for p in out.iterdir()) == ["metrics.csv", "notes.txt", "runs"]
+    assert siblings(out) == []
+    # AND a command that fails there leaves it as it was
+    before = snapshot(out)
+    with pytest.raises(RuntimeError), atomic_directory(out, owned=owned) as work:
+        (work / "metrics.csv").write_text("newer")
+        raise RuntimeError("fails")
+    assert snapshot(out) == before
+
+
+def test_simulate_into_a_mount_point_writes_its_files(out_is_a_mount_point):
+    out = out_is_a_mount_point
+    out.mkdir()
+    (out / "notes.txt").write_text("the user's")
+    args = ["simulate", str(PAPER), "--out", str(out), "--duration", "1"]
+    assert quiet_main(args) == 0
+    assert quiet_main(args) == 0  # and again, over its own result
+    names = sorted(p.name for p in out.iterdir())
+    assert names == ["metrics.json", "notes.txt", "quicklook.png", "timeseries.parquet"]
+
+
 @pytest.mark.parametrize("error", [RuntimeError, KeyboardInterrupt])
 def test_an_error_leaves_out_as_it_was_and_no_temporary_folder(tmp_path, error):
     out = tmp_path / "out"

@@ -97,10 +97,20 @@ def _owned(rel: str, owned: Iterable[str]) -> bool:
     return any(fnmatch.fnmatchcase(rel, pattern) for pattern in owned)
 
 
-def _carry_over(old: Path, new: Path, owned: tuple[str, ...], moves: list, rel: str = "") -> None:
-    """Move into ``new`` every entry of ``old`` that ``new`` lacks and that is not ``owned``;
-    folders present in both are merged entry by entry. ``moves`` records (to, from)."""
+def _carry_over(
+    old: Path,
+    new: Path,
+    owned: tuple[str, ...],
+    moves: list,
+    rel: str = "",
+    skip: tuple[str, ...] = (),
+) -> None:
+    """Move into ``new`` every entry of ``old`` that ``new`` lacks and that is not ``owned``
+    (nor, at the top, a name starting with one of ``skip``); folders present in both are
+    merged entry by entry. ``moves`` records (to, from)."""
     for entry in sorted(os.scandir(old), key=lambda e: e.name):
+        if not rel and skip and entry.name.startswith(skip):
+            continue
         name = rel + entry.name
         if _owned(name, owned):
             continue  # the command's own file, not written this time: stale, dropped
@@ -147,6 +157,58 @@ def _name_final(exc: OSError, tmp: Path, out: Path) -> None:
                 setattr(exc, attr, str(out / Path(os.path.abspath(name)).relative_to(tmp)))
 
 
+def _own_file_system(out: Path) -> bool:
+    """Whether the folder ``out`` is a mount point, or on another file system than its
+    parent: renames between the two fail (EBUSY, EXDEV)."""
+    try:
+        return os.path.ismount(out) or out.stat().st_dev != out.parent.stat().st_dev
+    except OSError:
+        return False
+
+
+@contextlib.contextmanager
+def _atomic_inside(out: Path, owned: tuple[str, ...]) -> Iterator[Path]:
+    """:func:`atomic_directory` for an ``out`` that cannot be renamed: the new files are built
+    in ``out/.{name}.tmp-*``; when complete, the user's entries are carried into it as usual,
+    the command's previous entries moved into ``out/.{name}.old-*``, the new ones moved up
+    into ``out`` and both hidden folders removed. Every move is a rename inside one file
+    system; a kill between them can leave both hidden folders in ``out`` (safe to delete)."""
+    token = secrets.token_hex(4)
+    tmp = out / f".{out.name}.tmp-{token}"
+    old = out / f".{out.name}.old-{token}"
+    try:
+        os.mkdir(tmp, 0o700)
+        os.chmod(tmp, stat.S_IMODE(out.stat().st_mode))
+        yield tmp
+    except BaseException as exc:
+        shutil.rmtree(tmp, ignore_errors=True)
+        if isinstance(exc, OSError):
+            _name_final(exc, tmp, out)
+        raise
+    with _sigint_deferred():
+        moves: list = []
+        skip = (tmp.name, old.name)
+        try:
+            # this command's temporaries, and any a killed one left, are never the user's
+            _carry_over(out, tmp, owned, moves, skip=(f".{out.name}.tmp-", f".{out.name}.old-"))
+            os.mkdir(old)
+            for entry in sorted(os.listdir(out)):
+                if entry not in skip:
+                    os.rename(out / entry, old / entry)
+                    moves.append((old / entry, out / entry))
+            for entry in sorted(os.listdir(tmp)):
+                os.rename(tmp / entry, out / entry)
+                moves.append((out / entry, tmp / entry))
+        except BaseException:
+            _undo(moves)
+            shutil.rmtree(tmp, ignore_errors=True)
+            with contextlib.suppress(OSError):
+                os.rmdir(old)
+            raise
+        os.rmdir(tmp)
+        shutil.rmtree(old, ignore_errors=True)
+
+
 @contextlib.contextmanager
 def atomic_directory(out: str | Path, owned: Iterable[str] = ()) -> Iterator[Path]:
     """Build a command's output folder ``out`` in a temporary folder and swap it into place.
@@ -191,6 +253,12 @@ def atomic_directory(out: str | Path, owned: Iterable[str] = ()) -> Iterator[Pat
         if name is None or not out.is_relative_to(Path(os.path.abspath(name))):
             exc.filename, exc.filename2 = str(out), None
         raise
+    if out.is_dir() and _own_file_system(out):
+        # A mount point (a Docker volume, an NFS export): out cannot be renamed, nor a
+        # folder beside it renamed onto it. Build inside it and swap the contents instead.
+        with _atomic_inside(out, owned) as work:
+            yield work
+        return
     # Named before it exists and made inside the try (not mkdtemp, which returns the name only
     # once the folder exists): a Ctrl-C right after its creation still removes it.
     tmp = out.parent / f".{out.name}.tmp-{secrets.token_hex(4)}"
