@@ -178,6 +178,255 @@ BAD = [
         "seed = 0\n\n[design]\nreaching_bound = 19",
         "design.reaching_bound = 19: must be a",
     ),
+    # More of every section, and of every disturbance term type (issue 19's battery).
+    (
+        "step = 0.001",
+        "step = 0.0",
+        "simulation.step = 0.0: must be > 0 s",
+    ),
+    (
+        "step = 0.001",
+        "step = -0.001",
+        "simulation.step = -0.001: must be > 0 s",
+    ),
+    (
+        "duration = 2.0",
+        "duration = 2.0005",
+        "simulation.duration = 2.0005: must be a whole number of",
+    ),
+    (
+        "log_every = 10",
+        "log_every = -1",
+        "simulation.log_every = -1: must be >= 0",
+    ),
+    (
+        "Ixx = 0.5059",
+        "Ixx = -0.5",
+        "vehicle.inertia = [[-0.5, 0.0, -0.091], [0.0, 0.4119, 0.0], [-0.091, 0",
+    ),
+    (
+        "Izz = 0.7822",
+        'Izz = "big"',
+        "vehicle.Izz = 'big': must be a number",
+    ),
+    (
+        "mass = 3.091",
+        "mass = 0.0",
+        "vehicle.mass = 0.0: must be > 0 kg",
+    ),
+    (
+        "x = 4.0",
+        'x = "far"',
+        "initial_state.x = 'far': must be a number",
+    ),
+    (
+        "step = 0.001",
+        'step = "fine"',
+        "simulation.step = 'fine': must be a number",
+    ),
+    (
+        "mass = 3.091",
+        "mass = inf",
+        "vehicle.mass = inf: must be finite",
+    ),
+    (
+        "gravity = 9.81",
+        "gravity = -9.81",
+        "vehicle.gravity = -9.81: must be > 0 m/s^2",
+    ),
+    (
+        "x = 4.0",
+        "x = 4.0\nomega_x = 1.0",
+        "initial_state.omega_x = 1.0: unknown key; valid keys: x, vx,",
+    ),
+    (
+        'kind = "paper"\nz_transition',
+        'kind = "hover"\nposition = [0.0, 1.0]\nyaw',
+        "reference.position = [0.0, 1.0]: must be a list of 3",
+    ),
+    (
+        'kind = "paper"\nz_transition',
+        'kind = "step"\nstart = [0.0, 0.0, 0.0]\nend = [1.0, 1.0, 1.0]\ntime = "soon"\nyaw',
+        "reference.time = 'soon': must be a number",
+    ),
+    (
+        'kind = "paper"\nz_transition',
+        'kind = "circle"\nradius = -1.0\nyaw',
+        "reference.radius = -1.0: must be >= 0 m",
+    ),
+    (
+        'kind = "paper"\nz_transition',
+        'kind = "lissajous"\namplitude_x = "wide"\nyaw',
+        "reference.amplitude_x = 'wide': must be a number",
+    ),
+    (
+        'kind = "paper"\nz_transition',
+        'kind = "tabulated"\nfile = "nothere.csv"\ntime_unit',
+        "reference.time_unit = 0.0: must be a string",
+    ),
+    (
+        '[controller]\nkind = "pd"',
+        '[controller]\nkind = "pd"\n'
+        "gains = { z = [2.0, -1.0], phi = [2.5, 1.0], theta = [2.5, 1.0], psi"
+        " = [2.5, 1.0] }",
+        "controller.gains.z = [2.0, -1.0]: gains must be > 0",
+    ),
+    (
+        '[controller]\nkind = "pd"',
+        '[controller]\nkind = "ismc"\nrho = { z = -1.0, phi = 1.0, theta = 1.0, psi = 1.0 }',
+        "controller.rho.z = -1.0: must be >= 0",
+    ),
+    (
+        '[controller]\nkind = "pd"',
+        '[controller]\nkind = "ismc"\n'
+        "G = { z = [0.1, 0.0], phi = [0.1, 0.1], theta = [0.1, 0.1], psi = [0.1, 0.1] }",
+        "controller.G.z = [0.1, 0.0]: needs G B != 0, i.e.",
+    ),
+    (
+        '[controller]\nkind = "pd"',
+        '[controller]\nkind = "rc"\n[controller.subsystems.z]\nK1 = -1.0',
+        "controller.subsystems.z.K1 = -1.0: must be > 0",
+    ),
+    (
+        '[controller]\nkind = "pd"',
+        '[controller]\nkind = "rc"\n[controller.subsystems.roll]\nK1 = 1.0',
+        "controller.subsystems.roll = {'K1': 1.0}: unknown subsystem; valid keys: ['z',",
+    ),
+    (
+        '[controller]\nkind = "pd"',
+        '[controller]\nkind = "rc"\nlaw = "guessed"',
+        "controller.law = 'guessed': must be one of ['corrected', 'printed']",
+    ),
+    (
+        '[controller]\nkind = "pd"',
+        '[controller]\nkind = "mpc"',
+        "controller.kind = 'mpc': unknown controller; valid: ['pd', 'ismc', 'rc',",
+    ),
+    (
+        '[controller]\nkind = "pd"',
+        '[controller]\nkind = "plugin"\npath = "nothere.py"\nname = "X"',
+        "controller.path = '<tmp>/nothere.py': no such plug-in file",
+    ),
+    (
+        "k1 = 0.64",
+        "k1 = -0.64",
+        "architecture.k1 = -0.64: must be > 0",
+    ),
+    (
+        "k3 = 0.64",
+        'k3 = "soft"',
+        "architecture.k3 = 'soft': must be a number",
+    ),
+    (
+        'preset = "paper"',
+        'preset = "storm"',
+        "disturbances.preset = 'storm': must be 'paper' or 'none'",
+    ),
+    (
+        "seed = 0",
+        "seed = -3",
+        "disturbances.seed = -3: must be >= 0",
+    ),
+    (
+        "seed = 0",
+        'seed = "lucky"',
+        "disturbances.seed = 'lucky': must be an integer",
+    ),
+    (
+        "seed = 0",
+        'seed = 0\n\n[[disturbances.terms]]\ntype = "random_hold"\n'
+        'channel = "accel_x"\namplitude = 1.0\nfrequency = -2.0',
+        "disturbances.terms[0].frequency = -2.0: must be > 0",
+    ),
+    (
+        "seed = 0",
+        'seed = 0\n\n[[disturbances.terms]]\ntype = "band_limited"\n'
+        'channel = "accel_x"\namplitude = 1.0\ncomponents = 0',
+        "disturbances.terms[0].components = 0: must be an int >= 1",
+    ),
+    (
+        "seed = 0",
+        'seed = 0\n\n[[disturbances.terms]]\ntype = "band_limited"\n'
+        'channel = "accel_x"\namplitude = 1.0\ncutoff = -1.0',
+        "disturbances.terms[0].cutoff = -1.0: must be > 0",
+    ),
+    (
+        "seed = 0",
+        'seed = 0\n\n[[disturbances.terms]]\ntype = "sawtooth"\nchannel = "accel_x"\n'
+        'amplitude = 1.0\nfrequency = "fast"',
+        "disturbances.terms[0].frequency = 'fast': must be a number",
+    ),
+    (
+        "seed = 0",
+        'seed = 0\n\n[[disturbances.terms]]\ntype = "cosine"\nchannel = "accel_z"\n'
+        'amplitude = 1.0\nangular_frequency = 1.0\nunit = "furlong"',
+        "disturbances.terms[0].unit = 'furlong': on channel accel_z must be one",
+    ),
+    (
+        "seed = 0",
+        'seed = 0\n\n[[disturbances.terms]]\ntype = "pulse"\nchannel = "accel_x"\n'
+        'value = 1.0\nstart = "now"\nstop = 2.0',
+        "disturbances.terms[0].start = 'now': must be a number",
+    ),
+    (
+        "seed = 0",
+        'seed = 0\n\n[[disturbances.terms]]\ntype = "constant"\nchannel = "accel_x"',
+        "disturbances.terms[0].value = None: is missing",
+    ),
+    (
+        "seed = 0",
+        'seed = 0\n\n[[disturbances.terms]]\ntype = "tabulated"\nchannel = "accel_x"\n'
+        'file = "nothere.csv"\ncolumn = "v"',
+        "disturbances.terms[0].file = '<tmp>/nothere.csv': cannot be read (No such file",
+    ),
+    (
+        "seed = 0",
+        'seed = 0\n\n[[disturbances.terms]]\ntype = "tabulated"\nchannel = "accel_x"\n'
+        'file = "wind.txt"\ncolumn = "v"',
+        "disturbances.terms[0].file = '<tmp>/wind.txt': must end in one of ['.csv',",
+    ),
+    (
+        "seed = 0",
+        'seed = 0\n\n[[disturbances.terms]]\ntype = "constant"\nchannel = "accel_x"\n'
+        'value = 1.0\ncolour = "red"',
+        "disturbances.terms[0].colour = 'red': unknown key; valid keys: type, channel,",
+    ),
+    (
+        "seed = 0",
+        'seed = 0\n\n[[disturbances.terms]]\ntype = "plugin"\nchannel = "accel_x"\n'
+        'path = "nothere.py"\nname = "Gust"',
+        "disturbances.terms[0].path = '<tmp>/nothere.py': no such plug-in file",
+    ),
+    (
+        "seed = 0",
+        'seed = 0\n\n[rotors]\nlayout = "octo"',
+        "rotors.layout = 'octo': must be one of ['hexa_x', 'hexa_plus',",
+    ),
+    (
+        "seed = 0",
+        "seed = 0\n\n[rotors]\nmotor_time_constant = -0.02",
+        "rotors.motor_time_constant = -0.02: must be finite and >= 0",
+    ),
+    (
+        "seed = 0",
+        "seed = 0\n\n[rotors.failure]\nrotor = 1\nremaining_fraction = 1.5",
+        "rotors.failure.remaining_fraction = 1.5: must be in [0, 1)",
+    ),
+    (
+        "seed = 0",
+        "seed = 0\n\n[design]\nnatural_frequency = -6.0",
+        "design.natural_frequency = -6.0: must be > 0",
+    ),
+    (
+        "seed = 0",
+        "seed = 0\n\n[design]\ncolour = 1",
+        "design.colour = 1: unknown key; valid keys: pole_bound, natural_frequency,",
+    ),
+    (
+        "seed = 0",
+        "seed = 0\n\n[weather]\nwind = 1",
+        "weather = {'wind': 1}: unknown key; valid keys: name,",
+    ),
 ]
 
 
@@ -194,7 +443,7 @@ def test_bad_input_gives_one_line_naming_field_and_value(tmp_path, capsys, old, 
     assert code == 2
     lines = err.strip().splitlines()
     assert len(lines) == 1, err
-    assert needle in lines[0]
+    assert needle.replace("<tmp>", str(tmp_path)) in lines[0], lines[0]
     assert "Traceback" not in err
     # nothing earlier is lost, and no temporary folder is left beside --out
     assert [p.name for p in out.iterdir()] == ["metrics.json"]
