@@ -262,6 +262,9 @@ def _simulate(args: argparse.Namespace) -> int:
         scenario = scenario.with_controller(args.controller)
         label = args.controller
     out = Path(args.out)
+    # Random draws that would not fit in memory: refused before any work (a run lays them
+    # out after its log budget is checked; here they are checked first, with their estimate).
+    scenario.disturbances.check_allocation(scenario.duration, scenario.step)
     _warn_about_tables(scenario)
     log_every = scenario.log_every if args.log_every is None else args.log_every
     budget = int(args.log_budget * 1e9)

@@ -140,8 +140,6 @@ class Scenario:
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
                 raise ConfigError(f"initial_state.{STATE_NAMES[i]}", v, "must be a finite number")
         object.__setattr__(self, "initial_state", tuple(float(v) for v in x0))
-        # Draws that would not fit in memory: refused here, before any work.
-        self.disturbances.check_allocation(self.duration, self.step)
 
     @property
     def n_steps(self) -> int:
