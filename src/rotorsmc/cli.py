@@ -252,7 +252,11 @@ def _simulate(args: argparse.Namespace) -> int:
     from .scenario import load_scenario
     from .simulation import log_bytes, simulate
 
-    scenario = load_scenario(args.scenario, allow_plugins=not args.no_plugins)
+    scenario = (
+        load_scenario(args.scenario, allow_plugins=False)
+        if args.no_plugins
+        else load_scenario(args.scenario)
+    )
     if args.duration is not None:
         scenario = scenario.replace(duration=args.duration)
     label = scenario.controller.name

@@ -77,6 +77,9 @@ def plugin_label(spec: str) -> str:
     registered as a controller preset so that every part of the study can fly it by label."""
     from ..scenario import plugin_controller, register_controller_preset
 
+    where, _, attr = spec.rpartition(":")
+    if where.endswith(".py") and attr:
+        spec = f"{Path(where).expanduser().resolve()}:{attr}"  # one file, however spelt
     controller = plugin_controller(spec)  # one line if it does not load or is not a plug-in
     label = controller.label
     if label in DEFAULT_CONTROLLERS or label in CONTROLLER_ALIASES:
