@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -158,11 +159,273 @@ BAD = [
         "seed = 0\n\n[rotors.failure]\nrotor = 1\ntime = -1.0",
         "rotors.failure.time = -1.0: must be finite and >= 0",
     ),
+    # Allocations that scale with a parameter: refused up front with the estimate.
+    (
+        "seed = 0",
+        'seed = 0\n\n[[disturbances.terms]]\ntype = "random_hold"\nchannel = "accel_x"'
+        "\namplitude = 1.0\nfrequency = 1e12",
+        "disturbances.terms[0].frequency = 1000000000000.0: would allocate about",
+    ),
+    (
+        "seed = 0",
+        'seed = 0\n\n[[disturbances.terms]]\ntype = "band_limited"\nchannel = "accel_x"'
+        "\namplitude = 1.0\ncomponents = 10000000000",
+        "disturbances.terms[0].components = 10000000000: would allocate about 640 GB",
+    ),
     ("seed = 0", "seed = 0\n\n[design]\ndamping = -0.5", "design.damping = -0.5: must be > 0"),
     (
         "seed = 0",
         "seed = 0\n\n[design]\nreaching_bound = 19",
         "design.reaching_bound = 19: must be a",
+    ),
+    # More of every section, and of every disturbance term type (issue 19's battery).
+    (
+        "step = 0.001",
+        "step = 0.0",
+        "simulation.step = 0.0: must be > 0 s",
+    ),
+    (
+        "step = 0.001",
+        "step = -0.001",
+        "simulation.step = -0.001: must be > 0 s",
+    ),
+    (
+        "duration = 2.0",
+        "duration = 2.0005",
+        "simulation.duration = 2.0005: must be a whole number of",
+    ),
+    (
+        "log_every = 10",
+        "log_every = -1",
+        "simulation.log_every = -1: must be >= 0",
+    ),
+    (
+        "Ixx = 0.5059",
+        "Ixx = -0.5",
+        "vehicle.inertia = [[-0.5, 0.0, -0.091], [0.0, 0.4119, 0.0], [-0.091, 0",
+    ),
+    (
+        "Izz = 0.7822",
+        'Izz = "big"',
+        "vehicle.Izz = 'big': must be a number",
+    ),
+    (
+        "mass = 3.091",
+        "mass = 0.0",
+        "vehicle.mass = 0.0: must be > 0 kg",
+    ),
+    (
+        "x = 4.0",
+        'x = "far"',
+        "initial_state.x = 'far': must be a number",
+    ),
+    (
+        "step = 0.001",
+        'step = "fine"',
+        "simulation.step = 'fine': must be a number",
+    ),
+    (
+        "mass = 3.091",
+        "mass = inf",
+        "vehicle.mass = inf: must be finite",
+    ),
+    (
+        "gravity = 9.81",
+        "gravity = -9.81",
+        "vehicle.gravity = -9.81: must be > 0 m/s^2",
+    ),
+    (
+        "x = 4.0",
+        "x = 4.0\nomega_x = 1.0",
+        "initial_state.omega_x = 1.0: unknown key; valid keys: x, vx,",
+    ),
+    (
+        'kind = "paper"\nz_transition',
+        'kind = "hover"\nposition = [0.0, 1.0]\nyaw',
+        "reference.position = [0.0, 1.0]: must be a list of 3",
+    ),
+    (
+        'kind = "paper"\nz_transition',
+        'kind = "step"\nstart = [0.0, 0.0, 0.0]\nend = [1.0, 1.0, 1.0]\ntime = "soon"\nyaw',
+        "reference.time = 'soon': must be a number",
+    ),
+    (
+        'kind = "paper"\nz_transition',
+        'kind = "circle"\nradius = -1.0\nyaw',
+        "reference.radius = -1.0: must be >= 0 m",
+    ),
+    (
+        'kind = "paper"\nz_transition',
+        'kind = "lissajous"\namplitude_x = "wide"\nyaw',
+        "reference.amplitude_x = 'wide': must be a number",
+    ),
+    (
+        'kind = "paper"\nz_transition',
+        'kind = "tabulated"\nfile = "nothere.csv"\ntime_unit',
+        "reference.time_unit = 0.0: must be a string",
+    ),
+    (
+        '[controller]\nkind = "pd"',
+        '[controller]\nkind = "pd"\n'
+        "gains = { z = [2.0, -1.0], phi = [2.5, 1.0], theta = [2.5, 1.0], psi"
+        " = [2.5, 1.0] }",
+        "controller.gains.z = [2.0, -1.0]: gains must be > 0",
+    ),
+    (
+        '[controller]\nkind = "pd"',
+        '[controller]\nkind = "ismc"\nrho = { z = -1.0, phi = 1.0, theta = 1.0, psi = 1.0 }',
+        "controller.rho.z = -1.0: must be >= 0",
+    ),
+    (
+        '[controller]\nkind = "pd"',
+        '[controller]\nkind = "ismc"\n'
+        "G = { z = [0.1, 0.0], phi = [0.1, 0.1], theta = [0.1, 0.1], psi = [0.1, 0.1] }",
+        "controller.G.z = [0.1, 0.0]: needs G B != 0, i.e.",
+    ),
+    (
+        '[controller]\nkind = "pd"',
+        '[controller]\nkind = "rc"\n[controller.subsystems.z]\nK1 = -1.0',
+        "controller.subsystems.z.K1 = -1.0: must be > 0",
+    ),
+    (
+        '[controller]\nkind = "pd"',
+        '[controller]\nkind = "rc"\n[controller.subsystems.roll]\nK1 = 1.0',
+        "controller.subsystems.roll = {'K1': 1.0}: unknown subsystem; valid keys: ['z',",
+    ),
+    (
+        '[controller]\nkind = "pd"',
+        '[controller]\nkind = "rc"\nlaw = "guessed"',
+        "controller.law = 'guessed': must be one of ['corrected', 'printed']",
+    ),
+    (
+        '[controller]\nkind = "pd"',
+        '[controller]\nkind = "mpc"',
+        "controller.kind = 'mpc': unknown controller; valid: ['pd', 'ismc', 'rc',",
+    ),
+    (
+        '[controller]\nkind = "pd"',
+        '[controller]\nkind = "plugin"\npath = "nothere.py"\nname = "X"',
+        "controller.path = '<tmp>/nothere.py': no such plug-in file",
+    ),
+    (
+        "k1 = 0.64",
+        "k1 = -0.64",
+        "architecture.k1 = -0.64: must be > 0",
+    ),
+    (
+        "k3 = 0.64",
+        'k3 = "soft"',
+        "architecture.k3 = 'soft': must be a number",
+    ),
+    (
+        'preset = "paper"',
+        'preset = "storm"',
+        "disturbances.preset = 'storm': must be 'paper' or 'none'",
+    ),
+    (
+        "seed = 0",
+        "seed = -3",
+        "disturbances.seed = -3: must be >= 0",
+    ),
+    (
+        "seed = 0",
+        'seed = "lucky"',
+        "disturbances.seed = 'lucky': must be an integer",
+    ),
+    (
+        "seed = 0",
+        'seed = 0\n\n[[disturbances.terms]]\ntype = "random_hold"\n'
+        'channel = "accel_x"\namplitude = 1.0\nfrequency = -2.0',
+        "disturbances.terms[0].frequency = -2.0: must be > 0",
+    ),
+    (
+        "seed = 0",
+        'seed = 0\n\n[[disturbances.terms]]\ntype = "band_limited"\n'
+        'channel = "accel_x"\namplitude = 1.0\ncomponents = 0',
+        "disturbances.terms[0].components = 0: must be an int >= 1",
+    ),
+    (
+        "seed = 0",
+        'seed = 0\n\n[[disturbances.terms]]\ntype = "band_limited"\n'
+        'channel = "accel_x"\namplitude = 1.0\ncutoff = -1.0',
+        "disturbances.terms[0].cutoff = -1.0: must be > 0",
+    ),
+    (
+        "seed = 0",
+        'seed = 0\n\n[[disturbances.terms]]\ntype = "sawtooth"\nchannel = "accel_x"\n'
+        'amplitude = 1.0\nfrequency = "fast"',
+        "disturbances.terms[0].frequency = 'fast': must be a number",
+    ),
+    (
+        "seed = 0",
+        'seed = 0\n\n[[disturbances.terms]]\ntype = "cosine"\nchannel = "accel_z"\n'
+        'amplitude = 1.0\nangular_frequency = 1.0\nunit = "furlong"',
+        "disturbances.terms[0].unit = 'furlong': on channel accel_z must be one",
+    ),
+    (
+        "seed = 0",
+        'seed = 0\n\n[[disturbances.terms]]\ntype = "pulse"\nchannel = "accel_x"\n'
+        'value = 1.0\nstart = "now"\nstop = 2.0',
+        "disturbances.terms[0].start = 'now': must be a number",
+    ),
+    (
+        "seed = 0",
+        'seed = 0\n\n[[disturbances.terms]]\ntype = "constant"\nchannel = "accel_x"',
+        "disturbances.terms[0].value = None: is missing",
+    ),
+    (
+        "seed = 0",
+        'seed = 0\n\n[[disturbances.terms]]\ntype = "tabulated"\nchannel = "accel_x"\n'
+        'file = "nothere.csv"\ncolumn = "v"',
+        "disturbances.terms[0].file = '<tmp>/nothere.csv': cannot be read (No such file",
+    ),
+    (
+        "seed = 0",
+        'seed = 0\n\n[[disturbances.terms]]\ntype = "tabulated"\nchannel = "accel_x"\n'
+        'file = "wind.txt"\ncolumn = "v"',
+        "disturbances.terms[0].file = '<tmp>/wind.txt': must end in one of ['.csv',",
+    ),
+    (
+        "seed = 0",
+        'seed = 0\n\n[[disturbances.terms]]\ntype = "constant"\nchannel = "accel_x"\n'
+        'value = 1.0\ncolour = "red"',
+        "disturbances.terms[0].colour = 'red': unknown key; valid keys: type, channel,",
+    ),
+    (
+        "seed = 0",
+        'seed = 0\n\n[[disturbances.terms]]\ntype = "plugin"\nchannel = "accel_x"\n'
+        'path = "nothere.py"\nname = "Gust"',
+        "disturbances.terms[0].path = '<tmp>/nothere.py': no such plug-in file",
+    ),
+    (
+        "seed = 0",
+        'seed = 0\n\n[rotors]\nlayout = "octo"',
+        "rotors.layout = 'octo': must be one of ['hexa_x', 'hexa_plus',",
+    ),
+    (
+        "seed = 0",
+        "seed = 0\n\n[rotors]\nmotor_time_constant = -0.02",
+        "rotors.motor_time_constant = -0.02: must be finite and >= 0",
+    ),
+    (
+        "seed = 0",
+        "seed = 0\n\n[rotors.failure]\nrotor = 1\nremaining_fraction = 1.5",
+        "rotors.failure.remaining_fraction = 1.5: must be in [0, 1)",
+    ),
+    (
+        "seed = 0",
+        "seed = 0\n\n[design]\nnatural_frequency = -6.0",
+        "design.natural_frequency = -6.0: must be > 0",
+    ),
+    (
+        "seed = 0",
+        "seed = 0\n\n[design]\ncolour = 1",
+        "design.colour = 1: unknown key; valid keys: pole_bound, natural_frequency,",
+    ),
+    (
+        "seed = 0",
+        "seed = 0\n\n[weather]\nwind = 1",
+        "weather = {'wind': 1}: unknown key; valid keys: name,",
     ),
 ]
 
@@ -172,13 +435,20 @@ def test_bad_input_gives_one_line_naming_field_and_value(tmp_path, capsys, old, 
     text = _short()
     assert old in text
     scen = _write(tmp_path, text.replace(old, new, 1))
-    code = main(["simulate", str(scen), "--out", str(tmp_path / "o")])
+    out = tmp_path / "o"
+    out.mkdir()
+    (out / "metrics.json").write_text('{"an": "earlier result"}')
+    code = main(["simulate", str(scen), "--out", str(out)])
     err = capsys.readouterr().err
     assert code == 2
     lines = err.strip().splitlines()
     assert len(lines) == 1, err
-    assert needle in lines[0]
+    assert needle.replace("<tmp>", str(tmp_path)) in lines[0], lines[0]
     assert "Traceback" not in err
+    # nothing earlier is lost, and no temporary folder is left beside --out
+    assert [p.name for p in out.iterdir()] == ["metrics.json"]
+    assert (out / "metrics.json").read_text() == '{"an": "earlier result"}'
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["o", "scenario.toml"]
 
 
 def test_unknown_controller_on_the_command_line(tmp_path, capsys):
@@ -270,7 +540,18 @@ FILE_FAULTS = [
     ("design", "malformed", "is not valid TOML"),
     ("sweep", "malformed", "is not valid TOML"),
     ("sweep", "missing", "cannot be read"),
+    ("simulate", "latin1", "is not UTF-8 text: it looks like Latin-1 or Windows-1252"),
+    ("simulate", "utf16", "is not UTF-8 text: it looks like UTF-16 (it starts with a UTF-16"),
+    ("simulate", "utf16-no-bom", "is not UTF-8 text: it looks like UTF-16 without a byte-order"),
+    ("design", "latin1", "byte 0xf6 on line 1; save it as UTF-8"),
+    ("sweep", "latin1", "is not UTF-8 text: it looks like Latin-1"),
+    ("sweep", "utf16", "is not UTF-8 text: it looks like UTF-16"),
 ]
+ENCODED = {
+    "latin1": ("# Größe in kg\n", "latin-1"),
+    "utf16": ("# Größe in kg\n", "utf-16"),
+    "utf16-no-bom": ("# Größe in kg\n", "utf-16-le"),
+}
 
 
 @pytest.mark.parametrize(("command", "fault", "needle"), FILE_FAULTS)
@@ -280,6 +561,9 @@ def test_an_unreadable_input_file_is_one_line(tmp_path, capsys, command, fault, 
         path.mkdir()
     elif fault == "malformed":
         path.write_text('name = "x"\n[simulation\nstep = 1\n')
+    elif fault in ENCODED:
+        comment, encoding = ENCODED[fault]
+        path.write_bytes((comment + 'name = "x"\n').encode(encoding))
     out = tmp_path / "out"
     assert main([command, str(path), "--out", str(out)]) == 2
     lines = capsys.readouterr().err.strip().splitlines()
@@ -301,3 +585,55 @@ def test_bad_study_and_simulate_options_are_one_line_before_any_work(tmp_path, c
     lines = capsys.readouterr().err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("rotorsmc: error: "), lines
     assert not out.exists()
+
+
+@pytest.mark.parametrize("encoding", ["latin-1", "utf-16"])
+def test_a_table_that_is_not_utf8_is_one_line_naming_file_and_encoding(tmp_path, capsys, encoding):
+    # GIVEN a recorded wind in Latin-1 or UTF-16 (a comment with non-ASCII letters)
+    table = tmp_path / "wind.csv"
+    table.write_bytes("# Böe in m/s², Größe\nt,v\n0,0\n1,1\n".encode(encoding))
+    text = _short() + (
+        "\n[[disturbances.terms]]\ntype = 'tabulated'\nchannel = 'accel_x'\n"
+        "file = 'wind.csv'\ncolumn = 'v'\n"
+    )
+    scen = _write(tmp_path, text)
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "metrics.json").write_text('{"an": "earlier result"}')
+    # WHEN it is flown, THEN one line names the field, the file and the encoding found
+    assert main(["simulate", str(scen), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in err, err
+    assert lines[0].startswith("rotorsmc: error: disturbances.terms[") and str(table) in lines[0]
+    found = "Latin-1" if encoding == "latin-1" else "UTF-16"
+    assert f"is not UTF-8 text: it looks like {found}" in lines[0], lines[0]
+    # AND nothing earlier is lost
+    assert (out / "metrics.json").read_text() == '{"an": "earlier result"}'
+
+
+@pytest.mark.parametrize("backend", ["compiled", "reference"])
+def test_a_run_that_diverges_at_the_first_step_writes_its_result(tmp_path, backend):
+    # GIVEN gains that make the first step overflow
+    huge = ", ".join(f"{s} = [1e300, 1e300]" for s in ("z", "phi", "theta", "psi"))
+    pd = '[controller]\nkind = "pd"'
+    text = _short().replace(pd, f"{pd}\ngains = {{ {huge} }}")
+    scen = _write(tmp_path, text)
+    out = tmp_path / "out"
+    # WHEN it is flown from the command line (a process of its own: its stderr as a user's)
+    captured = subprocess.run(
+        [sys.executable, "-m", "rotorsmc", "simulate", str(scen), "--out", str(out),
+         "--backend", backend],
+        capture_output=True, text=True, env=dict(os.environ, MPLBACKEND="Agg"),
+    )  # fmt: skip
+    # THEN it is a diverged result at the first step, written with its quick look, and the
+    # only lines are the report's (no numpy warnings, no traceback)
+    assert captured.returncode == 3, captured.stderr
+    data = json.loads((out / "metrics.json").read_text())
+    assert data["status"] == "diverged" and data["t_end"] == 0.0  # the last finite state
+    assert (out / "timeseries.parquet").exists() and (out / "quicklook.png").stat().st_size > 0
+    assert "diverged at t = 0.001 s" in captured.stdout
+    err = [
+        ln for ln in captured.stderr.splitlines() if "compiling the simulation kernels" not in ln
+    ]
+    assert err == [], captured.stderr

@@ -25,6 +25,7 @@ from rotorsmc.errors import ConfigError
 from rotorsmc.kernel_variants import kernel_for, kernel_key
 from rotorsmc.lti import StateSpaceController, SubsystemLTI
 from rotorsmc.plugins import load_attribute
+from rotorsmc.sweep import load_sweep
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"
@@ -151,6 +152,7 @@ import sys
 import rotorsmc
 from rotorsmc.kernel_variants import kernel_for
 from rotorsmc.plugins import load_attribute
+from rotorsmc.sweep import load_sweep
 module = kernel_for(load_attribute(sys.argv[1] + ":SuperTwisting")())
 print(module.key, module.run_one._cache._cache_path)
 """
@@ -276,10 +278,17 @@ BAD_CASES = [
     (f"{BAD}:Raises", "raised ValueError at zero error: gain table is empty"),
     (f"{BAD}:NoLaw", "law = .*is missing"),
     (f"{BAD}:FullStateReturns", "must write the action array and return None"),
+    (f"{BAD}:BuggyRows", "parameter_rows = .*raised KeyError: 'roll'"),
+    (f"{BAD}:WritesStateWithoutStates", "n_states = 0: the law may not write state_rate"),
+    (f"{BAD}:NotADataclass", "is not a dataclass, so kp, kd would not be its parameters"),
+    (f"{BAD}:TableWithRoll", "controller.params.kp.roll = 2.0: unknown subsystem"),
+    (str(BAD), "names a file but not the class in it: write '.*bad_plugins.py:ClassName'"),
 ]
 
 
-@pytest.mark.parametrize(("spec", "reason"), BAD_CASES, ids=[c[0].split(":")[1] for c in BAD_CASES])
+@pytest.mark.parametrize(
+    ("spec", "reason"), BAD_CASES, ids=[c[0].rpartition(":")[2] or c[0] for c in BAD_CASES]
+)
 def test_bad_plugins_give_one_line_naming_the_plugin(spec, reason):
     with pytest.raises(ConfigError, match=re.escape(reason) if "(" in reason else reason) as err:
         rotorsmc.paper_scenario(spec)
@@ -562,3 +571,134 @@ def test_a_plugin_edited_after_its_import_is_refused_and_a_fresh_process_flies_t
     assert abs(compiled - reference) <= 1e-6 * abs(reference)  # as the other plug-in runs
     keys = [p.name for p in (tmp_path / "cache" / "kernels").iterdir()]
     assert before not in keys and len(keys) == 1
+
+
+# ------------------------------------------------------------------- a user's law that fails
+
+FAILING_LAW = """
+from dataclasses import dataclass
+from rotorsmc import SubsystemController
+
+
+def _law(t, error, state, params, subsystem, state_rate, diagnostics):
+    if t > 0.5:
+        raise ValueError("gain table ran out")
+    return -(params[0] * error[0] + params[1] * error[1])
+
+
+@dataclass(frozen=True)
+class RunsOut(SubsystemController):
+    kp: float = 2.0
+    kd: float = 1.0
+    law = _law
+"""
+
+
+@pytest.fixture
+def failing_law(tmp_path):
+    path = tmp_path / "runs_out_law.py"
+    path.write_text(FAILING_LAW)
+    return path
+
+
+def test_a_python_law_that_raises_part_way_is_a_failed_result_with_its_data(failing_law):
+    # GIVEN a plug-in law that raises at t > 0.5 s, WHEN it flies on the reference backend
+    controller = load_attribute(f"{failing_law}:RunsOut")()
+    sc = rotorsmc.paper_scenario("pd").replace(duration=1.0, controller=controller)
+    r = rotorsmc.simulate(sc, backend="reference", log_every=1)
+    # THEN the run is a result: status failed, the time, the law's message, the data so far
+    # (the step at 0.5 s raised in its later stages: the last whole step is 0.499 s)
+    assert r.status == "failed" and r.t_end == pytest.approx(0.499)
+    assert "ValueError in runs_out_law.py:" in r.message and "gain table ran out" in r.message
+    assert r.message.startswith("failed at t = 0.5 s")
+    assert r.time[-1] == pytest.approx(r.t_end) and r.time.size == 500
+    assert np.isfinite(r.metrics["iae"]) and r.metrics["iae"] > 0
+
+
+def test_a_study_goes_on_past_a_law_that_fails_and_reports_it(failing_law, tmp_path, capsys):
+    # GIVEN a study of PD and the failing plug-in on the reference backend
+    out = tmp_path / "study"
+    code = main(
+        ["study", "paper", "--out", str(out), "--duration", "1", "--backend", "reference",
+         "--controllers", f"pd,{failing_law}:RunsOut", "--no-progress"]
+    )  # fmt: skip
+    # THEN it completes: PD's run is there, the plug-in's is a failed run with its data,
+    # and the tables and the report say so
+    stdout = capsys.readouterr().out
+    assert code == 0, stdout
+    rows = {r["controller"]: r for r in __import__("csv").DictReader(open(out / "metrics.csv"))}
+    assert rows["pd"]["status"] == "completed" and rows["RunsOut"]["status"] == "failed"
+    assert float(rows["RunsOut"]["t_end"]) == pytest.approx(0.499)
+    assert (out / "runs" / "RunsOut.parquet").exists()
+    assert "failed at t = 0.499 s" in stdout
+    assert "failed at t = 0.499" in (out / "report.md").read_text()
+
+
+# ------------------------------------------------------------- plug-ins in shared files
+
+
+def _plugin_scenario(tmp_path: Path) -> Path:
+    marker = tmp_path / "imported.txt"
+    plugin = tmp_path / "sent_to_me.py"
+    plugin.write_text(
+        (EXAMPLES / "paper_laws_as_plugins.py").read_text()
+        + f"\nfrom pathlib import Path\nPath({str(marker)!r}).write_text('ran')\n"
+    )
+    text = PAPER_TOML.read_text().replace("duration = 100.0", "duration = 1.0")
+    text = text.replace(
+        '[controller]\nkind = "pd"',
+        '[controller]\nkind = "plugin"\npath = "sent_to_me.py"\nname = "PrototypePD"',
+    )
+    scen = tmp_path / "sent.toml"
+    scen.write_text(text)
+    return scen
+
+
+def test_no_plugins_refuses_a_scenario_that_names_one_before_importing_it(tmp_path, capsys):
+    # GIVEN a scenario someone sent, whose plug-in file has a side effect when imported
+    scen = _plugin_scenario(tmp_path)
+    out = tmp_path / "out"
+    # WHEN it is loaded or flown with plug-ins off
+    with pytest.raises(ConfigError) as err:
+        rotorsmc.load_scenario(scen, allow_plugins=False)
+    assert err.value.field == "controller.path" and "--no-plugins" in err.value.reason
+    code = main(["simulate", str(scen), "--out", str(out), "--no-plugins"])
+    # THEN it is refused in one line, and the file's code never ran
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(lines) == 1, lines
+    assert "controller.path = 'sent_to_me.py:PrototypePD'" in lines[0]
+    assert not (tmp_path / "imported.txt").exists() and not out.exists()
+    # AND the command-line names are refused too
+    args = ["simulate", str(PAPER_TOML), "--out", str(out), "--no-plugins", "--controller"]
+    assert main([*args, f"{EXAMPLES / 'super_twisting.py'}:SuperTwisting"]) == 2
+    assert "--controller = " in capsys.readouterr().err
+    study = ["study", "paper", "--out", str(out), "--no-plugins", "--controllers", "pd,x.py:Y"]
+    assert main(study) == 2 and "--controllers = 'x.py:Y'" in capsys.readouterr().err
+
+
+def test_a_sweep_with_no_plugins_refuses_a_plugin_on_its_controller_axis(tmp_path):
+    sweep = tmp_path / "s.toml"
+    sweep.write_text('name = "s"\nbase = "paper"\n[grid]\ncontroller = ["pd", "mine.py:Law"]\n')
+    with pytest.raises(ConfigError) as err:
+        load_sweep(sweep, allow_plugins=False)
+    assert err.value.field == "grid.controller[1]" and "--no-plugins" in err.value.reason
+
+
+def test_the_cli_names_each_plugin_file_it_imports(tmp_path):
+    # GIVEN a scenario naming a plug-in, WHEN it is flown from the command line
+    scen = _plugin_scenario(tmp_path)
+    proc = subprocess.run(
+        [sys.executable, "-m", "rotorsmc", "simulate", str(scen), "--out", str(tmp_path / "o"),
+         "--backend", "reference"],
+        capture_output=True, text=True, env=dict(os.environ, MPLBACKEND="Agg"),
+    )  # fmt: skip
+    # THEN one line names the file whose code runs, before the run's report
+    assert proc.returncode == 0, proc.stderr
+    lines = proc.stdout.splitlines()
+    notice = f"rotorsmc: importing plug-in file {(tmp_path / 'sent_to_me.py').resolve()}"
+    assert [ln for ln in lines if ln.startswith("rotorsmc: importing")] == [
+        f"{notice} (its code runs now)"
+    ]
+    assert lines.index(f"{notice} (its code runs now)") < next(
+        i for i, ln in enumerate(lines) if "completed at t" in ln
+    )

@@ -48,6 +48,7 @@ import hashlib
 import importlib
 import importlib.util
 import inspect
+import logging
 import math
 import sys
 from dataclasses import dataclass
@@ -225,11 +226,29 @@ def _check_signature(controller, what: str, fn, expected: tuple[str, ...], requi
         )
 
 
+def _user_call(controller, what: str, fn, *args):
+    """``fn(*args)``, a user's method (``parameter_rows``); what it raises is one line."""
+    try:
+        return np.asarray(fn(*args), dtype=float)
+    except ConfigError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - any failure of user code is reported in one line
+        detail = str(exc).splitlines()[0] if str(exc) else ""
+        raise controller._fail(
+            what, f"raised {type(exc).__name__}: {detail}".rstrip(": ")
+        ) from None
+
+
 def _call_probe(controller, what: str, fn, *args):
     try:
         return _python_function(fn)(*args)
     except Exception as exc:  # noqa: BLE001 - any failure of user code is reported in one line
         detail = str(exc).splitlines()[0] if str(exc) else ""
+        if isinstance(exc, IndexError) and int(controller.n_states) == 0:
+            detail += (
+                f" (n_states = 0: the {what} may not write state_rate or state; set the class "
+                "attribute n_states to the number of states it integrates)"
+            )
         raise controller._fail(
             what, f"raised {type(exc).__name__} at zero error: {detail}".rstrip(": ")
         ) from None
@@ -238,6 +257,13 @@ def _call_probe(controller, what: str, fn, *args):
 def _row_values(name: str, value: object, subsystem: str) -> list[float]:
     """The entries one dataclass field contributes to a subsystem's parameter row."""
     if isinstance(value, dict):
+        unknown = sorted(str(k) for k in value if k not in SUBSYSTEMS)
+        if unknown:
+            raise ConfigError(
+                f"controller.params.{name}.{unknown[0]}",
+                value[unknown[0]],
+                f"unknown subsystem; valid keys: {list(SUBSYSTEMS)}",
+            )
         if subsystem not in value:
             raise ConfigError(f"controller.params.{name}", value, f"has no entry for {subsystem}")
         value = value[subsystem]
@@ -298,7 +324,7 @@ class SubsystemController(PluginController):
         return tuple(f"plugin_state_{s}_{i}" for s in SUBSYSTEMS for i in range(self.n_states))
 
     def _probe(self, nominal: Vehicle) -> None:
-        rows = self.to_array(nominal)
+        rows = _user_call(self, "parameter_rows", self.to_array, nominal)
         if rows.ndim != 2 or rows.shape[0] != len(SUBSYSTEMS) or not np.all(np.isfinite(rows)):
             raise self._fail("parameter_rows", f"must be 4 finite rows; got shape {rows.shape}")
         n, nd = int(self.n_states), len(self.diagnostics)
@@ -354,7 +380,7 @@ class FullStateController(PluginController):
         return tuple(f"plugin_state_{i}" for i in range(self.n_states))
 
     def _probe(self, nominal: Vehicle) -> None:
-        params = self.to_array(nominal)[0]
+        params = _user_call(self, "parameter_vector", self.to_array, nominal)[0]
         if not np.all(np.isfinite(params)):
             raise self._fail("parameter_vector", "must be finite")
         n, nd = int(self.n_states), len(self.diagnostics)
@@ -385,48 +411,14 @@ def _module_file(cls: type) -> Path | None:
     return Path(path).resolve() if path and Path(path).is_file() else None
 
 
-def _local_imports(path: Path) -> list[Path]:
-    """The .py files of ``path``'s own folder that its module-level code imports."""
-    import ast
-
-    try:
-        tree = ast.parse(path.read_bytes())
-    except (OSError, SyntaxError, ValueError):
-        return []
-    names: list[str] = []
-    stack = list(tree.body)
-    while stack:  # module level, into if/try/with blocks, not into functions or classes
-        node = stack.pop()
-        if isinstance(node, ast.Import):
-            names += [a.name for a in node.names]
-        elif isinstance(node, ast.ImportFrom) and node.module and node.level in (0, 1):
-            names.append(node.module)
-            names += [f"{node.module}.{a.name}" for a in node.names]
-        elif isinstance(node, ast.ImportFrom) and node.level == 1:
-            names += [a.name for a in node.names]
-        for block in ("body", "orelse", "finalbody", "handlers"):
-            if not isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef):
-                stack += [n for n in getattr(node, block, []) if isinstance(n, ast.AST)]
-    found = []
-    for name in names:
-        rel = Path(*name.split("."))
-        for cand in (path.parent / rel.with_suffix(".py"), path.parent / rel / "__init__.py"):
-            if cand.is_file():
-                found.append(cand.resolve())
-    return found
-
-
 def plugin_source_files(cls: type) -> list[Path]:
     """The file that defines ``cls`` and the files of its folder it imports (transitively):
-    the code a compiled plug-in's kernel is keyed on."""
-    from ._numba_cache import transitive
+    the code a compiled plug-in's kernel is keyed on (:func:`rotorsmc.inputs.local_imports`,
+    which a sweep's resume key reads too)."""
+    from .inputs import local_imports
 
     first = _module_file(cls)
-    if first is None:
-        return []
-    return transitive(
-        first, lambda path: [p for p in _local_imports(path) if p.parent == first.parent]
-    )
+    return [] if first is None else local_imports(first)
 
 
 def _files_digest(files: list[Path]) -> str:
@@ -509,6 +501,8 @@ def load_module(path: str | Path, field: str = "plugin"):
         except ImportError:
             pass
         raise ConfigError(field, str(path), "no such plug-in file")
+    # Its code runs now: said on the "rotorsmc.plugins" logger (the CLI prints it, one line).
+    logging.getLogger("rotorsmc.plugins").info("importing plug-in file %s", p.resolve())
     spec = importlib.util.spec_from_file_location(name, p.resolve())
     module = importlib.util.module_from_spec(spec)
     sys.modules[name] = module
@@ -529,6 +523,10 @@ def load_module(path: str | Path, field: str = "plugin"):
 def load_attribute(spec: str, base_dir: str | Path | None = None, field: str = "plugin"):
     """The object named by ``spec``: ``"file.py:Name"`` (relative to ``base_dir``) or
     ``"package.module:Name"``."""
+    if isinstance(spec, str) and ":" not in spec and spec.endswith(".py"):
+        raise ConfigError(
+            field, spec, f"names a file but not the class in it: write '{spec}:ClassName'"
+        )
     if not isinstance(spec, str) or ":" not in spec:
         raise ConfigError(field, spec, "must be 'file.py:Name' or 'module:Name'")
     where, _, attr = spec.rpartition(":")
@@ -579,6 +577,20 @@ def make_controller(cls: object, params: dict | None, field: str = "controller")
             getattr(cls, "__name__", repr(cls)),
             "is not a plug-in controller: subclass rotorsmc.SubsystemController or "
             "rotorsmc.FullStateController",
+        )
+    own = {
+        n: a
+        for n, a in vars(cls).get("__annotations__", {}).items()
+        if "ClassVar" not in str(a) and not n.startswith("_")
+    }
+    fields = {f.name for f in dataclasses.fields(cls)} if dataclasses.is_dataclass(cls) else set()
+    lost = [n for n in own if n not in fields]
+    if lost:
+        raise ConfigError(
+            field,
+            cls.__name__,
+            f"is not a dataclass, so {', '.join(lost)} would not be its parameters: decorate "
+            "the class with @dataclasses.dataclass(frozen=True)",
         )
     params = dict(params or {})
     if dataclasses.is_dataclass(cls):

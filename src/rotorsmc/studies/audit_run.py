@@ -44,6 +44,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ConfigError
+from ..validation import check_allocation
 from .audit_score import CELLS, RUN_METRICS, TABLE3_ROWS, ReadingScore, paper_table, score_reading
 from .audit_space import (
     AUDIT_CONTROLLERS,
@@ -58,6 +59,10 @@ DEFAULT_BUDGET = 400
 
 DEFAULT_SEEDS = 10
 """Seeds each candidate is flown with (its cells are the medians over them)."""
+
+RUN_ITEM_BYTES = 8192
+"""Memory one run of a stage takes while the stage is laid out and flown (its scenario,
+about 4 kB measured with tracemalloc, and its record): what ``--budget`` is checked with."""
 
 FILL_FRACTION = 0.4
 """Share of the budget spent on the space-filling sample."""
@@ -120,6 +125,14 @@ class AuditOptions:
         for name, v in (("budget", self.budget), ("seeds", self.seeds)):
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
                 raise ConfigError(f"--{name}", v, "must be an integer >= 1")
+        stage = round(self.budget * FILL_FRACTION) * self.seeds * len(TABLE3_ROWS)
+        check_allocation(
+            "--budget",
+            self.budget,
+            stage * RUN_ITEM_BYTES,
+            f"{stage:.3g} runs of the space-filling stage, held at once",
+            "give a smaller --budget (or fewer --seeds)",
+        )
         s = self.search_seed
         if isinstance(s, bool) or not isinstance(s, (int, np.integer)) or s < 0:
             raise ConfigError("search_seed", s, "must be an integer >= 0")
@@ -186,17 +199,25 @@ def _digest(obj) -> str:
     return hashlib.sha256(json.dumps(obj, sort_keys=True).encode()).hexdigest()[:16]
 
 
-def fingerprint(base, seeds: int) -> str:
-    """What every run of a folder shares: base scenario's timing and the parts' layout."""
-    return _digest(
-        {
-            "format": AUDIT_FORMAT,
-            "base": base.name,
-            "duration": base.duration,
-            "step": base.step,
-            "integrator": base.integrator,
-        }
-    )
+def fingerprint(base, seeds: int, source: Path | None = None) -> str:
+    """What every run of a folder shares: the base scenario (its timing, the text of its file
+    ``source`` and the contents of the data and plug-in files it reads) and the parts'
+    layout. A folder of another key is refused, never reused."""
+    from ..inputs import file_digest, inputs_digest
+
+    key = {
+        "format": AUDIT_FORMAT,
+        "base": base.name,
+        "duration": base.duration,
+        "step": base.step,
+        "integrator": base.integrator,
+    }
+    if source is not None:
+        key["source"] = file_digest(source)
+    inputs = inputs_digest(base)
+    if inputs:
+        key["inputs"] = inputs
+    return _digest(key)
 
 
 def run_key(cid: str, controller: str, seed: int) -> str:
@@ -222,7 +243,8 @@ class _Parts:
             self.dir,
             "rotorsmc_audit",
             self.fp,
-            "holds runs of another audit (other duration or layout); choose another folder",
+            "holds runs of another audit (other duration or layout, or the base scenario or a "
+            "file it reads has changed); choose another folder",
         )
         for t in tables:
             for rec in t.to_pylist():
@@ -577,7 +599,9 @@ def run_audit(
     out = Path(out)
     base = audit_base(options.duration)
     token = uuid.uuid4().hex[:8]
-    parts = _Parts(out, fingerprint(base, options.seeds), token)
+    from ..scenario import paper_scenario_path
+
+    parts = _Parts(out, fingerprint(base, options.seeds, paper_scenario_path()), token)
     parts.load()
     out.mkdir(parents=True, exist_ok=True)
     notice_if_compiling(kernels=("batch",), kernel_policy=SWEEP_KERNEL_POLICY)

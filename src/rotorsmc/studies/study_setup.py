@@ -54,7 +54,7 @@ def resolve_controllers(names: str | Sequence[str] | None) -> tuple[str, ...]:
         if not isinstance(item, str):
             raise ConfigError("controllers", item, "must be controller names")
         name = CONTROLLER_ALIASES.get(item.strip(), item.strip())
-        if ":" in name:
+        if ":" in name or name.endswith(".py"):
             name = plugin_label(name)
         elif name not in DEFAULT_CONTROLLERS and name in _plugin_labels:
             pass  # a plug-in's label, registered by an earlier call
@@ -77,6 +77,9 @@ def plugin_label(spec: str) -> str:
     registered as a controller preset so that every part of the study can fly it by label."""
     from ..scenario import plugin_controller, register_controller_preset
 
+    where, _, attr = spec.rpartition(":")
+    if where.endswith(".py") and attr:
+        spec = f"{Path(where).expanduser().resolve()}:{attr}"  # one file, however spelt
     controller = plugin_controller(spec)  # one line if it does not load or is not a plug-in
     label = controller.label
     if label in DEFAULT_CONTROLLERS or label in CONTROLLER_ALIASES:
@@ -93,6 +96,11 @@ def plugin_label(spec: str) -> str:
 def is_plugin_label(label: str) -> bool:
     """Whether ``label`` names a plug-in registered by :func:`plugin_label`."""
     return label in _plugin_labels
+
+
+def plugin_spec(label: str) -> str | None:
+    """The ``file.py:Name`` that :func:`plugin_label` registered as ``label`` (else None)."""
+    return _plugin_labels.get(label)
 
 
 def plugin_files(controllers) -> list[str]:

@@ -106,8 +106,13 @@ class SweepSpec:
     summary_metrics
         Metrics of ``summary.md`` and the plots.
     fingerprint
-        Hash of the base scenario file, the ``[simulation]`` overrides and the root seed: the
-        results in an output folder belong to one fingerprint.
+        Hash of the base scenario file, the contents of the files it reads (tabulated data,
+        plug-in code: :mod:`rotorsmc.inputs`), the ``[simulation]`` overrides and the root
+        seed: the results in an output folder belong to one fingerprint.
+    controller_inputs
+        ``(label, digest)`` of each plug-in controller of the ``controller`` axis: the hash of
+        its code (its file and the files it imports from its folder), part of its runs' ids, so
+        an edited plug-in's runs are done again rather than reused.
     """
 
     name: str
@@ -122,6 +127,7 @@ class SweepSpec:
     summary_metrics: tuple[str, ...] = DEFAULT_SUMMARY_METRICS
     description: str = ""
     fingerprint: str = ""
+    controller_inputs: tuple[tuple[str, str], ...] = ()
 
     @property
     def axis_names(self) -> tuple[str, ...]:
@@ -243,7 +249,12 @@ def _grid_axis(name: str, value: object, base: Scenario, folder: Path | None = N
     out: list = []
     for i, v in enumerate(value):
         f = f"{field}[{i}]"
-        if kind == "controller" and isinstance(v, str) and ":" in v and v not in CONTROLLER_NAMES:
+        if (
+            kind == "controller"
+            and isinstance(v, str)
+            and (":" in v or v.endswith(".py"))
+            and v not in CONTROLLER_NAMES
+        ):
             v = _plugin_axis_value(f, v, folder)
         elif kind == "controller":
             if not isinstance(v, str) or v not in CONTROLLER_NAMES:
@@ -292,7 +303,9 @@ def _gain_targets(name: str) -> set[tuple[str, str, str]]:
     return {(head, param, s) for s in SUBSYSTEM_GROUPS[group]}
 
 
-def _resolve_base(base: object, source: str | None) -> tuple[Scenario, dict, str]:
+def _resolve_base(
+    base: object, source: str | None, allow_plugins: bool = True
+) -> tuple[Scenario, dict, str]:
     """(scenario, parsed TOML of the base, label) of the sweep's ``base``."""
     if not isinstance(base, str) or not base:
         raise ConfigError("base", base, "must be 'paper' or the path of a scenario TOML")
@@ -302,11 +315,14 @@ def _resolve_base(base: object, source: str | None) -> tuple[Scenario, dict, str
         path = Path(base)
         if not path.is_absolute() and source is not None:
             path = Path(source).parent / path
+    from ..io import read_text
+
     try:
-        text = path.read_text()
+        path.stat()
     except OSError as exc:
         raise ConfigError("base", base, f"cannot be read as {path} ({exc.strerror})") from None
-    scenario = load_scenario(path)
+    text = read_text(path, "base")
+    scenario = load_scenario(path, allow_plugins=allow_plugins)
     return scenario, tomllib.loads(text), base
 
 
@@ -316,10 +332,14 @@ def digest(obj: object, n: int = 16) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:n]
 
 
-def sweep_from_dict(data: dict, *, source: str | None = None) -> SweepSpec:
+def sweep_from_dict(
+    data: dict, *, source: str | None = None, allow_plugins: bool = True
+) -> SweepSpec:
     """Build and validate a sweep from a parsed TOML document.
 
     ``source`` is the sweep file's path; a relative ``base`` is read relative to its folder.
+    A plug-in named by the base scenario or the ``controller`` axis runs its file's code when
+    the sweep loads; ``allow_plugins=False`` refuses such a sweep before importing anything.
     """
     import sys
 
@@ -336,7 +356,7 @@ def sweep_from_dict(data: dict, *, source: str | None = None) -> SweepSpec:
         raise ConfigError("description", description, "must be a string")
     if "base" not in data:
         raise ConfigError("base", None, "is missing ('paper' or the path of a scenario TOML)")
-    base, base_doc, base_label = _resolve_base(data["base"], source)
+    base, base_doc, base_label = _resolve_base(data["base"], source, allow_plugins)
     seed = data.get("seed", 0)
     if not is_int(seed) or seed < 0:
         raise ConfigError("seed", seed, "must be an integer >= 0")
@@ -353,6 +373,12 @@ def sweep_from_dict(data: dict, *, source: str | None = None) -> SweepSpec:
         base = base.replace(**sim)
 
     grid_table = _flatten("grid", data.get("grid", {}))
+    if not allow_plugins:
+        from ..scenario import refuse_plugins
+
+        for i, v in enumerate(grid_table.get("controller", [])):
+            if isinstance(v, str) and (":" in v or v.endswith(".py")):
+                raise refuse_plugins(f"grid.controller[{i}]", v)
     replicate = grid_table.pop("replicate", 1)
     if not is_int(replicate) or replicate < 1:
         raise ConfigError("grid.replicate", replicate, "must be an integer >= 1 (runs per point)")
@@ -396,7 +422,20 @@ def sweep_from_dict(data: dict, *, source: str | None = None) -> SweepSpec:
                 f"summary.metrics[{i}]", m, f"unknown metric; valid: {', '.join(METRIC_NAMES)}"
             )
 
-    fingerprint = digest({"base": base_doc, "simulation": sim, "seed": seed}, 32)
+    from ..inputs import inputs_digest
+    from .study_setup import plugin_spec
+
+    key = {"base": base_doc, "simulation": sim, "seed": seed}
+    inputs = inputs_digest(base)  # "" without data or plug-in files: the key as before
+    if inputs:
+        key["inputs"] = inputs
+    fingerprint = digest(key, 32)
+    names = next((a.values for a in grid if a.name == "controller"), ())
+    controller_inputs = tuple(
+        (n, inputs_digest(scenario.plugin_controller(plugin_spec(n), base)))
+        for n in names
+        if plugin_spec(n) is not None
+    )
     return SweepSpec(
         name=name,
         base=base,
@@ -410,11 +449,12 @@ def sweep_from_dict(data: dict, *, source: str | None = None) -> SweepSpec:
         summary_metrics=tuple(metrics),
         description=description,
         fingerprint=fingerprint,
+        controller_inputs=controller_inputs,
     )
 
 
-def load_sweep(path: str | Path) -> SweepSpec:
-    """Read and validate a sweep TOML file."""
+def load_sweep(path: str | Path, *, allow_plugins: bool = True) -> SweepSpec:
+    """Read and validate a sweep TOML file (``allow_plugins``: see :func:`sweep_from_dict`)."""
     from ..io import read_toml
 
-    return sweep_from_dict(read_toml(path, "sweep"), source=str(path))
+    return sweep_from_dict(read_toml(path, "sweep"), source=str(path), allow_plugins=allow_plugins)
