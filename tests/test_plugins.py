@@ -333,7 +333,7 @@ def test_mixed_batch_of_plugins_and_built_ins_gives_the_single_runs():
     assert res.metrics[3] != res.metrics[1] and res.metrics[2] != res.metrics[0]
     # the batch reused the single runs' closed loop: one compiled specialisation per kernel
     # (a generated kernel with a RunModel class of its own compiled a second, ~15 s)
-    for module in (rotorsmc.kernel, kernel_for(user_pd)):
+    for module in (rotorsmc.kernel, kernel_for(base.replace(controller=user_pd))):
         assert len(module.run_one.signatures) == 1, module.__name__
 
 
