@@ -567,3 +567,21 @@ def test_an_edited_plugin_on_the_controller_axis_gets_new_run_ids(tmp_path):
     # THEN the plug-in's runs are new runs (done again), the built-in ones are resumed
     assert spec2.fingerprint == spec.fingerprint
     assert ids2["pd"] == ids["pd"] and ids2["HelperPD"] != ids["HelperPD"]
+
+
+def test_a_rerun_with_other_rotorsmc_code_is_refused(tmp_path, capsys, monkeypatch):
+    """GIVEN a finished sweep WHEN rotorsmc's code differs (its source stamp) THEN the folder is
+    refused in one line, never resumed with runs of two versions, and nothing is lost."""
+    from rotorsmc import inputs
+
+    sweep = _tabulated_sweep(tmp_path)
+    out = tmp_path / "out"
+    assert main(["sweep", str(sweep), "--out", str(out), "--workers", "0"]) == 0
+    before = (out / RESULTS_FILE).read_bytes()
+    parts = part_snapshot(out)
+    capsys.readouterr()
+    monkeypatch.setattr(inputs, "code_stamp", lambda: "another version of rotorsmc")
+    code = main(["sweep", str(sweep), "--out", str(out), "--workers", "0"])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and len(err.splitlines()) == 1 and "rotorsmc's code" in err
+    assert (out / RESULTS_FILE).read_bytes() == before and part_snapshot(out) == parts

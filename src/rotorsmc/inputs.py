@@ -132,3 +132,12 @@ def inputs_digest(obj: object) -> str:
         return ""
     parts = sorted(f"{p.name}:{file_digest(p)}" for p in files)
     return hashlib.sha256("\n".join(parts).encode()).hexdigest()[:32]
+
+
+def code_stamp() -> str:
+    """A hash of rotorsmc's own Python files: what made a stored result besides its inputs
+    (the loaders' defaults, the design pipeline, the simulator). A resume key holds it, so a
+    folder of results from other code is refused, not resumed with runs of two versions."""
+    from ._numba_cache import PACKAGE_ROOT, source_stamp
+
+    return source_stamp(str(PACKAGE_ROOT))[:32]

@@ -203,9 +203,10 @@ def fingerprint(base, seeds: int, source: Path | None = None) -> str:
     """What every run of a folder shares: the base scenario (its timing, the text of its file
     ``source`` and the contents of the data and plug-in files it reads) and the parts'
     layout. A folder of another key is refused, never reused."""
-    from ..inputs import file_digest, inputs_digest
+    from ..inputs import code_stamp, file_digest, inputs_digest
 
     key = {
+        "code": code_stamp(),
         "format": AUDIT_FORMAT,
         "base": base.name,
         "duration": base.duration,
@@ -243,8 +244,8 @@ class _Parts:
             self.dir,
             "rotorsmc_audit",
             self.fp,
-            "holds runs of another audit (other duration or layout, or the base scenario or a "
-            "file it reads has changed); choose another folder",
+            "holds runs of another audit (other duration or layout, or the base scenario, a "
+            "file it reads or rotorsmc's code has changed); choose another folder",
         )
         for t in tables:
             for rec in t.to_pylist():

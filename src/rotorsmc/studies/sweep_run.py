@@ -187,8 +187,9 @@ def _read_parts(spec: SweepSpec, parts: Path):
         parts,
         "rotorsmc_sweep",
         spec.fingerprint,
-        "holds results of another sweep (different base scenario, [simulation] or seed, or a "
-        "data or plug-in file the base scenario reads has changed); choose another folder",
+        "holds results of another sweep (different base scenario, [simulation] or seed, a "
+        "data or plug-in file the base scenario reads has changed, or rotorsmc's code); "
+        "choose another folder",
     )
     if not tables:
         return None

@@ -422,10 +422,10 @@ def sweep_from_dict(
                 f"summary.metrics[{i}]", m, f"unknown metric; valid: {', '.join(METRIC_NAMES)}"
             )
 
-    from ..inputs import inputs_digest
+    from ..inputs import code_stamp, inputs_digest
     from .study_setup import plugin_spec
 
-    key = {"base": base_doc, "simulation": sim, "seed": seed}
+    key = {"base": base_doc, "simulation": sim, "seed": seed, "code": code_stamp()}
     inputs = inputs_digest(base)  # "" without data or plug-in files: the key as before
     if inputs:
         key["inputs"] = inputs
