@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import ast
 import dataclasses
+import functools
 import hashlib
 import sys
 import types
@@ -37,31 +38,43 @@ def local_imports(path: Path) -> list[Path]:
 
     root = path.resolve().parent
 
-    def imports(p: Path) -> list[Path]:
+    def imports(p: Path) -> tuple[Path, ...]:
         try:
-            tree = ast.parse(p.read_bytes(), filename=str(p))
-        except (OSError, SyntaxError, ValueError):
-            return []  # what cannot be parsed was refused when it was imported
-        out = []
-        for node in ast.walk(tree):
-            names: list[tuple[Path, str]] = []
-            if isinstance(node, ast.Import):
-                names = [(root, a.name) for a in node.names]
-            elif isinstance(node, ast.ImportFrom):
-                base = root if node.level == 0 else p.parent
-                for _ in range(max(node.level - 1, 0)):
-                    base = base.parent
-                mod = node.module or ""
-                names = [(base, mod)] if mod else []
-                names += [(base, f"{mod}.{a.name}".lstrip(".")) for a in node.names]
-            for folder, dotted in names:
-                target = folder.joinpath(*dotted.split("."))
-                for candidate in (target.with_suffix(".py"), target / "__init__.py"):
-                    if candidate.is_file() and root in candidate.resolve().parents:
-                        out.append(candidate.resolve())
-        return out
+            st = p.stat()
+        except OSError:
+            return ()
+        return _file_imports(p, root, st.st_mtime_ns, st.st_size)
 
     return transitive(path.resolve(), imports)
+
+
+@functools.lru_cache(maxsize=1024)
+def _file_imports(p: Path, root: Path, mtime_ns: int, size: int) -> tuple[Path, ...]:
+    """The files under ``root`` that ``p`` imports; parsed once per version of ``p`` (its
+    modification time and size are part of the key): a kernel's key reads a plug-in's
+    imports at every run."""
+    try:
+        tree = ast.parse(p.read_bytes(), filename=str(p))
+    except (OSError, SyntaxError, ValueError):
+        return ()  # what cannot be parsed was refused when it was imported
+    out = []
+    for node in ast.walk(tree):
+        names: list[tuple[Path, str]] = []
+        if isinstance(node, ast.Import):
+            names = [(root, a.name) for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            base = root if node.level == 0 else p.parent
+            for _ in range(max(node.level - 1, 0)):
+                base = base.parent
+            mod = node.module or ""
+            names = [(base, mod)] if mod else []
+            names += [(base, f"{mod}.{a.name}".lstrip(".")) for a in node.names]
+        for folder, dotted in names:
+            target = folder.joinpath(*dotted.split("."))
+            for candidate in (target.with_suffix(".py"), target / "__init__.py"):
+                if candidate.is_file() and root in candidate.resolve().parents:
+                    out.append(candidate.resolve())
+    return tuple(out)
 
 
 def input_files(obj: object) -> list[Path]:

@@ -47,6 +47,7 @@ from numba.core.registry import CPUDispatcher
 from . import controllers, disturbance, kernel, reference, vehicle
 from ._numba_cache import closure_stamp
 from .errors import ConfigError
+from .inputs import file_digest
 from .plugins import (
     PluginController,
     PluginTerm,
@@ -54,6 +55,7 @@ from .plugins import (
     SubsystemController,
     class_attribute,
     is_compiled,
+    plugin_source_files,
     source_digest,
 )
 
@@ -193,25 +195,16 @@ class Composition:
                 return "every kind"
             return sorted(table.get(k, str(k)) for k in kinds)
 
-        laws = {v: k for k, v in controllers.CONTROLLER_KINDS.items()}
-        plants = {vehicle.PAPER: "paper", vehicle.RIGID_BODY: "rigid_body"}
-        refs = {
-            reference.TABLE2: "table2",
-            reference.HOVER: "hover",
-            reference.STEP: "step",
-            reference.CIRCLE: "circle",
-            reference.LISSAJOUS: "lissajous",
-            reference.TABULATED: "tabulated",
-        }
-        term_names = {v: k for k, v in _TERM_KIND_NAMES.items()}
         p = self.plugins
-        law = [_class_name(p.controller)] if p.controller else names(laws, self.controllers)
-        ref = [_class_name(p.reference)] if p.reference else names(refs, self.references)
+        law = [_class_name(p.controller)] if p.controller else names(_LAW_NAMES, self.controllers)
+        ref = (
+            [_class_name(p.reference)] if p.reference else names(_REFERENCE_NAMES, self.references)
+        )
         return {
             "controller": law,
-            "plant": names(plants, self.plants),
+            "plant": names(_PLANT_NAMES, self.plants),
             "reference": ref,
-            "disturbances": names(term_names, self.terms),
+            "disturbances": names(_TERM_NAMES, self.terms),
             "disturbance_plugins": [_class_name(c) for c in p.terms],
             "rotors": self.rotors,
         }
@@ -226,6 +219,20 @@ _TERM_KIND_NAMES = {
     "band_limited": disturbance.BAND_LIMITED,
     "tabulated": disturbance.TABULATED,
 }
+
+
+_TERM_NAMES = {v: k for k, v in _TERM_KIND_NAMES.items()}
+_LAW_NAMES = {v: k for k, v in controllers.CONTROLLER_KINDS.items()}
+_PLANT_NAMES = {vehicle.PAPER: "paper", vehicle.RIGID_BODY: "rigid_body"}
+_REFERENCE_NAMES = {
+    reference.TABLE2: "table2",
+    reference.HOVER: "hover",
+    reference.STEP: "step",
+    reference.CIRCLE: "circle",
+    reference.LISSAJOUS: "lissajous",
+    reference.TABULATED: "tabulated",
+}
+"""The names :meth:`Composition.describe` gives the kinds (the manifests, ``rotorsmc cache``)."""
 
 
 def _class_name(cls: type) -> str:
@@ -455,8 +462,8 @@ def _write_manifest(folder: Path, comp: Composition, key: str) -> None:
     path = folder / "manifest.json"
     files = {}
     for cls in comp.plugins.classes():
-        for file in plugin_files(cls):
-            files[str(file)] = _file_digest(file)
+        for file in plugin_source_files(cls):
+            files[str(file)] = file_digest(file)
     text = json.dumps(
         {
             "key": key,
@@ -473,21 +480,6 @@ def _write_manifest(folder: Path, comp: Composition, key: str) -> None:
     tmp = folder / f".manifest.{os.getpid()}.{threading.get_ident()}.tmp"
     tmp.write_text(text, encoding="utf-8")
     os.replace(tmp, path)
-
-
-def plugin_files(cls: type) -> list[Path]:
-    """The files a plug-in class's kernel is keyed on (its module and what it imports from
-    its own folder)."""
-    from .plugins import plugin_source_files
-
-    return plugin_source_files(cls)
-
-
-def _file_digest(path: Path) -> str:
-    try:
-        return hashlib.sha256(Path(path).read_bytes()).hexdigest()
-    except OSError:
-        return ""
 
 
 def _refuse_python(what: str, label: str, fn) -> None:
@@ -542,15 +534,20 @@ def build_kernel(comp: Composition) -> ModuleType:
 _scopes: list[Composition] = []
 
 
+def _unions(comps) -> dict[PluginParts, Composition]:
+    """One composition per set of plug-ins: the union of those in ``comps``."""
+    merged: dict[PluginParts, Composition] = {}
+    for c in comps:
+        merged[c.plugins] = merged[c.plugins].union(c) if c.plugins in merged else c
+    return merged
+
+
 @contextlib.contextmanager
 def shared_kernel(scenarios, kernel_policy: str | None = None):
     """Within the block, every run whose parts one of ``scenarios``' kernels covers flies that
     kernel: a study's single runs and batches share one compile (per set of plug-ins) instead
     of one per composition."""
-    merged: dict[PluginParts, Composition] = {}
-    for sc in scenarios:
-        c = composition_of(sc, kernel_policy)
-        merged[c.plugins] = merged[c.plugins].union(c) if c.plugins in merged else c
+    merged = _unions([composition_of(sc, kernel_policy) for sc in scenarios])
     with _lock:
         _scopes.extend(merged.values())
     try:
@@ -577,10 +574,7 @@ def kernels_for(scenarios, kernel_policy: str | None = None) -> list[ModuleType]
     for sc in scenarios:
         _check_plugins(sc, plugin_parts(sc))
         comps.append(composition_of(sc, kernel_policy))
-    merged: dict[PluginParts, Composition] = {}
-    for c in comps:
-        merged[c.plugins] = merged[c.plugins].union(c) if c.plugins in merged else c
-    built = {parts: build_kernel(_scoped(c)) for parts, c in merged.items()}
+    built = {parts: build_kernel(_scoped(c)) for parts, c in _unions(comps).items()}
     return [built[c.plugins] for c in comps]
 
 
@@ -627,7 +621,7 @@ def _entry(folder: Path) -> CacheEntry:
             break
     if not why:
         for file, digest in data.get("plugin_files", {}).items():
-            if _file_digest(Path(file)) != digest:
+            if file_digest(Path(file)) != digest:
                 why = f"plug-in file {file} changed or is gone"
                 break
     return CacheEntry(folder.name, folder, size, used, data.get("composition", {}), bool(why), why)

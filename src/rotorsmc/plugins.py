@@ -422,12 +422,11 @@ def plugin_source_files(cls: type) -> list[Path]:
 
 
 def _files_digest(files: list[Path]) -> str:
-    digest = hashlib.sha256()
+    from .inputs import file_digest
+
     base = files[0].parent if files else Path()
-    for path in sorted(files):
-        digest.update(str(path.relative_to(base)).encode() + b"\0")
-        digest.update(path.read_bytes() + b"\0")
-    return digest.hexdigest()
+    parts = "\n".join(f"{path.relative_to(base)}:{file_digest(path)}" for path in sorted(files))
+    return hashlib.sha256(parts.encode()).hexdigest()
 
 
 _defined: dict[type, str] = {}
