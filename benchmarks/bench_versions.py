@@ -102,6 +102,13 @@ def measure(
     short = [pd.replace(duration=1.0)] * 2
     out["first_batch"] = timed(lambda: simulate_batch(short, seed=0))
     out["second_batch"] = timed(lambda: simulate_batch(short, seed=0))
+    # A user's compiled law (examples/paper_laws_as_plugins.py:UserPD, the paper's PD as a
+    # plug-in): its kernel compiles on a cold cache, the built-ins' already done above.
+    from rotorsmc.plugins import load_attribute
+
+    user_pd = load_attribute(f"{REPO / 'examples' / 'paper_laws_as_plugins.py'}:UserPD")()
+    plug = pd.replace(duration=1.0, controller=user_pd)
+    out["first_plugin"] = timed(lambda: simulate(plug, log_every=0))
     out["entries_after_first_calls"] = entries()
     if phase != "throughput":
         return out
@@ -165,9 +172,14 @@ def measure(
 def child(tree: Path, cache: Path, phase: str, args) -> dict:
     """Run :func:`measure` for ``tree`` in a fresh interpreter with ``cache`` as numba's cache."""
     src = tree / "src"
-    env = dict(os.environ, PYTHONPATH=str(src), NUMBA_CACHE_DIR=str(cache))
-    for name in ("ROTORSMC_CACHE_DIR", "ROTORSMC_KERNEL"):  # the tree's defaults, in `cache`
-        env.pop(name, None)
+    # Both trees' kernels (a plug-in's generated ones too) in `cache`, cold with it.
+    env = dict(
+        os.environ,
+        PYTHONPATH=str(src),
+        NUMBA_CACHE_DIR=str(cache),
+        ROTORSMC_CACHE_DIR=str(cache / "rotorsmc"),
+    )
+    env.pop("ROTORSMC_KERNEL", None)
     cmd = [
         sys.executable,
         str(Path(__file__).resolve()),
@@ -226,10 +238,12 @@ ROWS = [
     ("cold:import", "cold cache: import rotorsmc", "time"),
     ("cold:first_simulate", "cold cache: first simulate() (PD, 100 s)", "time"),
     ("cold:first_batch", "cold cache: first simulate_batch() (after simulate)", "time"),
+    ("cold:first_plugin", "cold cache: first run of a user's compiled PD (its kernel)", "time"),
     ("cold:process", "cold cache: whole process", "time"),
     ("warm:import", "warm cache: import rotorsmc", "time"),
     ("warm:first_simulate", "warm cache: first simulate() (PD, 100 s)", "time"),
     ("warm:first_batch", "warm cache: first simulate_batch()", "time"),
+    ("warm:first_plugin", "warm cache: first run of a user's compiled PD", "time"),
     ("warm:process", "warm cache: whole process", "time"),
     ("tput:run_pd", "paper run, PD, 100 s, metrics only", "ms"),
     ("tput:run_ismc", "paper run, ISMC", "ms"),
