@@ -276,9 +276,8 @@ def test_a_batch_stacks_every_field_of_a_run_model_and_the_kernel_takes_each_run
     """The one description of a run's arrays is RunModel: a batch stacks each of its fields
     (zero-padded to the largest run), and the kernel's per-run view gives every run's own
     arrays back, field by field (a field left out or out of order fails here)."""
-    from rotorsmc import kernel
     from rotorsmc.batch import _stack
-    from rotorsmc.kernel_model import RunModel
+    from rotorsmc.compiled.run_model import RunModel, model_at
     from rotorsmc.rotor_config import realistic_rotors
     from rotorsmc.simulation import compile_run
 
@@ -286,7 +285,7 @@ def test_a_batch_stacks_every_field_of_a_run_model_and_the_kernel_takes_each_run
     runs = [compile_run(base), compile_run(base.replace(rotors=realistic_rotors()))]
     x0, models = _stack(runs)
     for b, run in enumerate(runs):
-        view = kernel._model_at.py_func(models, b)
+        view = model_at.py_func(models, b)
         assert type(view) is RunModel
         for name in RunModel._fields:
             own = np.asarray(getattr(run.model, name))
@@ -300,7 +299,8 @@ def test_a_small_batch_whose_parallel_entry_point_would_compile_flies_on_one_thr
     """GIVEN a kernel whose parallel entry point is not compiled (its ~8-12 s compile) THEN a
     small batch flies through the single runs' code, with the same numbers, and a large one
     (or one that asks for threads) still compiles and uses it."""
-    from rotorsmc import _numba_cache, batch, kernel
+    from rotorsmc import _numba_cache, batch
+    from rotorsmc.compiled import runner as kernel
 
     scs = [paper_scenario("pd").replace(duration=0.5)] * 2
     parallel = simulate_batch(scs, seeds=[1, 2])  # the entry point compiled (or loaded) here

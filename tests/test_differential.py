@@ -24,8 +24,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import rotorsmc
-from rotorsmc import kernel
 from rotorsmc.architecture import OuterLoop
+from rotorsmc.compiled import runner
+from rotorsmc.compiled.run_model import W_E0
 from rotorsmc.controllers import ISMC, PD, RCSubsystem, RobustController
 from rotorsmc.conventions import CONTROLLER_OFFSET, N_PLANT, N_STATE, ROTOR_OFFSET, S, Sig
 from rotorsmc.disturbance import (
@@ -323,8 +324,8 @@ def closed_loop_states(draw, scenario):
 def _both_rhs(scenario: Scenario, x: np.ndarray, t: float):
     run = compile_run(scenario)
     x0 = run.x0.copy()
-    _, ws = kernel.initialise(x0, run.model)
-    dx_c, sig_c = kernel.rhs_and_signals(t, x.copy(), run.model, ws)
+    _, ws = runner.initialise(x0, run.model)
+    dx_c, sig_c = runner.rhs_and_signals(t, x.copy(), run.model, ws)
     loop = ClosedLoop(scenario)
     loop.start_up(initial_state(scenario))
     dx_r, sample = loop.derivative(t, x.copy())
@@ -369,11 +370,11 @@ def test_start_up_sets_the_same_initial_errors_and_filter_states(backend_state):
         architecture=OuterLoop(angle_rate_reference=backend_state)
     )
     run = compile_run(sc)
-    x_c, ws = kernel.initialise(run.x0.copy(), run.model)
+    x_c, ws = runner.initialise(run.x0.copy(), run.model)
     loop = ClosedLoop(sc)
     x_r = loop.start_up(initial_state(sc))
     np.testing.assert_allclose(x_c, x_r, rtol=RHS_TOL, atol=RHS_TOL)
-    e0 = [ws[kernel.W_E0 + i] for i in range(8)]
+    e0 = [ws[W_E0 + i] for i in range(8)]
     e0_r = [v for s in ("z", "phi", "theta", "psi") for v in loop.initial_errors[s]]
     np.testing.assert_allclose(e0, e0_r, rtol=RHS_TOL, atol=RHS_TOL)
 

@@ -19,7 +19,8 @@ import numpy as np
 import pytest
 
 import rotorsmc
-from rotorsmc import controllers, disturbance, kernel, reference, vehicle
+from rotorsmc import controllers, disturbance, reference, vehicle
+from rotorsmc.compiled import runner as kernel
 from rotorsmc.controllers import ISMC, RobustController
 from rotorsmc.disturbance import (
     BandLimitedNoise,
@@ -123,18 +124,20 @@ def test_a_kernel_binds_only_the_parts_of_its_runs():
     and no rotor stage, and only the disturbance kinds it has can be met."""
     sc = rotorsmc.paper_scenario("pd")
     k = kernel_for(sc, "specialised")
-    assert k.builtin_law is controllers.pd_law  # inlined into this kernel's closed loop
-    assert k.plant_accelerations is vehicle.paper_plant_accel
+    loop = k.closed_loop_rhs.py_func.__globals__  # the kernel's copy of the closed loop's globals
+    assert loop["builtin_law"] is controllers.pd_law  # inlined into this kernel's closed loop
+    assert loop["plant_accelerations"] is vehicle.paper_plant_accel
     assert k.reference_function is reference.table2_eval
     assert k.reference_stages is reference.table2_eval_stages
-    assert k.ROTORS is False
+    assert loop["ROTORS"] is False
     terms = k.disturbance_eval_stages.py_func.__globals__
     present = {"COSINE_TERMS", "SAWTOOTH_TERMS", "RANDOM_HOLD_TERMS"}
     for flag in disturbance.TERM_FLAGS.values():
         assert terms[flag] is (flag in present), flag
     # the general kernel is the template itself, every kind of every role
     assert kernel_for(sc, "general") is kernel
-    assert kernel.ROTORS is True and kernel.builtin_law is controllers.controller_law
+    general = kernel.closed_loop_rhs.py_func.__globals__
+    assert general["ROTORS"] is True and general["builtin_law"] is controllers.controller_law
 
 
 def test_a_batch_and_a_study_share_one_kernel_for_their_compositions():
@@ -145,7 +148,8 @@ def test_a_batch_and_a_study_share_one_kernel_for_their_compositions():
     comp = mods[0].composition
     assert comp.controllers == {controllers.PD_KIND, controllers.ISMC_KIND}
     assert disturbance.BAND_LIMITED in comp.terms and disturbance.COSINE in comp.terms
-    laws = mods[0].controller_law.py_func.__globals__
+    loop = mods[0].closed_loop_rhs.py_func.__globals__
+    laws = loop["builtin_law"].py_func.__globals__
     assert (laws["PD_LAWS"], laws["ISMC_LAWS"], laws["RC_LAWS"]) == (True, True, False)
     # within a study's scope a run of any covered composition flies the shared kernel
     with shared_kernel([pd, ismc, band], "specialised"):
@@ -197,7 +201,7 @@ def test_a_kernel_without_a_writable_cache_folder_is_not_cached_anywhere_else(
 ):
     """GIVEN a cache folder that cannot be made (its parent is a file) THEN the kernel's
     functions are not cached (numba's other locators would put every kernel's copy of a
-    function under one key beside kernel.py, and load one composition's code for another)."""
+    function under one key beside the template, and load one composition's code for another)."""
     from numba.core import caching
 
     blocker = tmp_path / "a-file"

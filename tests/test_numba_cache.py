@@ -10,7 +10,8 @@ import textwrap
 from pathlib import Path
 
 import rotorsmc
-from rotorsmc import _numba_cache, kernel
+from rotorsmc import _numba_cache
+from rotorsmc.compiled import runner as kernel
 
 SCRIPT = """
 import sys
@@ -99,7 +100,9 @@ def test_package_functions_are_stamped_with_their_modules_import_closure() -> No
     names = {p.relative_to(_numba_cache.PACKAGE_ROOT).as_posix() for p in
              _numba_cache.closure_files(kernel.__file__)}  # fmt: skip
     # What the kernel reads is in it ...
-    for module in ("kernel.py", "compiled/plant.py", "compiled/laws.py",
+    for module in ("compiled/runner.py", "compiled/closed_loop.py", "compiled/run_model.py",
+                   "compiled/stepper.py", "compiled/logging.py", "compiled/plant.py",
+                   "compiled/laws.py",
                    "compiled/disturbances.py", "compiled/signals.py", "conventions.py",
                    "compiled/layout.py", "compiled/trig.py"):  # fmt: skip
         assert module in names
@@ -157,7 +160,7 @@ def test_the_import_scan_finds_what_the_syntax_tree_says_each_module_imports() -
         assert set(_numba_cache._package_imports(path, root)) == by_syntax_tree(path), path
 
 
-KERNEL_SOURCES = {"kernel.py", "kernel_model.py", "conventions.py"}
+KERNEL_SOURCES = {"conventions.py"}
 """What a kernel's template reads besides ``compiled/`` (its cache key covers these only)."""
 
 
@@ -167,9 +170,9 @@ def _relative(files) -> set[str]:
 
 def test_the_kernel_templates_closure_is_the_compiled_code_only() -> None:
     """GIVEN the kernel's template modules THEN their import closure (what the kernel's key
-    hashes) is ``kernel.py``, ``kernel_model.py``, ``conventions.py`` and ``compiled/``: no
-    parameter module, no validation or error messages, no scenario loader; and the compiled
-    package reads nothing of the package but itself and the conventions."""
+    hashes) is ``compiled/`` and ``conventions.py``: no parameter module, no validation or
+    error messages, no scenario loader; the compiled package reads nothing of the package but
+    itself and the conventions, and mirrors the reference model file for file."""
     from rotorsmc.kernel_variants import TEMPLATE_MODULES
 
     names = set()
@@ -182,7 +185,8 @@ def test_the_kernel_templates_closure_is_the_compiled_code_only() -> None:
                    "validation.py", "scenario.py", "results.py", "integrator.py"):  # fmt: skip
         assert module not in names, module
     compiled = sorted((_numba_cache.PACKAGE_ROOT / "compiled").glob("*.py"))
-    assert {f.name for f in compiled} >= {"layout.py", "plant.py", "laws.py", "signals.py"}
+    mirrored = {f.name for f in (_numba_cache.PACKAGE_ROOT / "reference_model").glob("*.py")}
+    assert {f.name for f in compiled} >= (mirrored - {"__init__.py"}) | {"layout.py"}
     for f in compiled:
         closure = _relative(_numba_cache.closure_files(str(f)))
         assert all(n.startswith("compiled/") or n == "conventions.py" for n in closure), f.name

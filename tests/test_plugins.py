@@ -21,6 +21,8 @@ import pytest
 
 import rotorsmc
 from rotorsmc.cli import main
+from rotorsmc.compiled import closed_loop, runner
+from rotorsmc.compiled.run_model import SUBSYSTEM_PLUGIN
 from rotorsmc.controllers import ISMC
 from rotorsmc.errors import ConfigError
 from rotorsmc.kernel_variants import kernel_for, kernel_key
@@ -103,19 +105,23 @@ def test_a_plugin_kernel_is_the_template_with_only_its_hooks_bound():
 
     cls = type(_plugin("UserPD"))
     module = kernel_for(cls())
-    template = rotorsmc.kernel
     copies = 0
-    for name, obj in vars(template).items():
-        if isinstance(obj, CPUDispatcher) and obj.py_func.__module__ == template.__name__:
-            mine = getattr(module, name)
-            if name in ("subsystem_law", "subsystem_start", "subsystem_update"):
-                continue
-            assert mine is not obj  # compiled again, with this kernel's globals
-            assert mine.py_func.__code__ is obj.py_func.__code__
-            copies += 1
+    spaces = {runner: module, closed_loop: module.closed_loop_rhs.py_func.__globals__}
+    for template, mine_space in spaces.items():
+        mine_space = vars(mine_space) if template is runner else mine_space
+        for name, obj in vars(template).items():
+            if isinstance(obj, CPUDispatcher) and obj.py_func.__module__ == template.__name__:
+                mine = mine_space[name]
+                if name in ("subsystem_law", "subsystem_start", "subsystem_update"):
+                    continue
+                assert mine is not obj  # compiled again, with this kernel's globals
+                assert mine.py_func.__code__ is obj.py_func.__code__
+                copies += 1
     assert copies > 10
-    assert module.CONTROLLER_HOOK == template.SUBSYSTEM_PLUGIN
-    assert module.subsystem_law is cls.law
+    hooks = module.closed_loop_rhs.py_func.__globals__
+    assert hooks["CONTROLLER_HOOK"] == SUBSYSTEM_PLUGIN
+    assert module.CONTROLLER_HOOK == SUBSYSTEM_PLUGIN  # the runner's copy of the same hook
+    assert hooks["subsystem_law"] is cls.law
 
 
 KEY_PROBE = """
@@ -334,7 +340,7 @@ def test_mixed_batch_of_plugins_and_built_ins_gives_the_single_runs():
     assert res.metrics[3] != res.metrics[1] and res.metrics[2] != res.metrics[0]
     # the batch reused the single runs' closed loop: one compiled specialisation per kernel
     # (a generated kernel with a RunModel class of its own compiled a second, ~15 s)
-    for module in (rotorsmc.kernel, kernel_for(base.replace(controller=user_pd))):
+    for module in (runner, kernel_for(base.replace(controller=user_pd))):
         assert len(module.run_one.signatures) == 1, module.__name__
 
 

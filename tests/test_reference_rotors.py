@@ -1,7 +1,8 @@
 """The reference rotor stage (rotorsmc.reference_model.rotors) against the compiled one.
 
-The compiled stage is called exactly as :func:`rotorsmc.kernel.closed_loop_rhs` calls it, with
-the arrays of ``RotorConfig.to_arrays``; the reference with the configuration objects.
+The compiled stage is called exactly as :func:`rotorsmc.compiled.closed_loop.closed_loop_rhs`
+calls it, with the arrays of ``RotorConfig.to_arrays``; the reference with the configuration
+objects.
 
 Tolerances (N for thrusts; derived, not tuned)
 -----------------------------------------------

@@ -117,8 +117,9 @@ def test_every_signal_has_a_unit():
 
 @pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
 def test_divergence_check_sees_a_non_finite_value_in_any_state(bad):
+    from rotorsmc.compiled.layout import STATUS_COMPLETED, STATUS_NONFINITE
+    from rotorsmc.compiled.runner import diverged as _diverged
     from rotorsmc.conventions import N_STATE, ROTOR_OFFSET
-    from rotorsmc.kernel import STATUS_COMPLETED, STATUS_NONFINITE, _diverged
 
     for nx in (ROTOR_OFFSET, N_STATE):
         x = np.full(N_STATE, 0.1)

@@ -168,7 +168,7 @@ def _kernel_locator(base: type) -> type:
                 return None
             self = cls(py_func, py_file)
             # No fall-through to numba's other locators for a kernel's copy: they would cache
-            # every kernel's copy of a function under one key beside kernel.py.
+            # every kernel's copy of a function under one key beside the template module.
             self.ensure_cache_path()
             return self
 

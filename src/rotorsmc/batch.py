@@ -2,9 +2,10 @@
 
 One implementation serves single and batched runs: :func:`simulate_batch` lays each variant out
 with :func:`rotorsmc.simulation.compile_run`, stacks the arrays along a leading axis and calls
-:func:`rotorsmc.kernel.run_batch`, which runs :func:`rotorsmc.kernel.run_one` (the very
-function :func:`rotorsmc.simulate` uses) over the runs with numba's ``prange``. Run ``i`` of a
-batch therefore gives bit for bit the numbers of the same run done alone with the same seed.
+:func:`rotorsmc.compiled.runner.run_batch`, which runs :func:`~rotorsmc.compiled.runner.run_one`
+(the very function :func:`rotorsmc.simulate` uses) over the runs with numba's ``prange``. Run
+``i`` of a batch therefore gives bit for bit the numbers of the same run done alone with the
+same seed.
 
 Seeds: with ``seed`` given, run ``i`` draws its disturbances from child ``i`` of
 ``SeedSequence(seed)`` (:func:`spawn_seeds`); without it, each scenario uses its own
@@ -20,15 +21,16 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from . import _numba_cache, kernel
+from . import _numba_cache
+from .compiled.run_model import N_COUNTERS, O_LOGGED, O_STATUS, O_STEP, RunModel, model_at
 from .conventions import N_PLANT, N_SIGNALS
 from .errors import ConfigError
 from .integrator import get_integrator
-from .kernel_model import RunModel
-from .kernel_variants import kernels_for, plugin_parts
+from .kernel_variants import kernels_for
 from .metrics import N_ACC, high_pass_alpha, summarize
+from .plugins import plugin_parts
 from .reference_model.runner import plugin_failure
-from .results import STATUS_FAILED
+from .results import STATUS_FAILED, STATUS_NAMES
 from .scenario import Scenario
 from .simulation import (
     BACKENDS,
@@ -182,7 +184,7 @@ def _fly_group(module, x0, models, h, n, tableau, log_every, g_log, g_acc, g_out
         return
     stages = tableau[1].size
     for j in range(x0.shape[0]):
-        model = module._model_at.py_func(models, j)
+        model = model_at.py_func(models, j)
         scratch = module.make_scratch.py_func(stages, model.disturbance_rows, model.plugin_sizes)
         module.run_one(
             x0[j], h, n, n, tableau, model, log_every, high_pass_alpha(h),
@@ -201,10 +203,10 @@ def _fly_guarded(scenario, seed, log_every, module, j, g_log, g_acc, g_out) -> s
         g_log[0][j, :m] = result.time
         g_log[1][j, :m, :N_PLANT] = result.states  # the part of the state a batch returns
         g_log[2][j, :m, : result.signals.shape[1]] = result.signals
-        g_out[j, kernel.O_LOGGED] = m
+        g_out[j, O_LOGGED] = m
     if result.status != "failed":
         return ""
-    g_out[j, kernel.O_STATUS] = STATUS_FAILED
+    g_out[j, O_STATUS] = STATUS_FAILED
     return result.message
 
 
@@ -284,7 +286,7 @@ def simulate_batch(
     log_x = np.zeros((b, n_log, N_PLANT))
     log_sig = np.zeros((b, n_log, N_SIGNALS))
     acc = np.zeros((b, N_ACC))
-    out = np.zeros((b, kernel.N_COUNTERS), dtype=np.int64)
+    out = np.zeros((b, N_COUNTERS), dtype=np.int64)
     # Runs flown by the same kernel (the built-in one, or one generated per plug-in) go
     # through it together; the traces keep the built-in signals of every run.
     failures: dict[int, str] = {}  # run -> the message of a user's part that raised
@@ -302,7 +304,7 @@ def simulate_batch(
             *(np.zeros((len(idx), n_log, nsig)) for _ in range(3)),
         )
         g_acc = np.zeros((len(idx), N_ACC))
-        g_out = np.zeros((len(idx), kernel.N_COUNTERS), dtype=np.int64)
+        g_out = np.zeros((len(idx), N_COUNTERS), dtype=np.int64)
         module = group[0].kernel_module
         try:
             _fly_group(module, x0, models, h, n, (ta, tb, tc), log_every, g_log, g_acc, g_out,
@@ -324,16 +326,16 @@ def simulate_batch(
             log_t[idx] = g_log[0]
             log_x[idx] = g_log[1][:, :, :N_PLANT]
             log_sig[idx] = g_log[2][:, :, :N_SIGNALS]
-    codes = out[:, kernel.O_STATUS].copy()
-    k_end = out[:, kernel.O_STEP]
+    codes = out[:, O_STATUS].copy()
+    k_end = out[:, O_STEP]
     t_end = k_end * h
     metrics = tuple(summarize(acc[i], float(t_end[i]), runs[i].n_rotors) for i in range(b))
     messages = tuple(
         failures.get(i) or status_message(int(codes[i]), int(k_end[i]), h) for i in range(b)
     )
-    status = tuple(kernel.STATUS_NAMES[int(c)] for c in codes)
+    status = tuple(STATUS_NAMES[int(c)] for c in codes)
     if log_every > 0:
-        n_logged = out[:, kernel.O_LOGGED].copy()
+        n_logged = out[:, O_LOGGED].copy()
         longest = int(np.argmax(n_logged))
         return BatchResult(
             status,

@@ -92,9 +92,9 @@ def _kernel_module(scenario=None, kernel_policy: str | None = None):
 
 
 def _seconds(module, name: str) -> float:
-    from . import kernel
+    from .compiled import runner
 
-    return (GENERAL_COMPILE_SECONDS if module is kernel else COMPILE_SECONDS)[name]
+    return (GENERAL_COMPILE_SECONDS if module is runner else COMPILE_SECONDS)[name]
 
 
 def _dispatcher(name: str, module=None):

@@ -1,11 +1,13 @@
 """Compiled kernels holding only what a run uses, made by binding its parts, and disk-cached.
 
-:mod:`rotorsmc.kernel` (with the term functions of :mod:`rotorsmc.compiled.disturbances` and
-the law dispatcher of :mod:`rotorsmc.compiled.laws`: :data:`TEMPLATE_MODULES`) is written as a
-template: every part of a run is called through a module-level name, its *hook*
-(``builtin_law``, ``plant_accelerations``, ``reference_function``, ``reference_stages``,
-``ROTORS``, the plug-in hooks; the flags ``*_TERMS`` of ``compiled.disturbances`` and
-``*_LAWS`` of ``compiled.laws``, each in the module whose functions read it). As imported,
+:mod:`rotorsmc.compiled.runner` and :mod:`rotorsmc.compiled.closed_loop` (with the term
+functions of :mod:`rotorsmc.compiled.disturbances` and the law dispatcher of
+:mod:`rotorsmc.compiled.laws`: :data:`TEMPLATE_MODULES`) are written as a template: every part
+of a run is called through a module-level name, its *hook* (``builtin_law``,
+``plant_accelerations``, ``ROTORS`` and the controller plug-in's hooks in the closed loop;
+``reference_function``, ``reference_stages`` and the signal plug-ins' hooks in the runner; the
+flags ``*_TERMS`` of ``compiled.disturbances`` and ``*_LAWS`` of ``compiled.laws``), each in
+the module whose functions read it. As imported,
 the hooks hold the general kernel's parts: every built-in kind, selected at run time by the
 run's kind codes.
 
@@ -47,26 +49,28 @@ from types import ModuleType
 from numba import njit
 from numba.core.registry import CPUDispatcher
 
-from . import controllers, kernel
+from . import controllers
 from ._numba_cache import closure_stamp
+from .compiled import closed_loop, layout, plant, run_model, runner, signals
 from .compiled import disturbances as compiled_disturbances
 from .compiled import laws as compiled_laws
-from .compiled import layout, plant, signals
 from .errors import ConfigError
 from .inputs import file_digest
 from .plugins import (
     PluginController,
+    PluginParts,
     PluginTerm,
-    ReferenceSignal,
     SubsystemController,
     class_attribute,
     is_compiled,
+    plugin_parts,
     plugin_source_files,
     source_digest,
 )
 
-TEMPLATE_MODULES = (kernel, compiled_disturbances, compiled_laws)
-"""The modules whose compiled functions a kernel makes again with its hooks bound."""
+TEMPLATE_MODULES = (runner, closed_loop, compiled_disturbances, compiled_laws)
+"""The modules whose compiled functions a kernel makes again with its hooks bound (the first is
+the kernel's entry: the namespace :func:`build_kernel` returns)."""
 POLICIES = ("specialised", "general")
 """``ROTORSMC_KERNEL``: a kernel per composition (default), or the general kernel for the runs
 of built-in parts only (a run with a plug-in needs a kernel of its own either way, and gets
@@ -101,38 +105,6 @@ def policy() -> str:
     if value not in POLICIES:
         raise ConfigError("ROTORSMC_KERNEL", value, f"must be one of {', '.join(POLICIES)}")
     return value
-
-
-@dataclass(frozen=True)
-class PluginParts:
-    """The plug-in classes a run needs in its kernel: a controller, a reference and the
-    disturbance signals (each at most once; the terms' slot is their index here)."""
-
-    controller: type | None = None
-    reference: type | None = None
-    terms: tuple[type, ...] = ()
-
-    @property
-    def empty(self) -> bool:
-        return self.controller is None and self.reference is None and not self.terms
-
-    def classes(self) -> tuple[type, ...]:
-        return tuple(c for c in (self.controller, self.reference, *self.terms) if c is not None)
-
-
-def plugin_parts(scenario) -> PluginParts:
-    """The plug-in classes of ``scenario`` (the disturbance signals sorted by name)."""
-    controller = (
-        type(scenario.controller) if isinstance(scenario.controller, PluginController) else None
-    )
-    reference = (
-        type(scenario.reference) if isinstance(scenario.reference, ReferenceSignal) else None
-    )
-    terms = sorted(
-        {type(t.signal) for t in scenario.disturbances.terms if isinstance(t, PluginTerm)},
-        key=lambda c: (c.__module__, c.__qualname__),
-    )
-    return PluginParts(controller, reference, tuple(terms))
 
 
 @dataclass(frozen=True)
@@ -306,16 +278,16 @@ def _controller_hooks(comp: Composition) -> tuple[dict, dict]:
     law = class_attribute(cls, "law")
     if subsystem:
         return {
-            "CONTROLLER_HOOK": kernel.SUBSYSTEM_PLUGIN,
+            "CONTROLLER_HOOK": run_model.SUBSYSTEM_PLUGIN,
             "subsystem_law": law,
-            "subsystem_start": start if start is not None else kernel._no_subsystem_start,
-            "subsystem_update": update if update is not None else kernel._no_subsystem_update,
+            "subsystem_start": start if start is not None else closed_loop._no_subsystem_start,
+            "subsystem_update": update if update is not None else closed_loop._no_subsystem_update,
         }, {}
     return {
-        "CONTROLLER_HOOK": kernel.FULL_STATE_PLUGIN,
+        "CONTROLLER_HOOK": run_model.FULL_STATE_PLUGIN,
         "full_state_law": law,
-        "full_state_start": start if start is not None else kernel._no_full_state_start,
-        "full_state_update": update if update is not None else kernel._no_full_state_update,
+        "full_state_start": start if start is not None else closed_loop._no_full_state_start,
+        "full_state_update": update if update is not None else closed_loop._no_full_state_update,
     }, {}
 
 
@@ -361,7 +333,8 @@ def _plugin_disturbances(terms: tuple[type, ...]):
 
 
 def _hooks(comp: Composition) -> dict[ModuleType, dict]:
-    """The hooks of ``comp`` in each template module."""
+    """The hooks of ``comp`` in each template module: a hook is bound in every template module
+    that holds its name (``CONTROLLER_HOOK`` in the closed loop and in the runner)."""
     hooks, law_flags = _controller_hooks(comp)
     if comp.plants is not None and len(comp.plants) == 1:
         hooks["plant_accelerations"] = plant.PLANT_FUNCTIONS[next(iter(comp.plants))]
@@ -374,8 +347,17 @@ def _hooks(comp: Composition) -> dict[ModuleType, dict]:
     if comp.plugins.terms:
         text, names = _plugin_disturbances(comp.plugins.terms)
         hooks["DISTURBANCE_HOOK"] = 1
-        hooks["plugin_disturbances"] = (text, names)  # made in the kernel's globals
-    return {kernel: hooks, compiled_disturbances: term_flags, compiled_laws: law_flags}
+        hooks["plugin_disturbances"] = (text, names)  # made in the runner's globals
+    hooks.update(term_flags)
+    hooks.update(law_flags)
+    out: dict[ModuleType, dict] = {m: {} for m in TEMPLATE_MODULES}
+    for name, value in hooks.items():
+        holders = [m for m in TEMPLATE_MODULES if name in vars(m)]
+        if not holders:
+            raise AssertionError(f"no template module has the hook {name!r}")
+        for m in holders:
+            out[m][name] = value
+    return out
 
 
 # ----------------------------------------------------------------------------- building
@@ -385,16 +367,18 @@ def _rebind(comp: Composition, key: str, folder: Path) -> ModuleType:
     """The template modules' compiled functions made again over globals with ``comp``'s hooks;
     returns the kernel namespace (a module named after the key)."""
     overrides = _hooks(comp)
-    kernel_hooks = overrides[kernel]
+    entry = TEMPLATE_MODULES[0]
     # Cached only in the kernel's own folder: numba's other locators would put every kernel's
-    # copy of a function in one index beside kernel.py, under one key (same code, same
+    # copy of a function in one index beside the template, under one key (same code, same
     # signature), and load one composition's machine code for another. No writable folder:
     # no cache (the kernel compiles in every process).
     cacheable = _writable(folder)
     spaces: dict[ModuleType, dict] = {}
     made: dict[int, CPUDispatcher] = {}
     name = f"rotorsmc_kernel_{key}"
-    modules = [m for m in TEMPLATE_MODULES if m is kernel or overrides[m]]
+    # The runner and the closed loop always (every composition binds ROTORS); a module of
+    # flags only where some are bound (the others' functions are shared as they are).
+    modules = [m for m in TEMPLATE_MODULES if m in (runner, closed_loop) or overrides[m]]
     namespaces: dict[ModuleType, ModuleType] = {}
     for m in modules:
         # A real module in sys.modules: numba rebuilds a cached function's globals by
@@ -410,8 +394,8 @@ def _rebind(comp: Composition, key: str, folder: Path) -> ModuleType:
         namespaces[m] = namespace
         sys.modules[copy_name] = namespace
     if comp.plugins.terms:
-        text, names = kernel_hooks["plugin_disturbances"]
-        space = spaces[kernel]
+        text, names = overrides[entry]["plugin_disturbances"]
+        space = spaces[entry]
         space.update(names)
         exec(compile(text, f"<rotorsmc kernel {key}: plug-in terms>", "exec"), space)  # noqa: S102
         # Inlined into run_one, whose cache entry holds it.
@@ -446,7 +430,7 @@ def _rebind(comp: Composition, key: str, folder: Path) -> ModuleType:
         for attr, obj in list(space.items()):
             if id(obj) in made:
                 space[attr] = made[id(obj)]
-    module = namespaces[kernel]
+    module = namespaces[entry]
     module.composition = comp
     module.key = key
     return module
@@ -522,7 +506,7 @@ def build_kernel(comp: Composition) -> ModuleType:
     """The kernel of ``comp`` (made once per process; its compiled code from the disk cache
     when an unchanged one was compiled before)."""
     if comp.general:
-        return kernel
+        return runner
     key = kernel_key(comp)
     with _lock:
         module = _built.get(key)

@@ -784,3 +784,35 @@ class PluginTerm(Term):
         # The built-in rows get an empty one; the plug-in kernel evaluates the signal itself
         # from RunModel.plugin_terms (simulation.plugin_term_rows).
         return self._row(NO_TERM), np.zeros(0)
+
+
+@dataclass(frozen=True)
+class PluginParts:
+    """The plug-in classes a run needs in its kernel: a controller, a reference and the
+    disturbance signals (each at most once; the terms' slot is their index here)."""
+
+    controller: type | None = None
+    reference: type | None = None
+    terms: tuple[type, ...] = ()
+
+    @property
+    def empty(self) -> bool:
+        return self.controller is None and self.reference is None and not self.terms
+
+    def classes(self) -> tuple[type, ...]:
+        return tuple(c for c in (self.controller, self.reference, *self.terms) if c is not None)
+
+
+def plugin_parts(scenario) -> PluginParts:
+    """The plug-in classes of ``scenario`` (the disturbance signals sorted by name)."""
+    controller = (
+        type(scenario.controller) if isinstance(scenario.controller, PluginController) else None
+    )
+    reference = (
+        type(scenario.reference) if isinstance(scenario.reference, ReferenceSignal) else None
+    )
+    terms = sorted(
+        {type(t.signal) for t in scenario.disturbances.terms if isinstance(t, PluginTerm)},
+        key=lambda c: (c.__module__, c.__qualname__),
+    )
+    return PluginParts(controller, reference, tuple(terms))

@@ -1,7 +1,7 @@
 """The runner: lay a scenario out as arrays, advance time in the compiled kernel, return a result.
 
 :func:`simulate` runs one scenario on a backend: ``"compiled"`` (default, the numba kernel
-:func:`rotorsmc.kernel.run_one`) or ``"reference"`` (the readable model of
+:func:`rotorsmc.compiled.runner.run_one`) or ``"reference"`` (the readable model of
 :mod:`rotorsmc.reference_model`, the source of truth the kernel is tested against).
 :mod:`rotorsmc.batch` runs many scenarios through the same kernel.
 """
@@ -15,10 +15,21 @@ from types import ModuleType
 
 import numpy as np
 
-from . import kernel
+from .compiled import runner
+from .compiled.run_model import (
+    N_COUNTERS,
+    O_FINISHED,
+    O_LOG_BASE,
+    O_LOGGED,
+    O_STATUS,
+    O_STEP,
+    PLUGIN_TOTAL_DIAGNOSTICS,
+    PLUGIN_TOTAL_STATES,
+    RunModel,
+    run_model,
+)
 from .controllers import ISMC, PD, RobustController
 from .conventions import (
-    CHANNELS,
     N_PLANT,
     N_STATE,
     ROTOR_OFFSET,
@@ -28,10 +39,9 @@ from .conventions import (
 from .disturbance import TERM_TYPES, DrawWindows
 from .errors import ConfigError
 from .integrator import get_integrator
-from .kernel_model import RunModel
-from .kernel_variants import kernel_for, plugin_parts
+from .kernel_variants import kernel_for
 from .metrics import N_ACC, high_pass_alpha, summarize
-from .plugins import PluginTerm, ReferenceSignal, is_plugin
+from .plugins import PluginTerm, ReferenceSignal, is_plugin, plugin_parts
 from .reference import REFERENCES
 from .reference_model.runner import initial_state, plugin_failure, simulate_reference
 from .results import (
@@ -41,7 +51,7 @@ from .results import (
     SimulationResult,
     status_message,
 )
-from .rotor_config import R_ENABLED, R_N, RotorArrays
+from .rotor_config import R_ENABLED, R_N
 from .scenario import Scenario
 from .vehicle import PLANT_MODELS
 
@@ -57,16 +67,16 @@ class CompiledRun:
 
     x0: np.ndarray
     model: RunModel
-    kernel_module: ModuleType = kernel  # what flies it (a kernel made for its parts)
+    kernel_module: ModuleType = runner  # what flies it (a kernel made for its parts)
     draw_windows: DrawWindows | None = None  # random draws that slide as the run advances
 
     @property
     def n_state(self) -> int:
-        return N_STATE + int(self.model.plugin_sizes[kernel.PLUGIN_TOTAL_STATES])
+        return N_STATE + int(self.model.plugin_sizes[PLUGIN_TOTAL_STATES])
 
     @property
     def n_signals(self) -> int:
-        return Sig.N + int(self.model.plugin_sizes[kernel.PLUGIN_TOTAL_DIAGNOSTICS])
+        return Sig.N + int(self.model.plugin_sizes[PLUGIN_TOTAL_DIAGNOSTICS])
 
     @property
     def n_rotors(self) -> int:
@@ -118,87 +128,22 @@ def compile_run(
     kernel_module: ModuleType | None = None,
     window_steps: int | None = None,
 ) -> CompiledRun:
-    """Lay out ``scenario`` as kernel arrays; ``seed`` overrides the disturbance seed;
-    ``kernel_module`` is the kernel to fly it (default: the one made for its composition);
-    ``window_steps``: the run is advanced at most that many steps per call, and its random
-    draws are laid out as windows that ``draw_windows.cover`` slides before each call
-    (memory bounded for any duration, the same values).
+    """Lay out ``scenario`` for the kernel (:func:`rotorsmc.compiled.run_model.run_model`);
+    ``seed`` overrides the disturbance seed; ``kernel_module`` is the kernel to fly it (default:
+    the one made for its composition); ``window_steps``: the run is advanced at most that many
+    steps per call, and its random draws are laid out as windows that ``draw_windows.cover``
+    slides before each call (memory bounded for any duration, the same values).
 
     Refuses (ConfigError) a controller, reference or disturbance term the kernel does not know.
     """
     module = check_compilable(scenario, kernel_module)
-    x0 = initial_state(scenario)  # the reference model's: one definition of the start
-    controller = scenario.controller
-    plant = scenario.plant_vehicle
-    drows, dtable, windows = scenario.disturbances.compile_windowed(
-        scenario.duration, scenario.step, seed, plant=plant, window_steps=window_steps
-    )
-    if scenario.rotors is not None:
-        rotors = scenario.rotors.to_arrays(scenario.vehicle)
-    else:
-        rotors = RotorArrays.empty()
+    model, windows = run_model(scenario, seed, window_steps)
     return CompiledRun(
-        x0=x0,
-        model=RunModel(
-            plant_kind=plant.kind,
-            plant=np.array(plant.to_array()),
-            nominal=np.array(scenario.vehicle.to_array()),
-            controller_kind=scenario.controller.kind,
-            controller=scenario.controller.to_array(scenario.vehicle),
-            outer_loop=scenario.architecture.to_array(),
-            reference_kind=scenario.reference.kind,
-            reference=scenario.reference.to_array(),
-            disturbance_rows=drows,
-            disturbance_table=dtable,
-            **rotors.model_fields(),
-            plugin_sizes=plugin_sizes(controller, scenario.step),
-            plugin_terms=plugin_term_rows(scenario, plant),
-            plugin_reference=(
-                scenario.reference.parameters()
-                if isinstance(scenario.reference, ReferenceSignal)
-                else np.zeros(1)
-            ),
-        ),
+        x0=initial_state(scenario),  # the reference model's: one definition of the start
+        model=model,
         kernel_module=module,
         draw_windows=windows,
     )
-
-
-def plugin_term_rows(scenario: Scenario, plant) -> np.ndarray:
-    """RunModel.plugin_terms: one row (slot, channel, gain, params...) per channel a plug-in
-    disturbance term reaches (its unit converted by the true vehicle, like the built-in
-    terms); slot is the signal class's index in the kernel's plug-in parts."""
-    from .disturbance import unit_gains
-    from .kernel_variants import plugin_parts
-
-    terms = [t for t in scenario.disturbances.terms if isinstance(t, PluginTerm)]
-    if not terms:
-        return np.zeros((1, 4))
-    slots = plugin_parts(scenario).terms
-    rows = []
-    for t in terms:
-        params = t.signal.parameters()
-        for channel, gain in unit_gains(t.channel, t.unit, plant):
-            head = [slots.index(type(t.signal)), CHANNELS.index(channel)]
-            rows.append(np.concatenate([head, [scenario.disturbances.scale * gain], params]))
-    width = max(r.size for r in rows)
-    out = np.zeros((len(rows), width))
-    for i, r in enumerate(rows):
-        out[i, : r.size] = r
-    return out
-
-
-def plugin_sizes(controller, step: float) -> np.ndarray:
-    """RunModel.plugin_sizes of ``controller`` at integration step ``step`` s (zeros for the
-    built-in laws)."""
-    sizes = kernel.NO_PLUGIN.copy()
-    if is_plugin(controller):
-        sizes[kernel.PLUGIN_STATES] = int(controller.n_states)
-        sizes[kernel.PLUGIN_DIAGNOSTICS] = len(controller.diagnostics)
-        sizes[kernel.PLUGIN_TOTAL_STATES] = controller.state_count()
-        sizes[kernel.PLUGIN_TOTAL_DIAGNOSTICS] = len(controller.diagnostic_names())
-        sizes[kernel.PLUGIN_SAMPLE_STEPS] = controller.sample_steps(step)
-    return sizes
 
 
 CHUNK_STEPS = 1 << 19
@@ -367,7 +312,7 @@ class _CompiledRunner:
             np.zeros((n_env, self.run_arrays.n_signals)),
         )
         self.acc = np.zeros(N_ACC)
-        self.counters = np.zeros(kernel.N_COUNTERS, dtype=np.int64)
+        self.counters = np.zeros(N_COUNTERS, dtype=np.int64)
         self.kernel = self.run_arrays.kernel_module
         # make_scratch's Python body: its numpy allocations need no compile (~1.5 s cold);
         # the batch kernel compiles it for its threads.
@@ -391,10 +336,10 @@ class _CompiledRunner:
         self.failure = ""
 
     def _call(self, n: int, k_stop: int) -> None:
-        self.counters[kernel.O_LOG_BASE] = self.kept if self.whole else 0
+        self.counters[O_LOG_BASE] = self.kept if self.whole else 0
         windows = self.run_arrays.draw_windows
         if windows is not None:
-            k = int(self.counters[kernel.O_STEP])
+            k = int(self.counters[O_STEP])
             windows.cover(k * self.h, (max(k, k_stop) + 1) * self.h)
         # run_one itself: a wrapper entry point would re-optimise its code (~2.5 s of compile)
         self.kernel.run_one(
@@ -411,7 +356,7 @@ class _CompiledRunner:
             self.counters,
             self.scratch,
         )
-        j = int(self.counters[kernel.O_LOGGED])
+        j = int(self.counters[O_LOGGED])
         if j == 0:
             return
         if self.whole:
@@ -454,7 +399,7 @@ class _CompiledRunner:
             failure = plugin_failure(exc)
             if failure is None:
                 raise  # rotorsmc's own error: not a run's outcome
-            k_fail = int(self.counters[kernel.O_STEP])  # the step it raised in
+            k_fail = int(self.counters[O_STEP])  # the step it raised in
             _restore((self.scratch, self.acc, self.counters), saved)
             self.failure = failure
             if k_fail > 0:
@@ -465,15 +410,15 @@ class _CompiledRunner:
                 except Exception:  # noqa: BLE001 - it raised elsewhere the second time
                     # (it draws random numbers or keeps state of its own)
                     _restore((self.scratch, self.acc, self.counters), saved)
-            k0 = int(self.counters[kernel.O_STEP])
+            k0 = int(self.counters[O_STEP])
             if k0 == 0:  # nothing flown: as on the reference backend, a bad part
                 raise ConfigError(
                     "controller", self.scenario.controller.name, f"{failure} at t = 0 s"
                 ) from None
             # End at the chunk's start, as it was; its last sample keeps a whole step's weight
             # in the metrics.
-            self.counters[kernel.O_STEP] = k0 - 1
-            self.counters[kernel.O_FINISHED] = 1
+            self.counters[O_STEP] = k0 - 1
+            self.counters[O_FINISHED] = 1
 
     def run(self) -> SimulationResult:
         interrupted = False
@@ -482,26 +427,26 @@ class _CompiledRunner:
             # kernels (Python code that a plain KeyboardInterrupt stops at once).
             self._advance(self.n, min(1, self.n))
             with _Interrupts() as interrupts:
-                while not self.counters[kernel.O_FINISHED]:
-                    k = int(self.counters[kernel.O_STEP])
+                while not self.counters[O_FINISHED]:
+                    k = int(self.counters[O_STEP])
                     self._advance(self.n, min(k + self.chunk, self.n))
                     if self.progress is not None:
-                        self.progress(int(self.counters[kernel.O_STEP]) * self.h, self.n * self.h)
-                    if interrupts.requested and not self.counters[kernel.O_FINISHED]:
+                        self.progress(int(self.counters[O_STEP]) * self.h, self.n * self.h)
+                    if interrupts.requested and not self.counters[O_FINISHED]:
                         interrupted = True
                         # End the run at the step reached: its sample closes the log and the
                         # trapezoid (a run of that many steps).
-                        self._call(int(self.counters[kernel.O_STEP]), 0)
+                        self._call(int(self.counters[O_STEP]), 0)
             return self._result(interrupted)
         finally:
             if self.writer is not None:
                 self.writer.abandon()
 
     def _result(self, interrupted: bool) -> SimulationResult:
-        code = STATUS_INTERRUPTED if interrupted else int(self.counters[kernel.O_STATUS])
+        code = STATUS_INTERRUPTED if interrupted else int(self.counters[O_STATUS])
         if self.failure:
             code = STATUS_FAILED
-        k_end = int(self.counters[kernel.O_STEP])
+        k_end = int(self.counters[O_STEP])
         metrics = summarize(self.acc, k_end * self.h, self.run_arrays.n_rotors)
         if self.whole:
             m = self.kept

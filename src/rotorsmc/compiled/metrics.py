@@ -9,6 +9,7 @@ import math
 
 from numba import njit
 
+from ..conventions import S, Sig
 from .layout import (
     A_E_ACT,
     A_E_IN,
@@ -87,3 +88,29 @@ def _offline(acc, time, err, u, sat, h, hp_alpha, n_rot):
         accumulate_sample(acc, k, uk, 0, 4, hp_alpha, 8, n_rot)
         w = 0.5 * h if (k == 0 or k == n - 1) else h
         accumulate_weighted(acc, w, time[k], err[k, 0], err[k, 1], err[k, 2], uk, 0, 4, sat[k])
+
+
+@njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False, inline="always")
+def sample_metrics(acc, k, t, x, sig, hp_alpha, n_rot, weight):
+    """The metrics of the closed loop's sample at step k into ``acc``: the per-sample
+    accumulators (peaks, total variation, high-pass chattering) and ``weight`` (s, its
+    trapezoid weight) times its integrands."""
+    accumulate_sample(acc, k, sig, Sig.UZ, Sig.UZ_BAR, hp_alpha, Sig.F0, n_rot)
+    weighted_integrands(acc, weight, t, x, sig)
+
+
+@njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False, inline="always")
+def weighted_integrands(acc, weight, t, x, sig):
+    """``weight`` (s) times the sample's integrands (errors, energies, saturation) into acc."""
+    accumulate_weighted(
+        acc,
+        weight,
+        t,
+        x[S.X] - sig[Sig.X_REF],
+        x[S.Y] - sig[Sig.Y_REF],
+        x[S.Z] - sig[Sig.Z_REF],
+        sig,
+        Sig.UZ,
+        Sig.UZ_BAR,
+        sig[Sig.SAT],
+    )
