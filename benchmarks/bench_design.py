@@ -23,8 +23,8 @@ import time
 
 import numpy as np
 
-from rotorsmc.ellipsoid_lmi import PAPER_R_ANGLES, PAPER_R_Z, LmiDesign, design_lmi
-from rotorsmc.regular_form import PAPER_SUBSYSTEMS, paper_transformation, split_system
+from rotorsmc.design.ellipsoid_lmi import PAPER_R_ANGLES, PAPER_R_Z, LmiDesign, design_lmi
+from rotorsmc.design.regular_form import PAPER_SUBSYSTEMS, paper_transformation, split_system
 
 INERTIA = {"Ixx": 0.5059, "Iyy": 0.4119, "Izz": 0.7822, "Ixz": -0.0910}  # Table 1, kg m^2
 DOUBLE_INTEGRATOR = np.array([[0.0, 1.0], [0.0, 0.0]])

@@ -20,9 +20,9 @@ import argparse
 from _machine import best_of, common_arguments, start
 
 import rotorsmc
-from rotorsmc.certificate import certificates_from_design
-from rotorsmc.rc_design import design_rc
-from rotorsmc.studies.verify_flight import check_result, verify_flight
+from rotorsmc.design.certificate import certificates_from_design
+from rotorsmc.design.pipeline import design_rc
+from rotorsmc.studies.verify.flight import check_result, verify_flight
 
 
 def main() -> None:

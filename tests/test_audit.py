@@ -22,16 +22,16 @@ import pytest
 from rotorsmc.batch import simulate_batch
 from rotorsmc.cli import main
 from rotorsmc.scenario import load_scenario, paper_scenario
-from rotorsmc.studies.audit_report import audit_blocks, find_audit
-from rotorsmc.studies.audit_run import (
+from rotorsmc.studies.audit.report import audit_blocks, find_audit
+from rotorsmc.studies.audit.run import (
     PARTS_DIR,
     AuditOptions,
     audit_base,
     reading_table,
     run_audit,
 )
-from rotorsmc.studies.audit_score import CELLS, paper_table, table_score
-from rotorsmc.studies.audit_space import (
+from rotorsmc.studies.audit.score import CELLS, paper_table, table_score
+from rotorsmc.studies.audit.space import (
     CHOICE_NAMES,
     load_space_file,
     make_space,
@@ -301,7 +301,7 @@ def test_a_space_file_is_checked_like_the_options(tmp_path, capsys):
 
 
 def test_readings_that_fly_the_same_are_one_candidate():
-    from rotorsmc.studies.audit_space import candidate_id
+    from rotorsmc.studies.audit.space import candidate_id
 
     space = make_space()
     a = {**space.default_reading(), "random_torque": "per_step", "random_rate_hz": 7.0}
@@ -313,7 +313,7 @@ def test_readings_that_fly_the_same_are_one_candidate():
 
 
 def test_study_paper_flies_best_toml_and_cites_the_audit(planted_audit):
-    from rotorsmc.studies.paper_study import run_study
+    from rotorsmc.studies.paper.run import run_study
 
     res, _ = planted_audit
     study = run_study(

@@ -279,7 +279,7 @@ def test_a_batch_stacks_every_field_of_a_run_model_and_the_kernel_takes_each_run
     from rotorsmc import kernel
     from rotorsmc.batch import _stack
     from rotorsmc.kernel_model import RunModel
-    from rotorsmc.rotor_config import realistic_rotors
+    from rotorsmc.rotors.config import realistic_rotors
     from rotorsmc.simulation import compile_run
 
     base = paper_scenario("ismc").replace(duration=1.0)

@@ -19,13 +19,13 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from rotorsmc.certificate import certificate_for_linear_rc
-from rotorsmc.certificate_signals import linear_signals
-from rotorsmc.certificate_verdict import verdict
-from rotorsmc.linear_rc import DOUBLE_INTEGRATOR, LinearRC
-from rotorsmc.linear_sim import LinearDisturbance, simulate_linear
-from rotorsmc.rc_design import chattering_band, filter_l1_norm
-from rotorsmc.surface_filter import surface_gains
+from rotorsmc.design.certificate import certificate_for_linear_rc
+from rotorsmc.design.certificate_signals import linear_signals
+from rotorsmc.design.certificate_verdict import verdict
+from rotorsmc.linear.rc import DOUBLE_INTEGRATOR, LinearRC
+from rotorsmc.linear.simulation import LinearDisturbance, simulate_linear
+from rotorsmc.design.pipeline import chattering_band, filter_l1_norm
+from rotorsmc.design.surface_filter import surface_gains
 
 POLE = 2.0  # rad/s
 EPS = 2.9e-5
@@ -95,7 +95,7 @@ def test_closed_form_ellipsoid_and_reach_time():
 
 
 def test_lmi_design_finds_the_closed_form_point():
-    from rotorsmc.ellipsoid_lmi import design_lmi
+    from rotorsmc.design.ellipsoid_lmi import design_lmi
 
     ts = RC.system
     lmi = design_lmi(ts.A11, ts.A12, pole_bound=POLE, epsilon=EPS)

@@ -82,7 +82,7 @@ def test_registration_is_checked(registry):
     assert isinstance(controller_from_name("mine"), ISMC)
     # the same function again (e.g. a module reloaded) is not a conflict; importing the design
     # pipeline put its designed_rc in place of the stand-in (rotorsmc.designed_preset)
-    import rotorsmc.rc_design
+    import rotorsmc.design.pipeline
 
     assert rotorsmc.scenario._CONTROLLER_PRESETS["rc-designed"] is rotorsmc.rc_design.designed_rc
     register_controller_preset("rc-designed", rotorsmc.rc_design.designed_rc)

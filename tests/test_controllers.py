@@ -19,11 +19,11 @@ from rotorsmc.controllers import ISMC, PD, RC_KIND, RCSubsystem, RobustControlle
 from rotorsmc.conventions import SUBSYSTEMS, S
 from rotorsmc.disturbance import Constant, Cosine, Disturbances
 from rotorsmc.errors import ConfigError
-from rotorsmc.linear_rc import DOUBLE_INTEGRATOR, LinearRC
-from rotorsmc.linear_sim import LinearDisturbance, simulate_linear
+from rotorsmc.linear.rc import DOUBLE_INTEGRATOR, LinearRC
+from rotorsmc.linear.simulation import LinearDisturbance, simulate_linear
 from rotorsmc.reference import Hover
 from rotorsmc.scenario import Scenario
-from rotorsmc.surface_filter import surface_gains
+from rotorsmc.design.surface_filter import surface_gains
 from rotorsmc.vehicle import Vehicle
 
 H = 1e-3  # the paper's step, s

@@ -13,7 +13,7 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from rotorsmc.ellipsoid_lmi import (
+from rotorsmc.design.ellipsoid_lmi import (
     PAPER_ALPHA2,
     PAPER_EPSILON,
     PAPER_R_ANGLES,
@@ -31,19 +31,19 @@ from rotorsmc.ellipsoid_lmi import (
     ultimate_bound,
 )
 from rotorsmc.errors import ConfigError, DesignError
-from rotorsmc.regular_form import (
+from rotorsmc.design.regular_form import (
     Q_matrices,
     paper_transformation,
     split_system,
     transformation_matrix,
 )
-from rotorsmc.sliding_bounds import (
+from rotorsmc.design.sliding_bounds import (
     disturbance_bounds_transformed,
     reach_time,
     reaching_rho,
     zeta_bound,
 )
-from rotorsmc.surface_filter import PAPER_SURFACE_GAINS, is_hurwitz, surface_gains, surface_roots
+from rotorsmc.design.surface_filter import PAPER_SURFACE_GAINS, is_hurwitz, surface_gains, surface_roots
 
 DOUBLE_INTEGRATOR = np.array([[0.0, 1.0], [0.0, 0.0]])
 

@@ -18,7 +18,7 @@ import rotorsmc
 from rotorsmc.cli import main
 from rotorsmc.controllers import RobustController
 from rotorsmc.errors import ConfigError, DesignError
-from rotorsmc.rc_design import (
+from rotorsmc.design.pipeline import (
     CLOSED_LOOP_CHECK_DURATION,
     DesignOptions,
     check_options_against_step,
@@ -27,7 +27,7 @@ from rotorsmc.rc_design import (
     format_report,
     state_scale,
 )
-from rotorsmc.sliding_bounds import (
+from rotorsmc.design.sliding_bounds import (
     RIPPLE_FRACTION,
     STEP_SAFETY,
     chattering_ripple,
@@ -217,7 +217,7 @@ def test_closed_loop_check_reports_a_diverging_controller(paper):
 
 
 def test_a_failed_closed_loop_check_refuses_the_design(paper, monkeypatch):
-    import rotorsmc.rc_design as rc_design
+    import rotorsmc.design.pipeline as rc_design
 
     def diverged(scenario, controller, duration):
         return {"duration_s": 2.0, "status": "diverged", "passed": False, "t_end": 0.5,

@@ -29,9 +29,9 @@ from rotorsmc.plots import (
     plt,
     quicklook,
 )
-from rotorsmc.studies.sweep_plots import boxplot_figure, versus_figure
-from rotorsmc.studies.sweep_spec import METRIC_NAMES, sweep_from_dict
-from rotorsmc.studies.sweep_summary import (
+from rotorsmc.studies.sweep.plots import boxplot_figure, versus_figure
+from rotorsmc.studies.sweep.spec import METRIC_NAMES, sweep_from_dict
+from rotorsmc.studies.sweep.summary import (
     controller_ranking,
     divergence_rate,
     metric_unit,

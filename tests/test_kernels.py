@@ -40,8 +40,8 @@ from rotorsmc.kernel_variants import (
     shared_kernel,
 )
 from rotorsmc.reference import Lissajous
-from rotorsmc.rotor_config import RotorConfig
-from rotorsmc.rotors import RotorFailure, hexa_x
+from rotorsmc.rotors.config import RotorConfig
+from rotorsmc.rotors.allocation import RotorFailure, hexa_x
 from rotorsmc.vehicle import Vehicle
 
 ANCHORS = {  # scenarios/paper.toml, metrics only (docs/paper-notes.md)

@@ -28,7 +28,7 @@ from rotorsmc.architecture import OuterLoop
 from rotorsmc.controllers import ISMC, PD, RobustController
 from rotorsmc.conventions import N_STATE, STATE_NAMES
 from rotorsmc.disturbance import Disturbances
-from rotorsmc.linearize import DEFAULT_RELATIVE_STEP, hover_linearization
+from rotorsmc.linear.linearize import DEFAULT_RELATIVE_STEP, hover_linearization
 from rotorsmc.reference import Hover
 from rotorsmc.reference_model import ClosedLoop
 from rotorsmc.reference_model.plant import Attitude, Wrench, accelerations
@@ -409,7 +409,7 @@ def test_sign_switching_error_suggests_a_smooth_one():
 
 
 def test_rotors_are_refused_in_the_closed_loop():
-    from rotorsmc.rotor_config import rotor_config_from_dict
+    from rotorsmc.rotors.config import rotor_config_from_dict
 
     scenario = Scenario(rotors=rotor_config_from_dict({}))
     linearize(scenario)  # the plant takes the wrench: rotors do not matter

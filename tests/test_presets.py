@@ -16,10 +16,10 @@ import rotorsmc
 from rotorsmc.cli import main
 from rotorsmc.controllers import RobustController
 from rotorsmc.conventions import SUBSYSTEMS, S, Sig
-from rotorsmc.ellipsoid_lmi import check_lmi
+from rotorsmc.design.ellipsoid_lmi import check_lmi
 from rotorsmc.errors import ConfigError, DesignError
-from rotorsmc.linear_sim import LinearDisturbance, simulate_linear
-from rotorsmc.rc_design import (
+from rotorsmc.linear.simulation import LinearDisturbance, simulate_linear
+from rotorsmc.design.pipeline import (
     DEFAULT_POLE_BOUND,
     chattering_band,
     design_rc,
@@ -29,8 +29,8 @@ from rotorsmc.rc_design import (
     reference_jumps,
     subsystem_disturbance,
 )
-from rotorsmc.sliding_bounds import reaching_rho
-from rotorsmc.surface_filter import is_hurwitz, surface_roots
+from rotorsmc.design.sliding_bounds import reaching_rho
+from rotorsmc.design.surface_filter import is_hurwitz, surface_roots
 
 REPO = Path(__file__).resolve().parents[1]
 CONTRACT_KEYS = (

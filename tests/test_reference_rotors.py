@@ -46,7 +46,7 @@ from scipy.optimize import linprog
 import rotorsmc
 from rotorsmc.conventions import N_STATE, ROTOR_OFFSET, Sig
 from rotorsmc.reference_model import rotors as ref
-from rotorsmc.rotor_config import (
+from rotorsmc.rotors.config import (
     R_F_MIN,
     R_NB0,
     R_PRIORITY,
@@ -56,8 +56,8 @@ from rotorsmc.rotor_config import (
 )
 from rotorsmc.rotor_kernel import W_ROTOR_SCRATCH
 from rotorsmc.rotor_kernel import rotor_stage as compiled_rotor_stage
-from rotorsmc.rotors import ALLOCATION_WORK_SIZE, RotorFailure, effectiveness_matrix
-from rotorsmc.rotors import allocate as compiled_allocate
+from rotorsmc.rotors.allocation import ALLOCATION_WORK_SIZE, RotorFailure, effectiveness_matrix
+from rotorsmc.rotors.allocation import allocate as compiled_allocate
 
 SCENARIO_PATH = "scenarios/rotor_failure.toml"
 SCENARIO = rotorsmc.load_scenario(SCENARIO_PATH)

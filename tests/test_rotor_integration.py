@@ -11,8 +11,8 @@ import rotorsmc
 from rotorsmc import ConfigError
 from rotorsmc.batch import simulate_batch
 from rotorsmc.conventions import Sig
-from rotorsmc.rotor_config import RotorConfig, realistic_rotors, rotor_config_from_dict
-from rotorsmc.rotors import RotorFailure, hexa_plus, hexa_x
+from rotorsmc.rotors.config import RotorConfig, realistic_rotors, rotor_config_from_dict
+from rotorsmc.rotors.allocation import RotorFailure, hexa_plus, hexa_x
 
 FAILURE_SCENARIO = "scenarios/rotor_failure.toml"
 
@@ -40,7 +40,7 @@ def test_realistic_rotors_respect_limits_and_reproduce_reachable_wrenches(paper)
     assert np.all(thrusts >= 0.0) and np.all(thrusts <= 10.0 + 1e-12)
     assert r.metrics["time_in_saturation"] == 0.0
     # the applied wrench is B f of the (lagged) rotor thrusts
-    from rotorsmc.rotors import effectiveness_matrix
+    from rotorsmc.rotors.allocation import effectiveness_matrix
 
     wrench = thrusts @ effectiveness_matrix(hexa_x()).T
     np.testing.assert_allclose(wrench, r.inputs, atol=1e-9)

@@ -11,9 +11,9 @@ from hypothesis import HealthCheck, assume, example, given, settings
 from hypothesis import strategies as st
 from scipy.optimize import linprog
 
-from rotorsmc import rotors
+from rotorsmc.rotors import allocation as rotors
 from rotorsmc.errors import ConfigError
-from rotorsmc.rotors import (
+from rotorsmc.rotors.allocation import (
     Allocator,
     Priority,
     RotorFailure,

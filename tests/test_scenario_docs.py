@@ -22,13 +22,13 @@ from rotorsmc.controllers import CONTROLLER_KINDS, SWITCHING
 from rotorsmc.conventions import CHANNELS, STATE_NAMES
 from rotorsmc.disturbance import RANDOM_READINGS, TERM_TYPES
 from rotorsmc.errors import ConfigError
-from rotorsmc.rc_design_options import DesignOptions
+from rotorsmc.design.options import DesignOptions
 from rotorsmc.reference import REFERENCES
-from rotorsmc.rotor_config import _FAILURE_KEYS, _ROTOR_KEYS, rotor_config_from_dict
+from rotorsmc.rotors.config import _FAILURE_KEYS, _ROTOR_KEYS, rotor_config_from_dict
 from rotorsmc.scenario import CONTROLLER_NAMES, scenario_from_dict
 from rotorsmc.scenario_docs import render, scenario_schema, sweep_schema
 from rotorsmc.schema import REQUIRED, TYPES, _toml
-from rotorsmc.studies.sweep_spec import (
+from rotorsmc.studies.sweep.spec import (
     GAIN_PARAMETERS,
     GRID_ONLY_AXES,
     METRIC_NAMES,
@@ -151,7 +151,7 @@ def test_key_lists_and_choices_match_the_registries():
     from rotorsmc.architecture import ANGLE_RATE_REFERENCES, VIRTUAL_THRUSTS
     from rotorsmc.controllers import LAWS
     from rotorsmc.integrator import INTEGRATOR_ALIASES, INTEGRATORS
-    from rotorsmc.rotor_config import LAYOUTS, PRIORITIES
+    from rotorsmc.rotors.config import LAYOUTS, PRIORITIES
     from rotorsmc.vehicle import PLANT_MODELS
 
     choices = lambda path, key, variant="": SCENARIO.section(path, variant).key(key).choices  # noqa: E731

@@ -393,7 +393,7 @@ def test_the_recorded_wind_example_flies_on_both_backends(monkeypatch, tmp_path)
 
 
 def test_the_designed_rcs_disturbance_bound_converts_a_torque_as_the_plant_does():
-    from rotorsmc.rc_design import subsystem_disturbance
+    from rotorsmc.design.pipeline import subsystem_disturbance
 
     sc = rotorsmc.Scenario(disturbances=Disturbances((Constant("accel_phi", 0.4, unit="N m"),)))
     v = sc.plant_vehicle

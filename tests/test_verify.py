@@ -14,13 +14,13 @@ import pyarrow.parquet as pq
 import pytest
 
 import rotorsmc
-from rotorsmc.certificate import certificates_from_design, flight_certificates
-from rotorsmc.certificate_signals import flight_signals
+from rotorsmc.design.certificate import certificates_from_design, flight_certificates
+from rotorsmc.design.certificate_signals import flight_signals
 from rotorsmc.cli import main
 from rotorsmc.conventions import SUBSYSTEMS
-from rotorsmc.rc_design import design_rc
+from rotorsmc.design.pipeline import design_rc
 from rotorsmc.scenario import paper_scenario_path
-from rotorsmc.studies.verify_flight import check_result, verify_flight
+from rotorsmc.studies.verify.flight import check_result, verify_flight
 
 PAPER = str(paper_scenario_path())
 
@@ -218,7 +218,7 @@ def test_a_users_design_is_designed_then_verified(tmp_path, capsys):
 def test_the_monte_carlo_key_covers_every_parameter_of_the_scenario(designed):
     """A scenario changed in Python (no file to hash) gets another key: its parts are never
     resumed as the old scenario's."""
-    from rotorsmc.studies.verify_monte_carlo import fingerprint
+    from rotorsmc.studies.verify.monte_carlo import fingerprint
 
     sc, certificates = designed[0], designed[2]
     heavier = sc.replace(vehicle=dataclasses.replace(sc.vehicle, mass=sc.vehicle.mass * 1.1))

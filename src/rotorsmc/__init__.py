@@ -12,17 +12,17 @@ from . import _numba_cache
 _numba_cache.install()
 
 from .errors import ConfigError, DesignError, RotorsmcError, SimulationError  # noqa: E402
-from .linearize import Linearization, OperatingPoint, linearize  # noqa: E402
+from .linear.linearize import Linearization, OperatingPoint, linearize  # noqa: E402
 from .plugins import FullStateController, SubsystemController  # noqa: E402
 from .scenario import Scenario, load_scenario, paper_scenario  # noqa: E402
 from .simulation import SimulationResult, simulate  # noqa: E402
 from .vehicle import Vehicle  # noqa: E402
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 # Registers the "rc-designed" preset: a stand-in that imports the design pipeline
-# (rotorsmc.rc_design, scipy) when it is first asked for.
-from . import designed_preset  # noqa: E402, F401
+# (rotorsmc.design.pipeline, scipy) when it is first asked for.
+from .design import preset as _designed_preset  # noqa: E402, F401
 
 __all__ = [
     "ConfigError",

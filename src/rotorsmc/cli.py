@@ -495,9 +495,9 @@ def _design(args: argparse.Namespace) -> int:
     that fails or is interrupted leaves DIR as it was.
     """
     from .io import atomic_directory, write_json
-    from .rc_design import design_rc, format_report, load_design_input
-    from .studies.verify_flight import design_flight_check
-    from .studies.verify_report import flight_lines
+    from .design.pipeline import design_rc, format_report, load_design_input
+    from .studies.verify.flight import design_flight_check
+    from .studies.verify.report import flight_lines
 
     scenario, options = load_design_input(args.scenario)
     with atomic_directory(Path(args.out), owned=("design.json",)) as work:
@@ -526,9 +526,9 @@ def _study(args: argparse.Namespace) -> int:
     place when complete (:func:`~rotorsmc.studies.paper_study.run_study`): a study that
     fails or is interrupted leaves DIR as it was.
     """
-    from .studies.paper_report import status_text
-    from .studies.paper_study import run_study
-    from .studies.study_setup import (
+    from .studies.paper.report import status_text
+    from .studies.paper.run import run_study
+    from .studies.paper.setup import (
         actuator_text,
         random_torque_reading,
         resolve_controllers,
@@ -585,7 +585,7 @@ def _study(args: argparse.Namespace) -> int:
 
 def _scales(text: str | None):
     """``--scales`` as numbers (their range is checked by the library, naming the option)."""
-    from .studies.verify_monte_carlo import DEFAULT_SCALES
+    from .studies.verify.monte_carlo import DEFAULT_SCALES
 
     if text is None:
         return DEFAULT_SCALES
@@ -604,9 +604,9 @@ def _verify(args: argparse.Namespace) -> int:
     Monte Carlo (:func:`~rotorsmc.studies.verify_run.run_verify`). Returns 0 once written: a
     diverged flight is checked up to its divergence and a broken bound is a finding, both
     reported, not a failure of the command."""
-    from .studies.verify_monte_carlo import DEFAULT_SEEDS
-    from .studies.verify_report import flight_lines
-    from .studies.verify_run import run_verify
+    from .studies.verify.monte_carlo import DEFAULT_SEEDS
+    from .studies.verify.report import flight_lines
+    from .studies.verify.run import run_verify
 
     if args.no_plugins and args.controller:
         _refuse_plugin_names("--controller", [args.controller])
@@ -656,9 +656,9 @@ def _sweep(args: argparse.Namespace) -> int:
     summary and plots are built beside DIR and swapped into place
     (:func:`~rotorsmc.studies.sweep_run.run_sweep`).
     """
-    from .studies.sweep_run import run_sweep
-    from .studies.sweep_spec import load_sweep
-    from .studies.sweep_summary import format_stat, summary_rows
+    from .studies.sweep.run import run_sweep
+    from .studies.sweep.spec import load_sweep
+    from .studies.sweep.summary import format_stat, summary_rows
 
     spec = load_sweep(args.sweep, allow_plugins=not args.no_plugins)
     _warn_about_tables(spec.base)
@@ -691,9 +691,9 @@ def _audit(args: argparse.Namespace) -> int:
     [--space FILE] [--choices NAME=...]``: the reproduction audit
     (:func:`~rotorsmc.studies.audit_run.run_audit`). Finished runs go to ``DIR/parts`` as
     they come (a rerun skips them); the audit's files are built beside DIR and swapped in."""
-    from .studies.audit_run import DEFAULT_BUDGET, DEFAULT_SEEDS, AuditOptions, run_audit
-    from .studies.audit_score import CELLS, CLAIM_KEYS
-    from .studies.audit_space import load_space_file, make_space, parse_choice_items
+    from .studies.audit.run import DEFAULT_BUDGET, DEFAULT_SEEDS, AuditOptions, run_audit
+    from .studies.audit.score import CELLS, CLAIM_KEYS
+    from .studies.audit.space import load_space_file, make_space, parse_choice_items
 
     if args.name != "paper":
         raise ConfigError("audit", args.name, "unknown audit; valid: ['paper']")

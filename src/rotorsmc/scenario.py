@@ -419,14 +419,14 @@ def scenario_from_dict(data: dict, *, source: str = "<dict>") -> Scenario:
     if "disturbances" in data:
         kw["disturbances"] = _disturbances(data["disturbances"], base_dir)
     if "rotors" in data:
-        from .rotor_config import rotor_config_from_dict
+        from .rotors.config import rotor_config_from_dict
 
         rotors = _checked("rotors", data["rotors"])
         if isinstance(rotors.get("failure"), dict):
             _checked("rotors.failure", rotors["failure"])
         kw["rotors"] = rotor_config_from_dict(rotors)
     if "design" in data:
-        from .rc_design_options import DesignOptions
+        from .design.options import DesignOptions
 
         kw["design"] = DesignOptions.from_dict(_checked("design", data["design"]))
     partial = Scenario(**kw)

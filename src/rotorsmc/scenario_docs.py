@@ -10,7 +10,7 @@ import sys
 
 from . import scenario
 from . import schema as _schema
-from .studies import sweep_spec
+from .studies.sweep import spec as sweep_spec
 
 
 def scenario_schema() -> _schema.Schema:

@@ -1001,8 +1001,8 @@ def _disturbance_sections() -> list[Section]:
 
 
 def _rotor_sections() -> list[Section]:
-    from .rotor_config import _FAILURE_KEYS, _ROTOR_KEYS, LAYOUTS, PRIORITIES, RotorConfig
-    from .rotors import (
+    from .rotors.config import _FAILURE_KEYS, _ROTOR_KEYS, LAYOUTS, PRIORITIES, RotorConfig
+    from .rotors.allocation import (
         DEFAULT_ARM_LENGTH,
         DEFAULT_DRAG_TO_THRUST,
         DEFAULT_MAX_THRUST,
@@ -1166,8 +1166,8 @@ def _rotor_sections() -> list[Section]:
 
 def _design_section() -> Section:
     from .controllers import LAWS, SWITCHING
-    from .ellipsoid_lmi import PAPER_EPSILON
-    from .rc_design_options import (
+    from .design.ellipsoid_lmi import PAPER_EPSILON
+    from .design.options import (
         DEFAULT_DAMPING,
         DEFAULT_K3,
         DEFAULT_NATURAL_FREQUENCY,

@@ -41,7 +41,7 @@ from .results import (
     SimulationResult,
     status_message,
 )
-from .rotor_config import R_ENABLED, R_N, RotorArrays
+from .rotors.config import R_ENABLED, R_N, RotorArrays
 from .scenario import Scenario
 from .vehicle import PLANT_MODELS
 

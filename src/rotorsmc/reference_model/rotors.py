@@ -48,11 +48,11 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from rotorsmc.rotor_config import PRIORITIES
-from rotorsmc.rotors import Priority, effectiveness_matrix, failed_effectiveness_matrix
+from rotorsmc.rotors.config import PRIORITIES
+from rotorsmc.rotors.allocation import Priority, effectiveness_matrix, failed_effectiveness_matrix
 
 if TYPE_CHECKING:
-    from rotorsmc.rotor_config import RotorConfig
+    from rotorsmc.rotors.config import RotorConfig
     from rotorsmc.vehicle import Vehicle
 
 __all__ = [

@@ -1,30 +1,39 @@
-"""Studies built on the simulator: the paper's Section V study, parameter sweeps and the
-reproduction audit.
+"""Studies built on the simulator: the paper's Section V study, parameter sweeps, the
+reproduction audit and the verification of the RC's certificate.
 
-The paper study (``rotorsmc study paper``)::
+The paper study, ``rotorsmc study paper`` (:mod:`rotorsmc.studies.paper`)::
 
-    study_setup     the study's controllers and the paper scenario with its options
-    claims          the paper's four claims and the rules that check them
-    sensitivity     the headline metrics across random-torque readings and seeds
-    document        blocks rendered to Markdown and self-contained HTML
-    paper_report    the content of the study's files (Table 3, readings, CSV, report)
-    paper_study     run_study: runs, files, report
+    paper.setup         the study's controllers and the paper scenario with its options
+    paper.claims        the paper's four claims and the rules that check them
+    paper.sensitivity   the headline metrics across random-torque readings and seeds
+    paper.report        the content of the study's files (Table 3, readings, CSV, report)
+    paper.run           run_study: runs, files, report
 
-Sweeps (``rotorsmc sweep``)::
+Sweeps, ``rotorsmc sweep`` (:mod:`rotorsmc.studies.sweep`)::
 
-    sweep_spec      the sweep file, validated into a SweepSpec
-    sweep_expand    the runs of a spec: ids, seeds, scenarios
-    sweep_run       run_sweep: in process or on Dask, resumable Parquet parts
-    sweep_summary   summary statistics and summary.md
-    sweep_plots     box plots and metrics against each axis
+    sweep.spec          the sweep file, validated into a SweepSpec
+    sweep.expand        the runs of a spec: ids, seeds, scenarios
+    sweep.run           run_sweep: in process or on Dask, resumable Parquet parts
+    sweep.summary       summary statistics and summary.md
+    sweep.plots         box plots and metrics against each axis
 
-The reproduction audit (``rotorsmc audit paper``)::
+The reproduction audit, ``rotorsmc audit paper`` (:mod:`rotorsmc.studies.audit`)::
 
-    audit_space     the paper's unstated choices, their ranges, a reading flown
-    audit_score     a reading's twelve Table 3 cells, score, energies and claims
-    audit_run       run_audit: space-filling then refinement, chunks, resumable parts
-    audit_report    audit.parquet, audit.md, figures, best.toml; cited by the study
+    audit.space         the paper's unstated choices, their ranges, a reading flown
+    audit.score         a reading's twelve Table 3 cells, score, energies and claims
+    audit.run           run_audit: space-filling then refinement, chunks, resumable parts
+    audit.report        audit.parquet, audit.md, figures, best.toml; cited by the study
 
-:mod:`rotorsmc.study` and :mod:`rotorsmc.sweep` re-export the public names of these modules.
-This package imports none of them on its own.
+The certificate checked on flights, ``rotorsmc verify`` (:mod:`rotorsmc.studies.verify`)::
+
+    verify.flight       one flight checked against its certificates
+    verify.monte_carlo  seeds x disturbance scales, resumable parts
+    verify.run          run_verify: the flight, the Monte Carlo, the files
+    verify.report       verify.md and verify.json
+    verify.plots        the figures
+
+Shared by them: ``document`` (blocks rendered to Markdown and self-contained HTML). The
+certificate itself is :mod:`rotorsmc.design.certificate`.
+
+This package and its subpackages import none of their modules on their own.
 """

@@ -1,0 +1,2 @@
+"""The paper's study of Section V (``rotorsmc study paper``): the map is in
+:mod:`rotorsmc.studies`."""

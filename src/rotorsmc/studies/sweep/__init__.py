@@ -1,0 +1,2 @@
+"""Sweeps of one base scenario (``rotorsmc sweep``; docs/sweeps.md): the map is in
+:mod:`rotorsmc.studies`."""
