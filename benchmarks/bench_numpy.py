@@ -32,7 +32,7 @@ import numpy as np
 from _machine import best_of, common_arguments, start
 
 from rotorsmc import paper_scenario, simulate
-from rotorsmc.disturbance import (
+from rotorsmc.compiled.layout import (
     COSINE,
     D_CHANNEL,
     D_KIND,

@@ -37,7 +37,7 @@ from rotorsmc.io import (
 from rotorsmc.plots import PAPER_FIGURES
 from rotorsmc.scenario import paper_scenario_path
 from rotorsmc.studies.sweep import run as sweep_run
-from rotorsmc.sweep import PARTS_DIR, RESULTS_FILE, run_sweep
+from rotorsmc.studies.sweep.run import PARTS_DIR, RESULTS_FILE, run_sweep
 
 PAPER = paper_scenario_path()
 

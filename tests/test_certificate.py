@@ -22,10 +22,10 @@ from hypothesis import strategies as st
 from rotorsmc.design.certificate import certificate_for_linear_rc
 from rotorsmc.design.certificate_signals import linear_signals
 from rotorsmc.design.certificate_verdict import verdict
-from rotorsmc.linear.rc import DOUBLE_INTEGRATOR, LinearRC
-from rotorsmc.linear.simulation import LinearDisturbance, simulate_linear
 from rotorsmc.design.pipeline import chattering_band, filter_l1_norm
 from rotorsmc.design.surface_filter import surface_gains
+from rotorsmc.linear.rc import DOUBLE_INTEGRATOR, LinearRC
+from rotorsmc.linear.simulation import LinearDisturbance, simulate_linear
 
 POLE = 2.0  # rad/s
 EPS = 2.9e-5

@@ -84,8 +84,10 @@ def test_registration_is_checked(registry):
     # pipeline put its designed_rc in place of the stand-in (rotorsmc.designed_preset)
     import rotorsmc.design.pipeline
 
-    assert rotorsmc.scenario._CONTROLLER_PRESETS["rc-designed"] is rotorsmc.rc_design.designed_rc
-    register_controller_preset("rc-designed", rotorsmc.rc_design.designed_rc)
+    assert (
+        rotorsmc.scenario._CONTROLLER_PRESETS["rc-designed"] is rotorsmc.design.pipeline.designed_rc
+    )
+    register_controller_preset("rc-designed", rotorsmc.design.pipeline.designed_rc)
     for bad in ("", " pd", None, 3):
         with pytest.raises(ConfigError, match="controller preset"):
             register_controller_preset(bad, lambda sc: PD())

@@ -15,15 +15,17 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 import rotorsmc
-from rotorsmc.controllers import ISMC, PD, RC_KIND, RCSubsystem, RobustController, controller_law
+from rotorsmc.compiled.laws import controller_law
+from rotorsmc.compiled.layout import RC_KIND
+from rotorsmc.controllers import ISMC, PD, RCSubsystem, RobustController
 from rotorsmc.conventions import SUBSYSTEMS, S
+from rotorsmc.design.surface_filter import surface_gains
 from rotorsmc.disturbance import Constant, Cosine, Disturbances
 from rotorsmc.errors import ConfigError
 from rotorsmc.linear.rc import DOUBLE_INTEGRATOR, LinearRC
 from rotorsmc.linear.simulation import LinearDisturbance, simulate_linear
 from rotorsmc.reference import Hover
 from rotorsmc.scenario import Scenario
-from rotorsmc.design.surface_filter import surface_gains
 from rotorsmc.vehicle import Vehicle
 
 H = 1e-3  # the paper's step, s
@@ -407,7 +409,7 @@ def test_paper_scenario_status_is_honest(paper_20s, name, capsys):
     [(2.5, 1.0), (1e-300, 1.0), (-1e-300, -1.0), (-7.0, -1.0), (0.0, 0.0), (-0.0, 0.0)],
 )
 def test_sign_switch_is_sign_with_zero_on_the_surface(s, expected):
-    from rotorsmc.controllers import switch
+    from rotorsmc.compiled.laws import switch
 
     assert switch(0, s, 0.1) == expected
     assert switch(0, math.nan, 0.1) == 0.0  # no push from an undefined surface

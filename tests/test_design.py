@@ -30,7 +30,6 @@ from rotorsmc.design.ellipsoid_lmi import (
     scalar_fixed_R_X_min,
     ultimate_bound,
 )
-from rotorsmc.errors import ConfigError, DesignError
 from rotorsmc.design.regular_form import (
     Q_matrices,
     paper_transformation,
@@ -43,7 +42,13 @@ from rotorsmc.design.sliding_bounds import (
     reaching_rho,
     zeta_bound,
 )
-from rotorsmc.design.surface_filter import PAPER_SURFACE_GAINS, is_hurwitz, surface_gains, surface_roots
+from rotorsmc.design.surface_filter import (
+    PAPER_SURFACE_GAINS,
+    is_hurwitz,
+    surface_gains,
+    surface_roots,
+)
+from rotorsmc.errors import ConfigError, DesignError
 
 DOUBLE_INTEGRATOR = np.array([[0.0, 1.0], [0.0, 0.0]])
 

@@ -17,16 +17,15 @@ import pytest
 import rotorsmc
 from rotorsmc.cli import main
 from rotorsmc.controllers import RobustController
-from rotorsmc.errors import ConfigError, DesignError
+from rotorsmc.design.options import DesignOptions
 from rotorsmc.design.pipeline import (
     CLOSED_LOOP_CHECK_DURATION,
-    DesignOptions,
     check_options_against_step,
     closed_loop_check,
     design_rc,
-    format_report,
     state_scale,
 )
+from rotorsmc.design.report import format_report
 from rotorsmc.design.sliding_bounds import (
     RIPPLE_FRACTION,
     STEP_SAFETY,
@@ -35,6 +34,7 @@ from rotorsmc.design.sliding_bounds import (
     stability_function,
     stability_radius,
 )
+from rotorsmc.errors import ConfigError, DesignError
 
 REPO = Path(__file__).resolve().parents[1]
 

@@ -52,7 +52,7 @@ from rotorsmc.reference import (
 from rotorsmc.reference_model import ClosedLoop
 from rotorsmc.reference_model.runner import initial_state, signal_vector
 from rotorsmc.rotors.config import RotorConfig
-from rotorsmc.rotors.allocation import RotorFailure, hexa_plus, hexa_x
+from rotorsmc.rotors.geometry import RotorFailure, hexa_plus, hexa_x
 from rotorsmc.scenario import Scenario
 from rotorsmc.simulation import compile_run
 from rotorsmc.vehicle import Vehicle

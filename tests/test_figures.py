@@ -29,6 +29,7 @@ from rotorsmc.plots import (
     plt,
     quicklook,
 )
+from rotorsmc.studies.paper.setup import DEFAULT_CONTROLLERS, study_scenario
 from rotorsmc.studies.sweep.plots import boxplot_figure, versus_figure
 from rotorsmc.studies.sweep.spec import METRIC_NAMES, sweep_from_dict
 from rotorsmc.studies.sweep.summary import (
@@ -38,7 +39,6 @@ from rotorsmc.studies.sweep.summary import (
     ranked,
     write_summary,
 )
-from rotorsmc.study import DEFAULT_CONTROLLERS, study_scenario
 
 LOG_EVERY = 10
 

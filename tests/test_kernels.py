@@ -19,7 +19,8 @@ import numpy as np
 import pytest
 
 import rotorsmc
-from rotorsmc import controllers, disturbance, kernel, reference, vehicle
+from rotorsmc import kernel
+from rotorsmc.compiled import disturbances, laws, layout, plant, signals
 from rotorsmc.controllers import ISMC, RobustController
 from rotorsmc.disturbance import (
     BandLimitedNoise,
@@ -41,7 +42,7 @@ from rotorsmc.kernel_variants import (
 )
 from rotorsmc.reference import Lissajous
 from rotorsmc.rotors.config import RotorConfig
-from rotorsmc.rotors.allocation import RotorFailure, hexa_x
+from rotorsmc.rotors.geometry import RotorFailure, hexa_x
 from rotorsmc.vehicle import Vehicle
 
 ANCHORS = {  # scenarios/paper.toml, metrics only (docs/paper-notes.md)
@@ -123,18 +124,18 @@ def test_a_kernel_binds_only_the_parts_of_its_runs():
     and no rotor stage, and only the disturbance kinds it has can be met."""
     sc = rotorsmc.paper_scenario("pd")
     k = kernel_for(sc, "specialised")
-    assert k.builtin_law is controllers.pd_law  # inlined into this kernel's closed loop
-    assert k.plant_accelerations is vehicle.paper_plant_accel
-    assert k.reference_function is reference.table2_eval
-    assert k.reference_stages is reference.table2_eval_stages
+    assert k.builtin_law is laws.pd_law  # inlined into this kernel's closed loop
+    assert k.plant_accelerations is plant.paper_plant_accel
+    assert k.reference_function is signals.table2_eval
+    assert k.reference_stages is signals.table2_eval_stages
     assert k.ROTORS is False
     terms = k.disturbance_eval_stages.py_func.__globals__
     present = {"COSINE_TERMS", "SAWTOOTH_TERMS", "RANDOM_HOLD_TERMS"}
-    for flag in disturbance.TERM_FLAGS.values():
+    for flag in disturbances.TERM_FLAGS.values():
         assert terms[flag] is (flag in present), flag
     # the general kernel is the template itself, every kind of every role
     assert kernel_for(sc, "general") is kernel
-    assert kernel.ROTORS is True and kernel.builtin_law is controllers.controller_law
+    assert kernel.ROTORS is True and kernel.builtin_law is laws.controller_law
 
 
 def test_a_batch_and_a_study_share_one_kernel_for_their_compositions():
@@ -143,10 +144,10 @@ def test_a_batch_and_a_study_share_one_kernel_for_their_compositions():
     mods = kernels_for([pd, ismc, band], "specialised")
     assert mods[0] is mods[1] is mods[2]
     comp = mods[0].composition
-    assert comp.controllers == {controllers.PD_KIND, controllers.ISMC_KIND}
-    assert disturbance.BAND_LIMITED in comp.terms and disturbance.COSINE in comp.terms
-    laws = mods[0].controller_law.py_func.__globals__
-    assert (laws["PD_LAWS"], laws["ISMC_LAWS"], laws["RC_LAWS"]) == (True, True, False)
+    assert comp.controllers == {layout.PD_KIND, layout.ISMC_KIND}
+    assert layout.BAND_LIMITED in comp.terms and layout.COSINE in comp.terms
+    flags = mods[0].controller_law.py_func.__globals__
+    assert (flags["PD_LAWS"], flags["ISMC_LAWS"], flags["RC_LAWS"]) == (True, True, False)
     # within a study's scope a run of any covered composition flies the shared kernel
     with shared_kernel([pd, ismc, band], "specialised"):
         assert kernel_for(ismc, "specialised") is mods[0]

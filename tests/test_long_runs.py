@@ -91,7 +91,9 @@ def test_random_draws_of_a_run_take_memory_bounded_by_its_chunk_not_its_duration
 )
 def test_a_sliding_window_reads_the_values_of_the_whole_draw(rate, spans):
     # GIVEN a hold of `rate` Hz in a 3 s run at h = 1 ms advanced by spans of steps
-    from rotorsmc.disturbance import RANDOM_HOLD, Disturbances, RandomHold, _term_value
+    from rotorsmc.compiled.disturbances import _term_value
+    from rotorsmc.compiled.layout import RANDOM_HOLD
+    from rotorsmc.disturbance import Disturbances, RandomHold
 
     h, duration = 1e-3, 3.0
     d = Disturbances((RandomHold("accel_x", 1.0, rate),), seed=3)

@@ -26,7 +26,7 @@ from rotorsmc.errors import ConfigError
 from rotorsmc.kernel_variants import kernel_for, kernel_key
 from rotorsmc.lti import StateSpaceController, SubsystemLTI
 from rotorsmc.plugins import load_attribute
-from rotorsmc.sweep import load_sweep
+from rotorsmc.studies.sweep.spec import load_sweep
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"

@@ -17,10 +17,8 @@ from rotorsmc.cli import main
 from rotorsmc.controllers import RobustController
 from rotorsmc.conventions import SUBSYSTEMS, S, Sig
 from rotorsmc.design.ellipsoid_lmi import check_lmi
-from rotorsmc.errors import ConfigError, DesignError
-from rotorsmc.linear.simulation import LinearDisturbance, simulate_linear
+from rotorsmc.design.options import DEFAULT_POLE_BOUND
 from rotorsmc.design.pipeline import (
-    DEFAULT_POLE_BOUND,
     chattering_band,
     design_rc,
     design_report,
@@ -31,6 +29,8 @@ from rotorsmc.design.pipeline import (
 )
 from rotorsmc.design.sliding_bounds import reaching_rho
 from rotorsmc.design.surface_filter import is_hurwitz, surface_roots
+from rotorsmc.errors import ConfigError, DesignError
+from rotorsmc.linear.simulation import LinearDisturbance, simulate_linear
 
 REPO = Path(__file__).resolve().parents[1]
 CONTRACT_KEYS = (

@@ -8,23 +8,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from rotorsmc import ConfigError
-from rotorsmc.reference import (
-    R_AX,
-    R_AY,
-    R_AZ,
-    R_VX,
-    R_VY,
-    R_VZ,
-    R_X,
-    R_Y,
-    R_Z,
-    Circle,
-    Helix,
-    Hover,
-    Lissajous,
-    PaperTrajectory,
-    Step,
-)
+from rotorsmc.compiled.layout import R_AX, R_AY, R_AZ, R_VX, R_VY, R_VZ, R_X, R_Y, R_Z
+from rotorsmc.reference import Circle, Helix, Hover, Lissajous, PaperTrajectory, Step
 
 EDGES = PaperTrajectory().segment_edges
 

@@ -44,20 +44,19 @@ from hypothesis import strategies as st
 from scipy.optimize import linprog
 
 import rotorsmc
-from rotorsmc.conventions import N_STATE, ROTOR_OFFSET, Sig
-from rotorsmc.reference_model import rotors as ref
-from rotorsmc.rotors.config import (
+from rotorsmc.compiled.layout import (
+    ALLOCATION_WORK_SIZE,
     R_F_MIN,
     R_NB0,
     R_PRIORITY,
-    RotorConfig,
-    realistic_rotors,
-    rotor_config_from_dict,
+    W_ROTOR_SCRATCH,
 )
-from rotorsmc.rotor_kernel import W_ROTOR_SCRATCH
-from rotorsmc.rotor_kernel import rotor_stage as compiled_rotor_stage
-from rotorsmc.rotors.allocation import ALLOCATION_WORK_SIZE, RotorFailure, effectiveness_matrix
-from rotorsmc.rotors.allocation import allocate as compiled_allocate
+from rotorsmc.compiled.rotors import allocate as compiled_allocate
+from rotorsmc.compiled.rotors import rotor_stage as compiled_rotor_stage
+from rotorsmc.conventions import N_STATE, ROTOR_OFFSET, Sig
+from rotorsmc.reference_model import rotors as ref
+from rotorsmc.rotors.config import RotorConfig, realistic_rotors, rotor_config_from_dict
+from rotorsmc.rotors.geometry import RotorFailure, effectiveness_matrix
 
 SCENARIO_PATH = "scenarios/rotor_failure.toml"
 SCENARIO = rotorsmc.load_scenario(SCENARIO_PATH)

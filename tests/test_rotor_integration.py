@@ -11,8 +11,9 @@ import rotorsmc
 from rotorsmc import ConfigError
 from rotorsmc.batch import simulate_batch
 from rotorsmc.conventions import Sig
+from rotorsmc.rotors.allocation import Allocator
 from rotorsmc.rotors.config import RotorConfig, realistic_rotors, rotor_config_from_dict
-from rotorsmc.rotors.allocation import RotorFailure, hexa_plus, hexa_x
+from rotorsmc.rotors.geometry import RotorFailure, hexa_plus, hexa_x
 
 FAILURE_SCENARIO = "scenarios/rotor_failure.toml"
 
@@ -40,7 +41,7 @@ def test_realistic_rotors_respect_limits_and_reproduce_reachable_wrenches(paper)
     assert np.all(thrusts >= 0.0) and np.all(thrusts <= 10.0 + 1e-12)
     assert r.metrics["time_in_saturation"] == 0.0
     # the applied wrench is B f of the (lagged) rotor thrusts
-    from rotorsmc.rotors.allocation import effectiveness_matrix
+    from rotorsmc.rotors.geometry import effectiveness_matrix
 
     wrench = thrusts @ effectiveness_matrix(hexa_x()).T
     np.testing.assert_allclose(wrench, r.inputs, atol=1e-9)
@@ -62,7 +63,7 @@ def test_motor_lag_in_the_loop_has_the_configured_time_constant(hover_scenario):
     r = rotorsmc.simulate(sc)
     v = sc.vehicle
     uz_cmd = v.mass * (v.gravity + r.signals[0, Sig.UZ_BAR])
-    f_cmd = rotorsmc.rotors.Allocator(hexa_x()).allocate([uz_cmd, 0, 0, 0])[0]
+    f_cmd = Allocator(hexa_x()).allocate([uz_cmd, 0, 0, 0])[0]
     f0 = r.rotor_states[0, :6]
     k = int(round(tau / sc.step))
     reached = (r.rotor_states[k, :6] - f0) / (f_cmd - f0)
@@ -120,7 +121,7 @@ def test_rotor_section_validation():
 
 
 def test_study_actuator_variants():
-    from rotorsmc.study import actuator_text, study_scenario
+    from rotorsmc.studies.paper.setup import actuator_text, study_scenario
 
     assert study_scenario(actuators="ideal").rotors is None
     real = study_scenario(actuators="realistic")

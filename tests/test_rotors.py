@@ -11,11 +11,12 @@ from hypothesis import HealthCheck, assume, example, given, settings
 from hypothesis import strategies as st
 from scipy.optimize import linprog
 
-from rotorsmc.rotors import allocation as rotors
+from rotorsmc.compiled import layout
+from rotorsmc.compiled import rotors as compiled_rotors
 from rotorsmc.errors import ConfigError
-from rotorsmc.rotors.allocation import (
-    Allocator,
-    Priority,
+from rotorsmc.rotors import geometry
+from rotorsmc.rotors.allocation import Allocator, Priority
+from rotorsmc.rotors.geometry import (
     RotorFailure,
     RotorGeometry,
     effectiveness_matrix,
@@ -69,26 +70,26 @@ def test_hexa_plus_effectiveness_matrix_exact():
 
 def test_default_preset_uses_documented_numbers():
     g = hexa_x()
-    l, k = rotors.DEFAULT_ARM_LENGTH, rotors.DEFAULT_DRAG_TO_THRUST
+    l, k = geometry.DEFAULT_ARM_LENGTH, geometry.DEFAULT_DRAG_TO_THRUST
     B = effectiveness_matrix(g)
     np.testing.assert_allclose(B[1], [l / 2, l, l / 2, -l / 2, -l, -l / 2], **EXACT)
     np.testing.assert_allclose(B[3], [k, -k, k, -k, k, -k], **EXACT)
-    assert g.max_thrust == (rotors.DEFAULT_MAX_THRUST,) * 6
+    assert g.max_thrust == (geometry.DEFAULT_MAX_THRUST,) * 6
     assert g.min_thrust == 0.0
-    assert g.motor_time_constant == rotors.DEFAULT_MOTOR_TIME_CONSTANT
+    assert g.motor_time_constant == geometry.DEFAULT_MOTOR_TIME_CONSTANT
     assert g.max_thrust_rate == math.inf
 
 
 def test_preset_sizing_reproduces_paper_inertia_and_margin():
     # The documented mass budget (module docstring) must give the paper's Izz at l = 0.68 m.
     mass, izz = 3.091, 0.7822  # Table 1
-    l = rotors.DEFAULT_ARM_LENGTH
+    l = geometry.DEFAULT_ARM_LENGTH
     pods, arms = 6 * 0.26, 6 * 0.05
     hub = mass - pods - arms
     izz_budget = pods * l**2 + arms * l**2 / 3 + 0.5 * hub * 0.12**2
     assert izz_budget == pytest.approx(izz, rel=0.01)
     assert l > math.sqrt(izz / mass)  # rotors lie outside the radius of gyration
-    thrust_to_weight = 6 * rotors.DEFAULT_MAX_THRUST / (mass * 9.81)
+    thrust_to_weight = 6 * geometry.DEFAULT_MAX_THRUST / (mass * 9.81)
     assert thrust_to_weight == pytest.approx(2.0, abs=0.05)
 
 
@@ -114,7 +115,9 @@ def test_lever_arm_signs():
 def test_tilted_rotor_column_by_hand():
     # rotor 2 of a hexa-X sits on the y axis (α = 90°); tilt all axes by 30° about their arm
     l, k = 0.5, 0.05
-    g = from_arms(rotors.HEXA_X_ANGLES_DEG, l, rotors.HEXA_SPINS, tilt_deg=30.0, drag_to_thrust=k)
+    g = from_arms(
+        geometry.HEXA_X_ANGLES_DEG, l, geometry.HEXA_SPINS, tilt_deg=30.0, drag_to_thrust=k
+    )
     col = wrench_matrix(g)[:, 1]
     s = 1.0  # rotor 2 turns CCW
     # axis a = (1/2, 0, √3/2) (leans clockwise seen from above); r = (0, l, 0)
@@ -347,13 +350,13 @@ def test_kernel_matches_wrapper_and_wrench_kernel():
     alloc = ALLOCATORS[0]
     w = np.array([35.0, 1.0, -2.0, 0.1])
     out = np.empty(6)
-    work = np.empty(rotors.ALLOCATION_WORK_SIZE)
-    flag = rotors.allocate(w, *alloc.kernel_args, out, work)
+    work = np.empty(layout.ALLOCATION_WORK_SIZE)
+    flag = compiled_rotors.allocate(w, *alloc.kernel_args, out, work)
     f, saturated = alloc.allocate(w)
     np.testing.assert_array_equal(out, f)
     assert flag == int(saturated)
     wrench = np.empty(4)
-    rotors.wrench_from_thrusts(alloc.effectiveness, f, wrench)
+    compiled_rotors.wrench_from_thrusts(alloc.effectiveness, f, wrench)
     # Two summation orders of the same 6-term sums (the compiled loop may contract to FMA,
     # numpy's matmul may use SIMD): they differ by rounding, a few ulps of the largest term.
     scale = np.abs(alloc.effectiveness * f).max()
@@ -366,17 +369,17 @@ def test_kernel_matches_wrapper_and_wrench_kernel():
 
 
 def test_rotor_health():
-    assert rotors.rotor_health(0.9, 2, 1.0, 0.3, 2) == 1.0  # before the failure
-    assert rotors.rotor_health(1.0, 2, 1.0, 0.3, 2) == 0.3  # from the failure time on
-    assert rotors.rotor_health(5.0, 2, 1.0, 0.3, 1) == 1.0  # other rotors
-    assert rotors.rotor_health(5.0, -1, 1.0, 0.3, 2) == 1.0  # no failure
+    assert compiled_rotors.rotor_health(0.9, 2, 1.0, 0.3, 2) == 1.0  # before the failure
+    assert compiled_rotors.rotor_health(1.0, 2, 1.0, 0.3, 2) == 0.3  # from the failure time on
+    assert compiled_rotors.rotor_health(5.0, 2, 1.0, 0.3, 1) == 1.0  # other rotors
+    assert compiled_rotors.rotor_health(5.0, -1, 1.0, 0.3, 2) == 1.0  # no failure
 
 
 @pytest.mark.parametrize("fraction", [0.0, 0.5])
 def test_informed_allocator_compensates_a_failure_uninformed_does_not(fraction):
     g = hexa_x()
     failure = RotorFailure(rotor=1, time=2.0, remaining_fraction=fraction, allocator_informed=True)
-    health = np.array([rotors.rotor_health(3.0, 1, 2.0, fraction, i) for i in range(6)])
+    health = np.array([compiled_rotors.rotor_health(3.0, 1, 2.0, fraction, i) for i in range(6)])
     B_true = effectiveness_matrix(g)
     w = np.array([3.091 * 9.81, 0.5, -0.3, 0.05])
     informed, sat_informed = Allocator(g, informed_of=failure).allocate(w)
@@ -396,16 +399,16 @@ def _rk4(f0: float, f_cmd: float, tau: float, max_rate: float, t_end: float, ste
     f = f0
     max_slope = 0.0
     for _ in range(steps):
-        k1 = rotors.motor_derivative(f_cmd, f, tau, max_rate)
-        k2 = rotors.motor_derivative(f_cmd, f + 0.5 * h * k1, tau, max_rate)
-        k3 = rotors.motor_derivative(f_cmd, f + 0.5 * h * k2, tau, max_rate)
-        k4 = rotors.motor_derivative(f_cmd, f + h * k3, tau, max_rate)
+        k1 = compiled_rotors.motor_derivative(f_cmd, f, tau, max_rate)
+        k2 = compiled_rotors.motor_derivative(f_cmd, f + 0.5 * h * k1, tau, max_rate)
+        k3 = compiled_rotors.motor_derivative(f_cmd, f + 0.5 * h * k2, tau, max_rate)
+        k4 = compiled_rotors.motor_derivative(f_cmd, f + h * k3, tau, max_rate)
         max_slope = max(max_slope, abs(k1), abs(k2), abs(k3), abs(k4))
         f += h * (k1 + 2 * k2 + 2 * k3 + k4) / 6
     return f, max_slope
 
 
-@pytest.mark.parametrize("tau", [0.02, rotors.DEFAULT_MOTOR_TIME_CONSTANT, 0.1])
+@pytest.mark.parametrize("tau", [0.02, geometry.DEFAULT_MOTOR_TIME_CONSTANT, 0.1])
 def test_motor_step_response_has_the_time_constant(tau):
     f, _ = _rk4(0.0, 1.0, tau, math.inf, tau, 200)
     assert f == pytest.approx(1.0 - math.exp(-1.0), abs=1e-10)
@@ -427,7 +430,7 @@ def test_motor_derivatives_vector():
     f_cmd = np.array([1.0, 2.0, 0.0])
     f = np.array([0.0, 2.5, 1.0])
     out = np.empty(3)
-    rotors.motor_derivatives(f_cmd, f, 0.5, 1.5, out)
+    compiled_rotors.motor_derivatives(f_cmd, f, 0.5, 1.5, out)
     np.testing.assert_allclose(out, [1.5, -1.0, -1.5])
 
 
@@ -436,8 +439,8 @@ def test_motor_derivatives_vector():
 # ------------------------------------------------------------------------------------------
 
 FLAT = [(0.0, 0.0, 1.0)] * 6
-RING = [(math.cos(a), math.sin(a), 0.0) for a in np.deg2rad(rotors.HEXA_X_ANGLES_DEG)]
-SPINS = rotors.HEXA_SPINS
+RING = [(math.cos(a), math.sin(a), 0.0) for a in np.deg2rad(geometry.HEXA_X_ANGLES_DEG)]
+SPINS = geometry.HEXA_SPINS
 
 
 BASE = {"positions": RING, "axes": FLAT, "spins": SPINS}

@@ -20,9 +20,9 @@ import pytest
 
 from rotorsmc.controllers import CONTROLLER_KINDS, SWITCHING
 from rotorsmc.conventions import CHANNELS, STATE_NAMES
+from rotorsmc.design.options import DesignOptions
 from rotorsmc.disturbance import RANDOM_READINGS, TERM_TYPES
 from rotorsmc.errors import ConfigError
-from rotorsmc.design.options import DesignOptions
 from rotorsmc.reference import REFERENCES
 from rotorsmc.rotors.config import _FAILURE_KEYS, _ROTOR_KEYS, rotor_config_from_dict
 from rotorsmc.scenario import CONTROLLER_NAMES, scenario_from_dict

@@ -27,12 +27,11 @@ from rotorsmc.errors import ConfigError
 from rotorsmc.io import read_timeseries
 from rotorsmc.metrics import PAPER_TABLE3, TABLE3_METRICS, compute_metrics
 from rotorsmc.plots import envelope_decimate
-from rotorsmc.study import (
+from rotorsmc.studies.paper.claims import Outcome, evaluate_claims
+from rotorsmc.studies.paper.report import METRICS_CSV_COLUMNS
+from rotorsmc.studies.paper.setup import (
     DEFAULT_CONTROLLERS,
-    METRICS_CSV_COLUMNS,
     PAPER_ROW,
-    Outcome,
-    evaluate_claims,
     random_torque_reading,
     resolve_controllers,
     study_scenario,

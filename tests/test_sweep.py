@@ -22,17 +22,9 @@ from rotorsmc import simulate
 from rotorsmc.cli import main
 from rotorsmc.controllers import ISMC, PD, RobustController
 from rotorsmc.errors import ConfigError
-from rotorsmc.sweep import (
-    PARTS_DIR,
-    RESULTS_FILE,
-    base_controllers,
-    build_scenario,
-    expand,
-    load_sweep,
-    run_seed,
-    run_sweep,
-    sweep_from_dict,
-)
+from rotorsmc.studies.sweep.expand import base_controllers, build_scenario, expand, run_seed
+from rotorsmc.studies.sweep.run import PARTS_DIR, RESULTS_FILE, run_sweep
+from rotorsmc.studies.sweep.spec import load_sweep, sweep_from_dict
 
 SMALL = """
 name = "small"

@@ -14,9 +14,16 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numba import njit
 
+from rotorsmc.compiled.disturbances import (
+    carried_slots,
+    disturbance_eval,
+    disturbance_eval_stages,
+    stage_rotations,
+)
+from rotorsmc.compiled.layout import ANCHOR_STEPS, N_REF_OUT
+from rotorsmc.compiled.signals import reference_eval, reference_eval_stages, stage_rotation
 from rotorsmc.conventions import N_CHANNELS
 from rotorsmc.disturbance import (
-    ANCHOR_STEPS,
     BandLimitedNoise,
     Constant,
     Cosine,
@@ -24,22 +31,9 @@ from rotorsmc.disturbance import (
     Pulse,
     RandomHold,
     Sawtooth,
-    carried_slots,
-    disturbance_eval,
-    disturbance_eval_stages,
-    stage_rotations,
 )
 from rotorsmc.integrator import get_integrator
-from rotorsmc.reference import (
-    N_REF_OUT,
-    Circle,
-    Lissajous,
-    PaperTrajectory,
-    Step,
-    reference_eval,
-    reference_eval_stages,
-    stage_rotation,
-)
+from rotorsmc.reference import Circle, Lissajous, PaperTrajectory, Step
 
 H = 1e-3
 

@@ -9,7 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numba import njit
 
-from rotorsmc.trig import REDUCTION_LIMIT, atan, sincos
+from rotorsmc.compiled.trig import REDUCTION_LIMIT, atan, sincos
 
 
 @njit

@@ -14,10 +14,10 @@ import pyarrow.parquet as pq
 import pytest
 
 import rotorsmc
-from rotorsmc.design.certificate import certificates_from_design, flight_certificates
-from rotorsmc.design.certificate_signals import flight_signals
 from rotorsmc.cli import main
 from rotorsmc.conventions import SUBSYSTEMS
+from rotorsmc.design.certificate import certificates_from_design, flight_certificates
+from rotorsmc.design.certificate_signals import flight_signals
 from rotorsmc.design.pipeline import design_rc
 from rotorsmc.scenario import paper_scenario_path
 from rotorsmc.studies.verify.flight import check_result, verify_flight

@@ -32,12 +32,6 @@ from .compiled.layout import (
     A_THRUST_FILTERED,
     N_ARCH_PARAMS,
 )
-from .compiled.outer_loop import (  # the compiled code, under its old names
-    _clamp,  # noqa: F401
-    feedback_linearised_thrust,  # noqa: F401
-    virtual_attitude_references,  # noqa: F401
-)
-from .compiled.trig import atan  # noqa: F401 - re-exported
 from .errors import ConfigError
 
 ANGLE_RATE_REFERENCES = ("filtered", "zero")

@@ -494,8 +494,9 @@ def _design(args: argparse.Namespace) -> int:
     (:func:`rotorsmc.io.atomic_directory`; other files already in DIR are kept): a design
     that fails or is interrupted leaves DIR as it was.
     """
+    from .design.pipeline import design_rc, load_design_input
+    from .design.report import format_report
     from .io import atomic_directory, write_json
-    from .design.pipeline import design_rc, format_report, load_design_input
     from .studies.verify.flight import design_flight_check
     from .studies.verify.report import flight_lines
 

@@ -18,20 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .compiled.laws import (  # the compiled code, under its old names
-    _LAW,  # noqa: F401
-    ISMC_LAWS,  # noqa: F401
-    LAW_FLAGS,  # noqa: F401
-    LAW_FUNCTIONS,  # noqa: F401
-    PD_LAWS,  # noqa: F401
-    RC_LAWS,  # noqa: F401
-    controller_law,  # noqa: F401
-    ismc_law,  # noqa: F401
-    pd_law,  # noqa: F401
-    rc_law,  # noqa: F401
-    switch,  # noqa: F401
-)
-from .compiled.layout import (  # noqa: F401 - re-exported
+from .compiled.layout import (
     C_B2,
     C_C1,
     C_C2,
@@ -47,8 +34,6 @@ from .compiled.layout import (  # noqa: F401 - re-exported
     C_RHO,
     C_SW,
     C_T00,
-    C_T01,
-    C_T10,
     C_T11,
     I_B,
     I_EPS,

@@ -26,29 +26,10 @@ from typing import TYPE_CHECKING, ClassVar
 import numpy as np
 
 from . import tabulated as _tab
-from .compiled.disturbances import (  # the compiled code, under its old names
-    BAND_LIMITED_TERMS,  # noqa: F401
-    CONSTANT_TERMS,  # noqa: F401
-    COSINE_TERMS,  # noqa: F401
-    PULSE_TERMS,  # noqa: F401
-    RANDOM_HOLD_TERMS,  # noqa: F401
-    SAWTOOTH_TERMS,  # noqa: F401
-    TABULATED_TERMS,  # noqa: F401
-    TERM_FLAGS,  # noqa: F401
-    _carry,  # noqa: F401
-    _eval_many,  # noqa: F401
-    _held_over,  # noqa: F401
-    _hold_index,  # noqa: F401
-    _rotations,  # noqa: F401
-    _tabulated_value,  # noqa: F401
-    _term_value,  # noqa: F401
-    carried_slots,  # noqa: F401
-    disturbance_eval,  # noqa: F401
-    disturbance_eval_stages,  # noqa: F401
-    stage_rotations,  # noqa: F401
+from .compiled.disturbances import (
+    _eval_many,
 )
 from .compiled.layout import (
-    ANCHOR_STEPS,  # noqa: F401 - re-exported
     BAND_LIMITED,
     CONSTANT,
     COSINE,
@@ -61,15 +42,11 @@ from .compiled.layout import (
     D_TABLE_LEN,
     D_TABLE_START,
     N_TERM_COLS,
-    NONE,  # noqa: F401 - re-exported
     PULSE,
     RANDOM_HOLD,
     SAWTOOTH,
 )
 from .compiled.layout import TERM_TABULATED as TABULATED
-from .compiled.layout import ZERO as _OUTSIDE_ZERO  # noqa: F401
-from .compiled.layout import ZOH as _ZOH  # noqa: F401
-from .compiled.signals import segment  # noqa: F401 - re-exported
 from .conventions import CHANNELS, N_CHANNELS
 from .errors import ConfigError
 from .validation import check_allocation

@@ -12,7 +12,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .compiled.layout import MAX_STAGES  # noqa: F401 - re-exported
 from .errors import ConfigError
 
 

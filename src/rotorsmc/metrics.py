@@ -19,11 +19,10 @@ import math
 
 import numpy as np
 
-from .compiled.layout import (  # noqa: F401 - re-exported
+from .compiled.layout import (
     A_E_ACT,
     A_E_IN,
     A_HP,
-    A_HPY,
     A_IAE,
     A_IAE_NORM,
     A_ISE,
@@ -32,18 +31,15 @@ from .compiled.layout import (  # noqa: F401 - re-exported
     A_ITSE,
     A_PEAK_ACT,
     A_PEAK_IN,
-    A_PREV,
     A_ROTOR_PEAK,
     A_SAT,
     A_TV,
     N_ACC,
 )
-from .compiled.metrics import (  # the compiled code, under its old names
-    _offline,  # noqa: F401
-    accumulate_sample,  # noqa: F401
-    accumulate_weighted,  # noqa: F401
+from .compiled.metrics import (
+    _offline,
 )
-from .conventions import CONTROL_NAMES, INPUT_NAMES, N_ROTORS_MAX  # noqa: F401 - re-exported
+from .conventions import CONTROL_NAMES, INPUT_NAMES
 
 AXES = ("x", "y", "z")
 

@@ -57,9 +57,9 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from .compiled.layout import NONE as NO_TERM
 from .controllers import Controller
 from .conventions import SUBSYSTEMS
-from .disturbance import NONE as NO_TERM
 from .disturbance import Term
 from .errors import ConfigError
 from .reference import Reference

@@ -15,57 +15,19 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import tabulated as _tab
-from .compiled.layout import (  # noqa: F401
+from .compiled.layout import (
     CIRCLE,
-    HELIX,  # noqa: F401 - re-exported
     HOVER,
     LISSAJOUS,
     N_REF_OUT,
     N_REF_PARAMS,
-    R_AX,
-    R_AY,
-    R_AZ,
-    R_DDPSI,  # noqa: F401 - re-exported
-    R_DPSI,  # noqa: F401 - re-exported
-    R_PSI,
-    R_VX,
-    R_VY,
-    R_VZ,
-    R_X,
-    R_Y,
-    R_Z,
     STEP,
     TAB_HEADER,
     TABLE2,
 )
 from .compiled.layout import REF_TABULATED as TABULATED
-from .compiled.signals import (  # the compiled code, under its old names
-    _REF,  # noqa: F401
-    REFERENCE_FUNCTIONS,  # noqa: F401
-    REFERENCE_ROTATIONS,  # noqa: F401
-    REFERENCE_STAGE_FUNCTIONS,  # noqa: F401
-    _column_at,  # noqa: F401
-    _column_slope,  # noqa: F401
-    _eval_many,  # noqa: F401
-    _table2,  # noqa: F401
-    _table2_logistic,  # noqa: F401
-    _table2_z,  # noqa: F401
-    _tabulated_reference,  # noqa: F401
-    _zero,  # noqa: F401
-    circle_eval,  # noqa: F401
-    hover_eval,  # noqa: F401
-    lissajous_eval,  # noqa: F401
-    no_rotation,  # noqa: F401
-    reference_eval,  # noqa: F401
-    reference_eval_stages,  # noqa: F401
-    segment,  # noqa: F401 - re-exported
-    stage_rotation,  # noqa: F401
-    step_eval,  # noqa: F401
-    table2_eval,  # noqa: F401
-    table2_eval_stages,  # noqa: F401
-    table2_rotation,  # noqa: F401
-    tabulated_eval,  # noqa: F401
-    tabulated_eval_stages,  # noqa: F401
+from .compiled.signals import (
+    _eval_many,
 )
 from .errors import ConfigError
 from .validation import number as _num

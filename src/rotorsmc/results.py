@@ -13,12 +13,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .compiled.layout import (
-    STATUS_ATTITUDE,  # noqa: F401 - re-exported
     STATUS_COMPLETED,
     STATUS_FAILED,
     STATUS_INTERRUPTED,
-    STATUS_NONFINITE,  # noqa: F401 - re-exported
-    STATUS_POSITION,  # noqa: F401 - re-exported
 )
 from .conventions import N_CHANNELS, SUBSYSTEMS, Sig, log_columns
 

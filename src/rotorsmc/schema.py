@@ -1001,14 +1001,14 @@ def _disturbance_sections() -> list[Section]:
 
 
 def _rotor_sections() -> list[Section]:
+    from .conventions import N_ROTORS_MAX
     from .rotors.config import _FAILURE_KEYS, _ROTOR_KEYS, LAYOUTS, PRIORITIES, RotorConfig
-    from .rotors.allocation import (
+    from .rotors.geometry import (
         DEFAULT_ARM_LENGTH,
         DEFAULT_DRAG_TO_THRUST,
         DEFAULT_MAX_THRUST,
         DEFAULT_MOTOR_TIME_CONSTANT,
         HEXA_SPINS,
-        N_ROTORS_MAX,
         N_ROTORS_MIN,
         RotorFailure,
         RotorGeometry,

@@ -25,10 +25,6 @@ from pathlib import Path
 
 import numpy as np
 
-from .compiled.layout import ERROR, HOLD, LINEAR, ZERO, ZOH  # noqa: F401 - re-exported
-from .compiled.signals import (  # the compiled code, under its old names
-    segment,  # noqa: F401
-)
 from .errors import ConfigError
 
 INTERPOLATIONS = ("linear", "zoh")

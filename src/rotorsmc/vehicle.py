@@ -19,10 +19,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .compiled.layout import (  # noqa: F401 - re-exported
+from .compiled.layout import (
     N_VEHICLE_PARAMS,
-    PAPER,
-    RIGID_BODY,
     V_A1,
     V_G,
     V_INV0,
@@ -37,16 +35,8 @@ from .compiled.layout import (  # noqa: F401 - re-exported
     V_IZZ,
     V_MASS,
 )
-from .compiled.plant import (  # the compiled code, under its old names
-    _PLANT,  # noqa: F401
-    PLANT_FUNCTIONS,  # noqa: F401
-    body_rates,  # noqa: F401
-    paper_angular_accel,  # noqa: F401
-    paper_plant_accel,  # noqa: F401
-    plant_accel,  # noqa: F401
-    rigid_body_angular_accel,  # noqa: F401
-    rigid_body_plant_accel,  # noqa: F401
-    translational_accel,  # noqa: F401
+from .compiled.plant import (
+    plant_accel,
 )
 from .conventions import GRAVITY, S
 from .errors import ConfigError

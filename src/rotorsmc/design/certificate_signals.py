@@ -31,9 +31,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .certificate import SubsystemCertificate
 from ..conventions import SUBSYSTEM_POSITION, SUBSYSTEMS, Sig
 from ..errors import ConfigError
+from .certificate import SubsystemCertificate
 
 __all__ = [
     "JUMP_FACTOR",

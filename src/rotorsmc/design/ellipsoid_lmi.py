@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import ConfigError, DesignError
 from ._matrices import frozen as _frozen
 from ._matrices import he as _he
 from ._matrices import lambda_max_sym as _lambda_max_sym
@@ -28,7 +29,6 @@ from ._matrices import matrix as _matrix
 from ._matrices import nonnegative as _nonnegative
 from ._matrices import positive as _positive
 from ._matrices import symmetric as _symmetric
-from ..errors import ConfigError, DesignError
 
 # --------------------------------------------------------------------------------------------
 # The paper's numbers (eq 52)

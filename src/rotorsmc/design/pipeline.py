@@ -114,35 +114,26 @@ from types import MappingProxyType
 
 import numpy as np
 
+from ..compiled.layout import R_AZ, R_DDPSI, R_DPSI, R_PSI, R_VZ, R_Z
 from ..controllers import SWITCHING, RobustController
 from ..conventions import SUBSYSTEMS
 from ..disturbance import unit_gains
-from .ellipsoid_lmi import LmiDesign, design_lmi, ultimate_bound
 from ..errors import ConfigError, DesignError
 from ..integrator import get_integrator
 from ..linear.rc import DOUBLE_INTEGRATOR, DOUBLE_INTEGRATOR_INPUT, LinearRC
-from .options import (
-    DEFAULT_ALPHA1_FRACTION,
-    DEFAULT_DAMPING,
-    DEFAULT_K3,
-    DEFAULT_NATURAL_FREQUENCY,
-    DEFAULT_POLE_BOUND,
-    DEFAULT_REACH_TIME_TARGET,
-    REACHING_BOUNDS,
-    DesignOptions,
-)
-from .report import (
-    PRINTED_BOUND_TIME,
-    PRINTED_ULTIMATE_BOUND,
-    REPORT_NOTES,
-    format_report,
-    report_dict,
-)
-from ..reference import R_AZ, R_DDPSI, R_DPSI, R_PSI, R_VZ, R_Z
 from ..reference_model import ClosedLoop
 from ..reference_model.runner import initial_state
-from .regular_form import paper_transformation, split_system
 from ..scenario import Scenario, load_scenario, paper_scenario_path, register_controller_preset
+from ..validation import number as _checked_number
+from ..validation import under
+from .ellipsoid_lmi import LmiDesign, design_lmi, ultimate_bound
+from .options import (
+    DesignOptions,
+)
+from .regular_form import paper_transformation, split_system
+from .report import (
+    report_dict,
+)
 from .sliding_bounds import (
     RIPPLE_FRACTION,
     STEP_SAFETY,
@@ -155,24 +146,11 @@ from .sliding_bounds import (
     zeta_bound,
 )
 from .surface_filter import surface_gains
-from ..validation import number as _checked_number
-from ..validation import under
 
 __all__ = [
     "CLOSED_LOOP_CHECK_DURATION",
-    "DEFAULT_ALPHA1_FRACTION",
-    "DEFAULT_DAMPING",
-    "DEFAULT_K3",
-    "DEFAULT_NATURAL_FREQUENCY",
-    "DEFAULT_POLE_BOUND",
-    "DEFAULT_REACH_TIME_TARGET",
-    "PRINTED_BOUND_TIME",
-    "PRINTED_ULTIMATE_BOUND",
-    "REACHING_BOUNDS",
-    "REPORT_NOTES",
     "SIGN_BAND_FACTOR",
     "STATE_SCALE_FLOOR",
-    "DesignOptions",
     "RcDesign",
     "SubsystemDesign",
     "SubsystemDisturbance",
@@ -183,7 +161,6 @@ __all__ = [
     "design_report",
     "designed_rc",
     "filter_l1_norm",
-    "format_report",
     "initial_errors",
     "load_design_input",
     "reference_jumps",

@@ -14,9 +14,9 @@ from typing import NamedTuple
 import numpy as np
 import scipy.linalg
 
+from ..errors import ConfigError
 from ._matrices import frozen as _frozen
 from ._matrices import matrix as _matrix
-from ..errors import ConfigError
 
 PAPER_SUBSYSTEMS = ("z", "phi", "theta", "psi")
 """The hexarotor's subsystems, in the paper's order (eq 50)."""

@@ -15,6 +15,7 @@ import numpy as np
 
 from ..controllers import PAPER_RC_GAINS, PAPER_RC_R, PAPER_RC_RHO
 from ..conventions import SUBSYSTEMS
+from ..linear.rc import DOUBLE_INTEGRATOR, DOUBLE_INTEGRATOR_INPUT, LinearRC
 from .ellipsoid_lmi import (
     PAPER_ALPHA2,
     PAPER_EPSILON,
@@ -24,7 +25,6 @@ from .ellipsoid_lmi import (
     check_lmi,
     optimal_X_for_fixed_R,
 )
-from ..linear.rc import DOUBLE_INTEGRATOR, DOUBLE_INTEGRATOR_INPUT, LinearRC
 
 if TYPE_CHECKING:
     from ..controllers import RobustController

@@ -19,12 +19,12 @@ from typing import Literal
 
 import numpy as np
 
+from ..errors import ConfigError
+from ..integrator import get_integrator
 from ._matrices import gain as _gain
 from ._matrices import matrix as _matrix
 from ._matrices import nonnegative as _nonnegative
 from ._matrices import positive as _positive
-from ..errors import ConfigError
-from ..integrator import get_integrator
 
 
 def reach_time(Phi0: object, alpha1: float) -> float:

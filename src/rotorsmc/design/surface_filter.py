@@ -13,8 +13,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ._matrices import positive as _positive
 from ..errors import ConfigError
+from ._matrices import positive as _positive
 
 
 class SurfaceGains(NamedTuple):

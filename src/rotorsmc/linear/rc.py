@@ -47,14 +47,15 @@ import numpy as np
 import scipy.linalg
 from numba import njit
 
+from ..compiled.laws import switch
+from ..controllers import LAWS, SWITCHING, RCSubsystem, RobustController
 from ..design._matrices import diagonal as _diagonal
 from ..design._matrices import finite_array as _finite_matrix
 from ..design._matrices import float_array as _float_array
 from ..design._matrices import frozen_float as _frozen
-from ..controllers import LAWS, SWITCHING, RCSubsystem, RobustController, switch
-from ..errors import ConfigError
 from ..design.regular_form import Q_matrices, TransformedSystem, split_system, transformation_matrix
 from ..design.surface_filter import surface_roots
+from ..errors import ConfigError
 from ..vehicle import Vehicle
 
 DOUBLE_INTEGRATOR = np.array([[0.0, 1.0], [0.0, 0.0]])

@@ -48,8 +48,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from rotorsmc.rotors.allocation import Priority
 from rotorsmc.rotors.config import PRIORITIES
-from rotorsmc.rotors.allocation import Priority, effectiveness_matrix, failed_effectiveness_matrix
+from rotorsmc.rotors.geometry import effectiveness_matrix, failed_effectiveness_matrix
 
 if TYPE_CHECKING:
     from rotorsmc.rotors.config import RotorConfig

@@ -54,7 +54,7 @@ __all__ = ["Allocator", "Priority"]
 
 
 class Priority(IntEnum):
-    """Desaturation order of :func:`~rotorsmc.compiled.rotors.allocate`; yaw is always given up first.
+    """Desaturation order of the allocator; yaw is always given up first.
 
     ``THRUST``: yaw, then roll/pitch, then thrust. ``ATTITUDE``: yaw, then thrust, then
     roll/pitch (PX4's order).

@@ -29,6 +29,8 @@ from ..compiled.layout import (
     R_TAU,
 )
 from ..errors import ConfigError
+from ..validation import number as _num
+from ..validation import respelled
 from .allocation import Allocator, Priority
 from .geometry import (
     DEFAULT_ARM_LENGTH,
@@ -42,8 +44,6 @@ from .geometry import (
     hexa_plus,
     hexa_x,
 )
-from ..validation import number as _num
-from ..validation import respelled
 
 LAYOUTS = ("hexa_x", "hexa_plus", "custom")
 PRIORITIES = {"thrust": Priority.THRUST, "attitude": Priority.ATTITUDE}

@@ -23,6 +23,7 @@ import numpy as np
 
 from ... import __version__
 from ...metrics import TABLE3_METRICS
+from ..paper.claims import CRITERION_NAMES
 from .score import (
     CELLS,
     CLAIM_KEYS,
@@ -35,7 +36,6 @@ from .score import (
     table_score,
 )
 from .space import NOT_SEARCHED, AuditSpace, reading_scenario
-from ..paper.claims import CRITERION_NAMES
 
 if TYPE_CHECKING:  # pragma: no cover
     from ...scenario import Scenario

@@ -45,6 +45,7 @@ import numpy as np
 
 from ...errors import ConfigError
 from ...validation import check_allocation
+from ..sweep.spec import digest
 from .score import CELLS, RUN_METRICS, TABLE3_ROWS, ReadingScore, paper_table, score_reading
 from .space import (
     AUDIT_CONTROLLERS,
@@ -53,7 +54,6 @@ from .space import (
     make_space,
     reading_scenario,
 )
-from ..sweep.spec import digest
 
 DEFAULT_BUDGET = 400
 """Candidates (simulated readings) the default audit evaluates, space-filling and refinement."""
@@ -587,8 +587,8 @@ def run_audit(
 
     from ...compile_status import notice_if_compiling
     from ...io import atomic_directory
-    from .report import AUDIT_FILES, write_audit_files
     from ..sweep.run import SWEEP_KERNEL_POLICY
+    from .report import AUDIT_FILES, write_audit_files
 
     options = options or AuditOptions()
     if workers is not None and scheduler is not None:

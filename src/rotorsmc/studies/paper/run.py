@@ -52,8 +52,8 @@ from ...results import SimulationResult
 from ...scenario import Scenario
 from ...simulation import simulate
 from ..audit.report import find_audit
-from .claims import Claim, Outcome, evaluate_claims
 from ..document import render_html, render_markdown
+from .claims import Claim, Outcome, evaluate_claims
 from .report import (
     FIGURE_FILES,
     interpretation_items,
@@ -144,8 +144,8 @@ def certificate_checks(scenario, design, runs: dict, results: dict) -> dict:
     """The certificate's verdict on every RC flight of the study (``rc-paper``: the paper's
     LMI point; ``rc-designed``: ``design``, made for ``scenario``), by label; the flights are
     the study's own runs, checked up to their end (a divergence included)."""
-    from ...design.certificate import certificates_from_design, flight_certificates
     from ...controllers import RobustController
+    from ...design.certificate import certificates_from_design, flight_certificates
     from ..verify.flight import check_result
 
     checks = {}
@@ -199,9 +199,9 @@ def run_study(
         The runs, claims, sensitivity rows and the paths written. A controller that diverges
         is a result (its status and t_end are reported), not an error.
     """
+    from ...design.pipeline import design_rc
     from ...io import atomic_directory, atomic_write_bytes, write_json, write_timeseries
     from ...plots import PAPER_FIGURES
-    from ...design.pipeline import design_rc
     from ..verify import flight as verify_flight  # noqa: F401  (certificate_checks' modules, loaded up front)
 
     t0 = time.perf_counter()

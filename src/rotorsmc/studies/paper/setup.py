@@ -175,7 +175,7 @@ def _with_actuators(scenario: Scenario, actuators: str) -> Scenario:
     if actuators == "ideal":
         return scenario.replace(rotors=None)
     from ...rotors.config import realistic_rotors
-    from ...rotors.allocation import RotorFailure
+    from ...rotors.geometry import RotorFailure
 
     if actuators == "rotor-failure":
         failure = RotorFailure(FAILED_ROTOR, FAILURE_TIME, 0.0, allocator_informed=True)

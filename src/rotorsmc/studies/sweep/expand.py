@@ -20,7 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...controllers import ISMC, ISMC_KIND, PD, PD_KIND, RC_KIND, Controller, RobustController
+from ...compiled.layout import ISMC_KIND, PD_KIND, RC_KIND
+from ...controllers import ISMC, PD, Controller, RobustController
 from ...conventions import STATE_NAMES
 from ...disturbance import Disturbances, Sawtooth, paper_disturbances
 from ...errors import ConfigError

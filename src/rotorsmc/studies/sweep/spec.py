@@ -19,10 +19,11 @@ from pathlib import Path
 
 import numpy as np
 
+from ...compiled.layout import N_ACC
 from ...conventions import STATE_NAMES, SUBSYSTEMS
 from ...disturbance import RANDOM_READINGS
 from ...errors import ConfigError
-from ...metrics import N_ACC, summarize
+from ...metrics import summarize
 from ...scenario import CONTROLLER_NAMES, Scenario, load_scenario
 
 SWEEP_KEYS = (

@@ -16,10 +16,10 @@ import time
 from collections.abc import Mapping
 from dataclasses import dataclass
 
+from ...conventions import SUBSYSTEMS
 from ...design.certificate import SubsystemCertificate, flight_certificates
 from ...design.certificate_signals import CertificateSignals, flight_signals
 from ...design.certificate_verdict import SubsystemVerdict, verdict
-from ...conventions import SUBSYSTEMS
 
 __all__ = [
     "RECORD_FIELDS",
