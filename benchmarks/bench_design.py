@@ -7,8 +7,9 @@ Usage::
     python benchmarks/bench_design.py [--repeats 20] [--pole-bound 2.0]
 
 For each of z, φ, θ, ψ the regular form is computed from the paper's ``T`` (eq 50) and
-:func:`rotorsmc.ellipsoid_lmi.design_lmi` is run ``repeats`` times, each call from scratch (problem
-build, the α2 grid and its golden-section refinement: 19 SDP solves with Clarabel). Two designs
+:func:`rotorsmc.design.ellipsoid_lmi.design_lmi` is run ``repeats`` times, each call from
+scratch (problem build, the α2 grid and its golden-section refinement: 19 SDP solves with
+Clarabel). Two designs
 are timed: R free with a pole bound, and R fixed at the paper's value (eq 52). The script prints
 the median and the spread of the wall time per call, and the machine it ran on.
 """

@@ -4,7 +4,7 @@ Usage::
 
     python benchmarks/bench_single.py [--repeats 10] [--json single.json]
 
-For PD, ISMC, the RC with the paper's gains and (when :mod:`rotorsmc.rc_design` exists) the
+For PD, ISMC, the RC with the paper's gains and (when :mod:`rotorsmc.design.pipeline` exists) the
 designed RC, the paper scenario (Table 1 vehicle, Table 2 trajectory, the paper's disturbances
 with the zoh reading, Bogacki-Shampine at h = 1 ms, 100 000 steps) is run once untimed (numba
 loads or compiles the kernel) and then ``repeats`` times. Each run is the whole
@@ -41,7 +41,7 @@ def cases() -> list[tuple[str, object]]:
     out.append(
         ("rc-paper, no disturbances", paper_scenario("rc").replace(disturbances=Disturbances()))
     )
-    if importlib.util.find_spec("rotorsmc.rc_design") is not None:
+    if importlib.util.find_spec("rotorsmc.design.pipeline") is not None:
         out.append(("rc-designed", paper_scenario("rc-designed")))
     return out
 
@@ -75,8 +75,8 @@ def main(argv: list[str] | None = None) -> int:
     )
     args = parser.parse_args(argv)
     report = start("bench_single", "one 100 s, 1 kHz paper run per controller")
-    if importlib.util.find_spec("rotorsmc.rc_design") is None:
-        report.note("rotorsmc.rc_design is missing: rc-designed is not timed")
+    if importlib.util.find_spec("rotorsmc.design.pipeline") is None:
+        report.note("rotorsmc.design.pipeline is missing: rc-designed is not timed")
 
     for label, sc in cases():
         h = sc.step

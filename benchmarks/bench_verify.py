@@ -6,7 +6,7 @@ Usage::
 
 The designed RC on the paper scenario (100 s, h = 1 ms, logged every 10 steps as the file
 says), once compiled. *Unverified*: :func:`rotorsmc.simulate`. *Verified*:
-:func:`rotorsmc.studies.verify_flight.verify_flight` with the certificates given (computed
+:func:`rotorsmc.studies.verify.flight.verify_flight` with the certificates given (computed
 once per design, as the Monte Carlo does): the same flight, then the certificate signals and
 the verdicts of the four subsystems. Also the check alone on an every-step log (``log_every =
 1``), for scale. The certificates' own cost (the design, the LMI) is paid once per design, not

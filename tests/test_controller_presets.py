@@ -81,7 +81,7 @@ def test_registration_is_checked(registry):
     register_controller_preset("mine", lambda sc: ISMC(), replace=True)
     assert isinstance(controller_from_name("mine"), ISMC)
     # the same function again (e.g. a module reloaded) is not a conflict; importing the design
-    # pipeline put its designed_rc in place of the stand-in (rotorsmc.designed_preset)
+    # pipeline put its designed_rc in place of the stand-in (rotorsmc.design.preset)
     import rotorsmc.design.pipeline
 
     assert (
@@ -126,10 +126,11 @@ def test_import_rotorsmc_leaves_the_design_pipeline_until_rc_designed_is_asked_f
     code = (
         "import sys, rotorsmc\n"
         "from rotorsmc.scenario import CONTROLLER_NAMES\n"
-        "print('rotorsmc.rc_design' in sys.modules, 'scipy.linalg' in sys.modules,"
+        "print('rotorsmc.design.pipeline' in sys.modules, 'scipy.linalg' in sys.modules,"
         " list(CONTROLLER_NAMES))\n"
         "c = rotorsmc.paper_scenario('rc-designed').controller\n"
-        "print(type(c).__name__, 'rotorsmc.rc_design' in sys.modules, list(CONTROLLER_NAMES))\n"
+        "print(type(c).__name__, 'rotorsmc.design.pipeline' in sys.modules,"
+        " list(CONTROLLER_NAMES))\n"
     )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     names = ["pd", "ismc", "rc", "rc-paper", "rc-designed"]

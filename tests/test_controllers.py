@@ -1,7 +1,7 @@
 """Tests of the controllers: the general RC (eq 6-16), its pin to the hexarotor kernel, ISMC.
 
 GIVEN/WHEN/THEN in the docstrings; the numbers come from the mathematics in
-:mod:`rotorsmc.linear` (closed loop = z1 poles + surface roots + zeros, eq 14's erratum).
+:mod:`rotorsmc.linear.rc` (closed loop = z1 poles + surface roots + zeros, eq 14's erratum).
 Run with ``pytest -s`` to see the measured numbers.
 """
 
@@ -132,7 +132,7 @@ def test_corrected_closed_loop_matches_the_closed_form_of_its_poles(capsys):
 def test_printed_law_has_a_double_zero_and_does_not_converge(capsys):
     """GIVEN the same channel with eq 14 as printed (no + K2 R)
     THEN its closed loop has a double zero eigenvalue instead of the z1 pole: its polynomial is
-    s² (K3 s² + (K1 + h K3) s + (K2 + h K1)) with h = 3 (derived in rotorsmc.linear), the
+    s² (K3 s² + (K1 + h K3) s + (K2 + h K1)) with h = 3 (derived in rotorsmc.linear.rc), the
     simulation still equals its own expm (the integrator is right, the law is wrong), and the
     response departs from the corrected closed form: e1 does not go to zero."""
     rc = theta_channel("printed")
@@ -198,7 +198,7 @@ def test_surface_derivative_has_only_the_M4_disturbance_term(law, shape):
     """GIVEN the general law at a random state with a random ξ
     THEN Φ̇ (by the chain rule on the linear map Φ(x, ∫φ, u)) equals -ρ sw(Φ) + M4 T ξ
     (corrected) and additionally K2 R z1 (printed): no ξ̇ term, because φ̇ comes from the
-    nominal model (the basis of the reaching condition in rotorsmc.rc_design)."""
+    nominal model (the basis of the reaching condition in rotorsmc.design.pipeline)."""
     n, m = shape
     rng = np.random.default_rng(n * 10 + m)
     A, B = rng.normal(size=(n, n)), rng.normal(size=(n, m))
@@ -259,8 +259,8 @@ def test_kernel_scalar_law_equals_general_law(
     subsystem, law, switching, e1, e2, integral, u, gains
 ):
     """GIVEN a RobustController (paper T, random R, K, ρ) and random (e, ∫φ, u)
-    THEN rotorsmc.controllers.controller_law (used by the hexarotor kernel) returns the same
-    u̇, Φ and φ as the general matrix law of rotorsmc.linear for n = 2, m = 1."""
+    THEN rotorsmc.compiled.laws.controller_law (used by the hexarotor kernel) returns the same
+    u̇, Φ and φ as the general matrix law of rotorsmc.linear.rc for n = 2, m = 1."""
     K1, K2, K3, R, rho = gains
     base = RobustController.paper()
     subs = dict(base.subsystems)

@@ -1,7 +1,7 @@
 """Design sanity: a designed RC the scenario's step cannot realise is refused with one line.
 
-The bounds (rotorsmc.rc_design, "Design sanity"): every pole within STEP_SAFETY of the explicit
-integrator's stability radius at the step, the step-scale chattering ripple within
+The bounds (rotorsmc.design.pipeline, "Design sanity"): every pole within STEP_SAFETY of the
+explicit integrator's stability radius at the step, the step-scale chattering ripple within
 RIPPLE_FRACTION of the state scale, and a short closed-loop run before ``rotorsmc design``
 reports success.
 """

@@ -1,5 +1,6 @@
 """Layering: the package's modules import one another without cycles, the command handlers live
-in the CLI module, and the old module names still import."""
+in the CLI module, each name has one home (the module names of 0.1 and their re-exports are
+gone), and the public names stay."""
 
 from __future__ import annotations
 
@@ -7,6 +8,7 @@ import ast
 import importlib
 import subprocess
 import sys
+import tomllib
 from pathlib import Path
 
 import pytest
@@ -98,15 +100,18 @@ def test_no_import_cycle():
 
 
 def test_scenario_does_not_import_the_design_pipeline():
-    """The ``rc-designed`` preset is registered by rotorsmc.designed_preset (controller-preset
-    registry), so scenario.py needs none of the design modules, not even inside a function."""
-    design = {"rotorsmc.rc_design", "rotorsmc.design", "rotorsmc.ellipsoid_lmi"}
-    assert not import_graph()["rotorsmc.scenario"] & design
+    """The ``rc-designed`` preset is registered by rotorsmc.design.preset (controller-preset
+    registry), so scenario.py needs none of the design modules but the options it parses
+    (``[design]``), not even inside a function."""
+    graph = import_graph()
+    design = {m for m in graph if m.startswith("rotorsmc.design.")} - {"rotorsmc.design.options"}
+    assert "rotorsmc.design.pipeline" in design
+    assert not graph["rotorsmc.scenario"] & design
 
 
 def test_import_rotorsmc_leaves_cvxpy_alone():
-    """``import rotorsmc`` registers ``rc-designed`` (a stand-in that imports rc_design on first
-    use) without importing cvxpy: that happens when a design is solved."""
+    """``import rotorsmc`` registers ``rc-designed`` (a stand-in that imports the design pipeline
+    on first use) without importing cvxpy: that happens when a design is solved."""
     code = (
         "import sys, rotorsmc\n"
         "assert 'rc-designed' in rotorsmc.scenario.CONTROLLER_NAMES\n"
@@ -127,154 +132,145 @@ def test_command_handlers_live_in_the_cli_module():
                 assert "args" not in params, f"{name}.{node.name} takes args"
 
 
+SUBPACKAGES = [
+    "rotorsmc.design",
+    "rotorsmc.linear",
+    "rotorsmc.rotors",
+    "rotorsmc.studies",
+    "rotorsmc.studies.paper",
+    "rotorsmc.studies.sweep",
+    "rotorsmc.studies.audit",
+    "rotorsmc.studies.verify",
+]
+
+
+@pytest.mark.parametrize("package", SUBPACKAGES)
+def test_a_subpackage_imports_none_of_its_modules(package):
+    """A subpackage's ``__init__`` is its map (the docstring), not a second home of its names:
+    importing it loads nothing (``import rotorsmc`` stays light; rotorsmc.design.preset does
+    not drag in the design pipeline)."""
+    path, is_pkg = _modules()[package]
+    assert is_pkg
+    assert import_graph()[package] == set()
+    assert ast.get_docstring(ast.parse(path.read_text()))
+
+
+REMOVED_MODULES = [
+    # shims of 0.1 that only re-exported
+    "rotorsmc.presets",
+    "rotorsmc.study",
+    "rotorsmc.sweep",
+    "rotorsmc.trig",
+    "rotorsmc.rotor_kernel",
+    # moved into rotorsmc.design
+    "rotorsmc.rc_design",
+    "rotorsmc.rc_design_options",
+    "rotorsmc.rc_design_report",
+    "rotorsmc.ellipsoid_lmi",
+    "rotorsmc.sliding_bounds",
+    "rotorsmc.surface_filter",
+    "rotorsmc.regular_form",
+    "rotorsmc._matrices",
+    "rotorsmc.designed_preset",
+    "rotorsmc.certificate",
+    "rotorsmc.certificate_signals",
+    "rotorsmc.certificate_verdict",
+    # moved into rotorsmc.linear and rotorsmc.rotors
+    "rotorsmc.linear_rc",
+    "rotorsmc.linear_sim",
+    "rotorsmc.linearize",
+    "rotorsmc.rotor_config",
+    "rotorsmc.rotor_geometry",
+    # moved into rotorsmc.studies.paper, .sweep, .audit, .verify
+    "rotorsmc.studies.paper_study",
+    "rotorsmc.studies.paper_report",
+    "rotorsmc.studies.claims",
+    "rotorsmc.studies.sensitivity",
+    "rotorsmc.studies.study_setup",
+    "rotorsmc.studies.sweep_spec",
+    "rotorsmc.studies.sweep_expand",
+    "rotorsmc.studies.sweep_run",
+    "rotorsmc.studies.sweep_summary",
+    "rotorsmc.studies.sweep_plots",
+    "rotorsmc.studies.audit_space",
+    "rotorsmc.studies.audit_score",
+    "rotorsmc.studies.audit_run",
+    "rotorsmc.studies.audit_report",
+    "rotorsmc.studies.verify_flight",
+    "rotorsmc.studies.verify_monte_carlo",
+    "rotorsmc.studies.verify_plots",
+    "rotorsmc.studies.verify_report",
+    "rotorsmc.studies.verify_run",
+]
+
+
+@pytest.mark.parametrize("name", REMOVED_MODULES)
+def test_the_module_names_of_0_1_no_longer_import(name):
+    """CHANGELOG 0.2.0 lists each name's new home; a shim added back under an old name fails
+    here."""
+    with pytest.raises(ModuleNotFoundError):
+        importlib.import_module(name)
+    assert not (PKG.parent / (name.replace(".", "/") + ".py")).exists()
+
+
 @pytest.mark.parametrize(
-    ("old", "new", "names"),
+    ("module", "names"),
     [
-        ("rotorsmc.presets", "rotorsmc.rc_design", ["design_rc", "designed_rc", "DesignOptions"]),
-        ("rotorsmc.study", "rotorsmc.studies.paper_study", ["run_study", "StudyResult"]),
-        ("rotorsmc.study", "rotorsmc.studies.claims", ["evaluate_claims", "Claim", "Outcome"]),
-        ("rotorsmc.sweep", "rotorsmc.studies.sweep_run", ["run_sweep", "run_chunk"]),
-        ("rotorsmc.sweep", "rotorsmc.studies.sweep_spec", ["load_sweep", "SweepSpec"]),
-        ("rotorsmc.sweep", "rotorsmc.studies.sweep_expand", ["expand", "build_scenario"]),
-        (
-            "rotorsmc.design",
-            "rotorsmc.regular_form",
-            ["transformation_matrix", "paper_transformation", "split_system", "Q_matrices"],
-        ),
-        (
-            "rotorsmc.design",
-            "rotorsmc.ellipsoid_lmi",
-            ["design_lmi", "check_lmi", "LmiDesign", "ultimate_bound", "PAPER_X"],
-        ),
-        ("rotorsmc.design", "rotorsmc.sliding_bounds", ["reaching_rho", "zeta_bound"]),
-        ("rotorsmc.design", "rotorsmc.surface_filter", ["surface_gains", "surface_roots"]),
-        ("rotorsmc.linear", "rotorsmc.linear_rc", ["LinearRC", "rc_law", "DOUBLE_INTEGRATOR"]),
-        ("rotorsmc.linear", "rotorsmc.linear_sim", ["simulate_linear", "LinearDisturbance"]),
-        ("rotorsmc.rc_design", "rotorsmc.rc_design_report", ["format_report", "REPORT_NOTES"]),
-        ("rotorsmc.presets", "rotorsmc.rc_design_report", ["format_report"]),
+        ("rotorsmc.design", ["design_lmi", "check_lmi", "transformation_matrix", "surface_gains"]),
+        ("rotorsmc.linear", ["LinearRC", "rc_law", "simulate_linear", "LinearDisturbance"]),
+        ("rotorsmc.rotors", ["Allocator", "RotorGeometry", "hexa_x", "allocate"]),
+        ("rotorsmc.design.pipeline", ["format_report", "REPORT_NOTES", "DEFAULT_POLE_BOUND"]),
         (
             "rotorsmc.vehicle",
-            "rotorsmc.compiled.plant",
-            [
-                "paper_plant_accel",
-                "rigid_body_plant_accel",
-                "plant_accel",
-                "PLANT_FUNCTIONS",
-                "translational_accel",
-                "body_rates",
-            ],
+            ["paper_plant_accel", "rigid_body_plant_accel", "PLANT_FUNCTIONS", "body_rates"],
         ),
-        (
-            "rotorsmc.vehicle",
-            "rotorsmc.compiled.layout",
-            ["V_MASS", "V_INV0", "N_VEHICLE_PARAMS", "PAPER", "RIGID_BODY"],
-        ),
-        (
-            "rotorsmc.controllers",
-            "rotorsmc.compiled.laws",
-            [
-                "pd_law",
-                "ismc_law",
-                "rc_law",
-                "controller_law",
-                "switch",
-                "LAW_FUNCTIONS",
-                "LAW_FLAGS",
-                "PD_LAWS",
-            ],
-        ),
-        (
-            "rotorsmc.controllers",
-            "rotorsmc.compiled.layout",
-            ["PD_KIND", "N_CTRL_PARAMS", "C_INV", "I_EPS", "P_KP"],
-        ),
-        (
-            "rotorsmc.architecture",
-            "rotorsmc.compiled.outer_loop",
-            ["virtual_attitude_references", "feedback_linearised_thrust"],
-        ),
-        (
-            "rotorsmc.architecture",
-            "rotorsmc.compiled.layout",
-            ["A_K1", "N_ARCH_PARAMS", "A_INV_FILTER_TAU"],
-        ),
-        (
-            "rotorsmc.reference",
-            "rotorsmc.compiled.signals",
-            [
-                "reference_eval",
-                "table2_eval",
-                "reference_eval_stages",
-                "REFERENCE_FUNCTIONS",
-                "REFERENCE_STAGE_FUNCTIONS",
-                "REFERENCE_ROTATIONS",
-                "no_rotation",
-                "segment",
-            ],
-        ),
-        (
-            "rotorsmc.reference",
-            "rotorsmc.compiled.layout",
-            ["TABLE2", "N_REF_OUT", "R_X", "TAB_HEADER"],
-        ),
-        (
-            "rotorsmc.disturbance",
-            "rotorsmc.compiled.disturbances",
-            [
-                "_term_value",
-                "disturbance_eval",
-                "disturbance_eval_stages",
-                "TERM_FLAGS",
-                "RANDOM_HOLD_TERMS",
-                "carried_slots",
-            ],
-        ),
-        (
-            "rotorsmc.disturbance",
-            "rotorsmc.compiled.layout",
-            ["COSINE", "D_KIND", "N_TERM_COLS", "ANCHOR_STEPS", "NONE"],
-        ),
-        ("rotorsmc.tabulated", "rotorsmc.compiled.signals", ["segment"]),
-        (
-            "rotorsmc.tabulated",
-            "rotorsmc.compiled.layout",
-            ["LINEAR", "ZOH", "HOLD", "ZERO", "ERROR"],
-        ),
-        (
-            "rotorsmc.metrics",
-            "rotorsmc.compiled.metrics",
-            ["accumulate_weighted", "accumulate_sample"],
-        ),
-        ("rotorsmc.metrics", "rotorsmc.compiled.layout", ["N_ACC", "A_IAE", "A_ROTOR_PEAK"]),
-        ("rotorsmc.trig", "rotorsmc.compiled.trig", ["sincos", "atan", "REDUCTION_LIMIT"]),
-        (
-            "rotorsmc.rotors",
-            "rotorsmc.compiled.rotors",
-            [
-                "allocate",
-                "motor_derivative",
-                "rotor_health",
-                "wrench_from_thrusts",
-                "_min_norm_polish",
-            ],
-        ),
-        ("rotorsmc.rotors", "rotorsmc.compiled.layout", ["ALLOCATION_WORK_SIZE"]),
-        ("rotorsmc.rotor_kernel", "rotorsmc.compiled.rotors", ["rotor_stage"]),
-        ("rotorsmc.rotor_kernel", "rotorsmc.compiled.layout", ["W_ROTOR_SCRATCH"]),
-        (
-            "rotorsmc.rotor_config",
-            "rotorsmc.compiled.layout",
-            ["R_ENABLED", "R_N", "N_ROTOR_PARAMS"],
-        ),
-        ("rotorsmc.integrator", "rotorsmc.compiled.layout", ["MAX_STAGES"]),
-        ("rotorsmc.results", "rotorsmc.compiled.layout", ["STATUS_COMPLETED", "STATUS_FAILED"]),
+        ("rotorsmc.vehicle", ["PAPER", "RIGID_BODY"]),
+        ("rotorsmc.controllers", ["pd_law", "controller_law", "switch", "LAW_FLAGS", "PD_LAWS"]),
+        ("rotorsmc.architecture", ["virtual_attitude_references", "atan"]),
+        ("rotorsmc.reference", ["reference_eval", "table2_eval", "REFERENCE_FUNCTIONS", "segment"]),
+        ("rotorsmc.reference", ["HELIX", "R_X", "R_DPSI"]),
+        ("rotorsmc.disturbance", ["_term_value", "disturbance_eval", "TERM_FLAGS", "segment"]),
+        ("rotorsmc.disturbance", ["ANCHOR_STEPS", "NONE"]),
+        ("rotorsmc.tabulated", ["segment", "LINEAR", "ZOH", "HOLD", "ZERO", "ERROR"]),
+        ("rotorsmc.metrics", ["accumulate_weighted", "accumulate_sample", "N_ROTORS_MAX"]),
+        ("rotorsmc.integrator", ["MAX_STAGES"]),
+        ("rotorsmc.results", ["STATUS_ATTITUDE", "STATUS_NONFINITE", "STATUS_POSITION"]),
+        ("rotorsmc.rotors.allocation", ["motor_derivative", "rotor_health", "hexa_x"]),
     ],
 )
-def test_old_module_names_re_export_the_new_homes(old, new, names):
-    old_mod, new_mod = importlib.import_module(old), importlib.import_module(new)
-    for n in names:
-        assert getattr(old_mod, n) is getattr(new_mod, n), n
-    assert set(getattr(old_mod, "__all__", [])) <= set(dir(old_mod))
+def test_the_re_exports_of_0_1_are_gone(module, names):
+    """A name lives in its home only (rotorsmc.compiled.* for the compiled code and the array
+    layout; a design or study module for its own names); a parameter module keeps only the
+    names it uses itself."""
+    mod = importlib.import_module(module)
+    assert [n for n in names if hasattr(mod, n)] == []
+
+
+def test_the_public_names_stay():
+    from rotorsmc.batch import simulate_batch
+    from rotorsmc.linear.linearize import Linearization, OperatingPoint, linearize
+
+    for name in rotorsmc.__all__:
+        assert getattr(rotorsmc, name) is not None, name
+    assert rotorsmc.linearize is linearize  # the function, not the module
+    assert rotorsmc.Linearization is Linearization and rotorsmc.OperatingPoint is OperatingPoint
+    assert callable(rotorsmc.simulate) and callable(simulate_batch)
+    assert callable(rotorsmc.load_scenario) and callable(rotorsmc.paper_scenario)
+    from rotorsmc.lti import StateSpaceController, SubsystemLTI
+    from rotorsmc.plugins import FullStateController, SubsystemController
+
+    assert rotorsmc.SubsystemController is SubsystemController
+    assert rotorsmc.FullStateController is FullStateController
+    assert issubclass(SubsystemLTI, SubsystemController)
+    assert issubclass(StateSpaceController, FullStateController)
+
+
+def test_the_cli_entry_point_and_the_version():
+    pyproject = tomllib.loads((PKG.parents[1] / "pyproject.toml").read_text())
+    target = pyproject["project"]["scripts"]["rotorsmc"]
+    module, _, attr = target.partition(":")
+    assert callable(getattr(importlib.import_module(module), attr))
+    assert rotorsmc.__version__ == pyproject["project"]["version"] == "0.2.0"
 
 
 def test_the_two_tabulated_kinds_keep_their_codes():

@@ -177,9 +177,9 @@ def test_the_kernel_templates_closure_is_the_compiled_code_only() -> None:
         names |= _relative(_numba_cache.closure_files(module.__file__))
     assert {n for n in names if not n.startswith("compiled/")} == KERNEL_SOURCES
     for module in ("vehicle.py", "controllers.py", "architecture.py", "reference.py",
-                   "disturbance.py", "tabulated.py", "metrics.py", "trig.py", "rotors.py",
-                   "rotor_kernel.py", "rotor_config.py", "rotor_geometry.py", "errors.py",
-                   "validation.py", "scenario.py", "results.py", "integrator.py"):  # fmt: skip
+                   "disturbance.py", "tabulated.py", "metrics.py", "rotors/allocation.py",
+                   "rotors/config.py", "rotors/geometry.py", "errors.py", "validation.py",
+                   "scenario.py", "results.py", "integrator.py"):  # fmt: skip
         assert module not in names, module
     compiled = sorted((_numba_cache.PACKAGE_ROOT / "compiled").glob("*.py"))
     assert {f.name for f in compiled} >= {"layout.py", "plant.py", "laws.py", "signals.py"}

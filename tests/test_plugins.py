@@ -153,7 +153,7 @@ import sys
 import rotorsmc
 from rotorsmc.kernel_variants import kernel_for
 from rotorsmc.plugins import load_attribute
-from rotorsmc.sweep import load_sweep
+from rotorsmc.studies.sweep.spec import load_sweep
 module = kernel_for(load_attribute(sys.argv[1] + ":SuperTwisting")())
 print(module.key, module.run_one._cache._cache_path)
 """

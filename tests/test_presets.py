@@ -276,8 +276,9 @@ def test_infeasible_design_raises_design_error_with_the_solver_status(paper):
 
 
 def test_eq19_reaching_bound_uses_design_reaching_rho(paper, design):
-    """GIVEN reaching_bound="eq19" THEN ρ is rotorsmc.design.reaching_rho with δ3 = ||T|| d̄ and
-    δ4 = ||T|| δ2 (smooth terms), i.e. eq 19-20 as printed (corrected), for every subsystem."""
+    """GIVEN reaching_bound="eq19" THEN ρ is rotorsmc.design.sliding_bounds.reaching_rho with
+    δ3 = ||T|| d̄ and δ4 = ||T|| δ2 (smooth terms), i.e. eq 19-20 as printed (corrected), for
+    every subsystem."""
     eq19 = design_rc(paper, reaching_bound="eq19")
     for s in SUBSYSTEMS:
         d, ref = eq19.subsystems[s], design.subsystems[s]

@@ -1,7 +1,7 @@
 """The ``rotorsmc`` command line: simulate, design, study, sweep, verify, audit.
 
 Every command's handler is here (argparse in, exit code out); the work is done by the library
-(:func:`rotorsmc.simulate`, :mod:`rotorsmc.rc_design`, :mod:`rotorsmc.studies`), imported when
+(:func:`rotorsmc.simulate`, :mod:`rotorsmc.design.pipeline`, :mod:`rotorsmc.studies`), imported when
 the command runs, so that no command loads what only another one needs (cvxpy, Dask, pyarrow).
 
 Every error the library raises on purpose (:class:`rotorsmc.errors.RotorsmcError`) becomes one
@@ -524,7 +524,7 @@ def _study(args: argparse.Namespace) -> int:
 
     Returns 0 once every file is written; a diverged controller is a result, reported in the
     files and on stdout, not a failure of the study. DIR is built beside it and swapped into
-    place when complete (:func:`~rotorsmc.studies.paper_study.run_study`): a study that
+    place when complete (:func:`~rotorsmc.studies.paper.run.run_study`): a study that
     fails or is interrupted leaves DIR as it was.
     """
     from .studies.paper.report import status_text
@@ -602,7 +602,7 @@ def _scales(text: str | None):
 def _verify(args: argparse.Namespace) -> int:
     """``rotorsmc verify SCENARIO --out DIR [--controller C] [--seeds K] [--scales ...]
     [--workers N] [--scheduler ADDRESS]``: the certificate's verdict on the flight and over a
-    Monte Carlo (:func:`~rotorsmc.studies.verify_run.run_verify`). Returns 0 once written: a
+    Monte Carlo (:func:`~rotorsmc.studies.verify.run.run_verify`). Returns 0 once written: a
     diverged flight is checked up to its divergence and a broken bound is a finding, both
     reported, not a failure of the command."""
     from .studies.verify.monte_carlo import DEFAULT_SEEDS
@@ -655,7 +655,7 @@ def _sweep(args: argparse.Namespace) -> int:
 
     The finished chunks go to ``DIR/parts`` as they come (a rerun skips them); the results,
     summary and plots are built beside DIR and swapped into place
-    (:func:`~rotorsmc.studies.sweep_run.run_sweep`).
+    (:func:`~rotorsmc.studies.sweep.run.run_sweep`).
     """
     from .studies.sweep.run import run_sweep
     from .studies.sweep.spec import load_sweep
@@ -690,7 +690,7 @@ def _sweep(args: argparse.Namespace) -> int:
 def _audit(args: argparse.Namespace) -> int:
     """``rotorsmc audit paper --out DIR [--budget N] [--seeds K] [--workers N] [--scheduler A]
     [--space FILE] [--choices NAME=...]``: the reproduction audit
-    (:func:`~rotorsmc.studies.audit_run.run_audit`). Finished runs go to ``DIR/parts`` as
+    (:func:`~rotorsmc.studies.audit.run.run_audit`). Finished runs go to ``DIR/parts`` as
     they come (a rerun skips them); the audit's files are built beside DIR and swapped in."""
     from .studies.audit.run import DEFAULT_BUDGET, DEFAULT_SEEDS, AuditOptions, run_audit
     from .studies.audit.score import CELLS, CLAIM_KEYS

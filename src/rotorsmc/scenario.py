@@ -11,7 +11,7 @@ Section V scenario ships as ``scenarios/paper.toml`` and as :func:`paper_scenari
 Controllers are also named by preset (:func:`controller_from_name`,
 :meth:`Scenario.with_controller`): a small registry from name to a factory
 ``Callable[[Scenario], Controller]`` (:func:`register_controller_preset`). This module
-registers ``pd``, ``ismc``, ``rc`` and ``rc-paper``; :mod:`rotorsmc.rc_design` registers
+registers ``pd``, ``ismc``, ``rc`` and ``rc-paper``; :mod:`rotorsmc.design.pipeline` registers
 ``rc-designed`` when it is imported (``import rotorsmc`` does), so this module does not
 import the design pipeline.
 """
@@ -90,9 +90,9 @@ class Scenario:
         See :mod:`rotorsmc.reference`, :mod:`rotorsmc.controllers`,
         :mod:`rotorsmc.architecture`, :mod:`rotorsmc.disturbance`.
     rotors
-        ``None`` (ideal actuators, the paper) or a :class:`rotorsmc.rotor_config.RotorConfig`.
+        ``None`` (ideal actuators, the paper) or a :class:`rotorsmc.rotors.config.RotorConfig`.
     design
-        Options of the ``rc-designed`` preset (:class:`rotorsmc.rc_design_options.DesignOptions`,
+        Options of the ``rc-designed`` preset (:class:`rotorsmc.design.options.DesignOptions`,
         the file's ``[design]`` table), or ``None`` for the defaults.
     """
 
@@ -228,7 +228,8 @@ def controller_from_name(name: str, scenario: Scenario | None = None) -> Control
 
     The presets are those of :data:`CONTROLLER_NAMES`: ``pd``, ``ismc``, ``rc`` (= ``rc-paper``,
     the paper's gains), ``rc-designed`` (designed for ``scenario`` by
-    :func:`rotorsmc.rc_design.designed_rc`) and any added by :func:`register_controller_preset`.
+    :func:`rotorsmc.design.pipeline.designed_rc`) and any added by
+    :func:`register_controller_preset`.
     """
     factory = _CONTROLLER_PRESETS.get(name) if isinstance(name, str) else None
     if factory is None and isinstance(name, str) and (":" in name or name.endswith(".py")):

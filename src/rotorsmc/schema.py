@@ -1640,7 +1640,7 @@ def _axes(sweep_module, scenario_module) -> tuple[Axis, ...]:
 
 @functools.cache
 def sweep_schema(sweep_module, scenario_module) -> Schema:
-    """The sweep file format; the modules are :mod:`rotorsmc.studies.sweep_spec` and
+    """The sweep file format; the modules are :mod:`rotorsmc.studies.sweep.spec` and
     :mod:`rotorsmc.scenario` (passed in by the sweep loader, see :func:`scenario_schema`)."""
     DEFAULT_CHUNK_SIZE = sweep_module.DEFAULT_CHUNK_SIZE
     DEFAULT_SUMMARY_METRICS = sweep_module.DEFAULT_SUMMARY_METRICS

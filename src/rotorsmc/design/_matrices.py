@@ -1,9 +1,10 @@
 """Checked conversions of user matrices, shared by the design and linear-RC modules (private).
 
 Every check raises :class:`rotorsmc.errors.ConfigError` naming the argument; the design modules
-(:mod:`rotorsmc.regular_form`, :mod:`rotorsmc.ellipsoid_lmi`, :mod:`rotorsmc.sliding_bounds`,
-:mod:`rotorsmc.surface_filter`) and the linear RC (:mod:`rotorsmc.linear_rc`,
-:mod:`rotorsmc.linear_sim`) import them under their old private names.
+(:mod:`~rotorsmc.design.regular_form`, :mod:`~rotorsmc.design.ellipsoid_lmi`,
+:mod:`~rotorsmc.design.sliding_bounds`, :mod:`~rotorsmc.design.surface_filter`) and the linear
+RC (:mod:`rotorsmc.linear.rc`, :mod:`rotorsmc.linear.simulation`) import them under their old
+private names.
 """
 
 from __future__ import annotations

@@ -6,7 +6,7 @@ against (docs/verify.md; the readings are docs/paper-notes.md, V1-V6):
 * **the reaching claim** (Proposition 2, eq 17-25, with D6): while ``|χ| <= χ̄`` the surface
   ``Φ`` reaches zero within ``t_r = ||Φ(t0)|| / α1`` after ``t0`` (the start and every jump of
   the reference), ``α1 = min_i(ρ_i - χ̄_i)`` the margin the gains give (eq 19-20); in discrete
-  time it stays within the chattering band (:func:`rotorsmc.rc_design.chattering_band`);
+  time it stays within the chattering band (:func:`rotorsmc.design.pipeline.chattering_band`);
 * **the assumption** of Proposition 3 (eq 29): ``||ζ(t)|| <= ζ̄`` in the sliding phase,
   ``ζ = 𝒜12 φ + ξ̄1`` (the rest of ``ż1`` once ``z1``'s own term is removed);
 * **the bound** (eq 31-34, with D5): under the assumption on ``[t_s, t]``,
@@ -17,7 +17,7 @@ against (docs/verify.md; the readings are docs/paper-notes.md, V1-V6):
 The certificate of an RC is derived from its gains, an LMI point ``(X, α2, ε)`` and a bound of
 the disturbance (:func:`certificate_for_linear_rc`, general in dimension); for the hexarotor
 subsystems :func:`certificate_for_subsystem` takes the scenario's matched disturbance bound
-(:func:`rotorsmc.rc_design.subsystem_disturbance`), exactly as the design does, so that the
+(:func:`rotorsmc.design.pipeline.subsystem_disturbance`), exactly as the design does, so that the
 designed RC's certificate repeats ``design.json`` (``ultimate_bound``, ``reach_time``,
 ``zeta_bar``, ``chattering_band``, the reach time after each jump; tested).
 :func:`flight_certificates` picks the LMI point by preset: the design's for ``rc-designed``,
@@ -343,9 +343,9 @@ def certificate_for_subsystem(
     """The certificate of one hexarotor subsystem of ``controller`` on ``scenario``.
 
     The disturbance is the scenario's matched bound ``d̄`` on the subsystem's acceleration row
-    (:func:`rotorsmc.rc_design.subsystem_disturbance`, D12, times ``margin``), the initial
-    error that of a run (:func:`rotorsmc.rc_design.initial_errors`) and the jumps those of the
-    reference (:func:`rotorsmc.rc_design.reference_jumps`): the same inputs as the design.
+    (:func:`rotorsmc.design.pipeline.subsystem_disturbance`, D12, times ``margin``), the initial
+    error that of a run (:func:`rotorsmc.design.pipeline.initial_errors`) and the jumps those of the
+    reference (:func:`rotorsmc.design.pipeline.reference_jumps`): the same inputs as the design.
     """
     from .pipeline import initial_errors, reference_jumps, subsystem_disturbance
 
@@ -390,7 +390,7 @@ def certificate_for_subsystem(
 
 
 def certificates_from_design(scenario, design) -> MappingProxyType:
-    """The certificates of an :class:`rotorsmc.rc_design.RcDesign` made for ``scenario``
+    """The certificates of an :class:`rotorsmc.design.pipeline.RcDesign` made for ``scenario``
     (its LMI points, its disturbance margin), per subsystem."""
     margin = design.options.disturbance_margin
     out = {}
@@ -412,7 +412,7 @@ def certificates_from_design(scenario, design) -> MappingProxyType:
 def flight_certificates(scenario, controller=None) -> MappingProxyType:
     """The certificates of the RC that flies ``scenario`` (or ``controller``), per subsystem.
 
-    * preset ``designed``: the design's LMI point (:func:`rotorsmc.rc_design.design_rc` on
+    * preset ``designed``: the design's LMI point (:func:`rotorsmc.design.pipeline.design_rc` on
       ``scenario``, its ``[design]`` options; the design is deterministic, so it is the point
       of the controller that ``rc-designed`` builds), when the controller's gains are the
       design's (else as any other RC);

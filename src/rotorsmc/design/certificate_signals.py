@@ -1,7 +1,7 @@
 """Certificate signals along a flight: z1, its level, the surface and ζ, per subsystem.
 
 Computed in Python from a logged run (:class:`rotorsmc.results.SimulationResult`, either
-backend) or from a run of the linear simulator (:class:`rotorsmc.linear_sim.LinearResponse`);
+backend) or from a run of the linear simulator (:class:`rotorsmc.linear.simulation.LinearResponse`);
 the compiled kernel is not touched (docs/verify.md, "Where the signals come from"):
 
 * the regular-form state ``z = T e`` (eq 7, 50) from the logged plant state and reference
@@ -145,7 +145,7 @@ def flight_signals(result, certificates) -> dict[str, CertificateSignals]:
         A run flown by the RC the certificates belong to, any backend and ``log_every``
         (the reach times and ζ are then resolved to the logging interval).
     certificates : mapping of str to SubsystemCertificate
-        Per subsystem (:func:`rotorsmc.certificate.flight_certificates`).
+        Per subsystem (:func:`rotorsmc.design.certificate.flight_certificates`).
 
     Returns
     -------
@@ -213,7 +213,7 @@ def flight_signals(result, certificates) -> dict[str, CertificateSignals]:
 
 
 def linear_signals(response, certificate: SubsystemCertificate, disturbance=None):
-    """The certificate signals of a run of :func:`rotorsmc.linear_sim.simulate_linear`.
+    """The certificate signals of a run of :func:`rotorsmc.linear.simulation.simulate_linear`.
 
     ``ξ̄1 = (T ξ(t))_1`` is exact there (the disturbance is known), so
     ``ζ = 𝒜12 φ + ξ̄1`` (eq 29) at every step.

@@ -1,9 +1,10 @@
 """Options of the designed RC: every choice the paper leaves open, as one validated dataclass.
 
 :class:`DesignOptions` is what a scenario file's ``[design]`` table holds and what
-:func:`rotorsmc.rc_design.design_rc` takes; the reasons for each default are in the docstring of
-:mod:`rotorsmc.rc_design` and in docs/paper-notes.md (C10, C11, C8). This module depends on no
-scenario or simulation code, so :mod:`rotorsmc.scenario` can parse ``[design]`` with it.
+:func:`rotorsmc.design.pipeline.design_rc` takes; the reasons for each default are in the
+docstring of :mod:`rotorsmc.design.pipeline` and in docs/paper-notes.md (C10, C11, C8). This
+module depends on no scenario or simulation code, so :mod:`rotorsmc.scenario` can parse
+``[design]`` with it.
 """
 
 from __future__ import annotations
@@ -71,7 +72,7 @@ def _per_subsystem(name: str, value: object, default) -> MappingProxyType:
 
 @dataclass(frozen=True)
 class DesignOptions:
-    """Choices of the designed RC (the reasons are in :mod:`rotorsmc.rc_design`).
+    """Choices of the designed RC (the reasons are in :mod:`rotorsmc.design.pipeline`).
 
     Per-subsystem options take one number (all subsystems) or a mapping with some of
     ``z, phi, theta, psi`` (the others keep their defaults).
@@ -81,7 +82,7 @@ class DesignOptions:
     pole_bound
         Bound on the z1 pole, rad/s (:data:`DEFAULT_POLE_BOUND`). The scenario's step bounds
         it (and the filter's roots): at most 0.6 of the integrator's stability radius over
-        the step, 1507 rad/s at 1 ms with BS3 (:mod:`rotorsmc.rc_design`, "Design sanity").
+        the step, 1507 rad/s at 1 ms with BS3 (:mod:`rotorsmc.design.pipeline`, "Design sanity").
     natural_frequency, damping
         Surface filter of eq 36-37: ωn in rad/s, ζ dimensionless.
     K3
@@ -105,7 +106,8 @@ class DesignOptions:
         the disturbance term of ``Φ̇`` for a matched ξ (what the implemented law needs);
         ``"eq19"``: eq 19-20 as the paper states it, ``ρ = α1 + ||M4|| δ3 + ||M5|| δ4`` with
         ``δ3 = ||T|| d̄`` and ``δ4 = ||T|| δ2`` from the smooth terms
-        (:func:`rotorsmc.design.reaching_rho`); far larger for z, where ``||T|| = 100``.
+        (:func:`rotorsmc.design.sliding_bounds.reaching_rho`); far larger for z, where
+        ``||T|| = 100``.
     law, switching, boundary_layer
         Of the resulting :class:`~rotorsmc.controllers.RobustController`.
     """

@@ -1,25 +1,26 @@
 """The RC design pipeline: the paper's gains, and the RC designed for a given scenario.
 
-(Formerly ``rotorsmc.presets``, still importable under that name.) The options of the design
-are :class:`rotorsmc.rc_design_options.DesignOptions`; ``rotorsmc design`` prints
-:func:`format_report` of :func:`design_report` and writes it as ``design.json`` (the report:
-:mod:`rotorsmc.rc_design_report`). Importing this module registers the ``rc-designed``
-controller preset (:func:`rotorsmc.scenario.register_controller_preset`).
+The options of the design are :class:`rotorsmc.design.options.DesignOptions`;
+``rotorsmc design`` prints :func:`~rotorsmc.design.report.format_report` of
+:func:`design_report` and writes it as ``design.json`` (the report: :mod:`rotorsmc.design.report`).
+Importing this module registers the ``rc-designed`` controller preset
+(:func:`rotorsmc.scenario.register_controller_preset`).
 
 * ``paper``: :meth:`rotorsmc.controllers.RobustController.paper` (eq 50-52, the printed R,
   K1..K3 and ρ).
 * ``designed``: :func:`designed_rc` / :func:`design_rc`, per subsystem (z, φ, θ, ψ):
 
-  1. ``T`` of eq 50 (:func:`rotorsmc.design.paper_transformation`), ``𝒜 = T A T⁻¹``,
+  1. ``T`` of eq 50 (:func:`rotorsmc.design.regular_form.paper_transformation`), ``𝒜 = T A T⁻¹``,
      ``ℬ = T B`` with the nominal input gain ``b`` (eq 7, eq 13);
   2. ``R`` from the attractive-ellipsoid LMI (eq 30 in convex form, eq 38) with a bound on the
-     z1 pole (:func:`rotorsmc.design.design_lmi`); for these double integrators the optimum
-     puts the z1 pole ``𝒜11 - 𝒜12 R`` exactly at ``-pole_bound``, with ``α2 = pole_bound``;
+     z1 pole (:func:`rotorsmc.design.ellipsoid_lmi.design_lmi`); for these double integrators
+     the optimum puts the z1 pole ``𝒜11 - 𝒜12 R`` exactly at ``-pole_bound``, with
+     ``α2 = pole_bound``;
   3. ``K1, K2, K3`` from the second-order filter of eq 36-37
-     (:func:`rotorsmc.design.surface_gains`, natural frequency and damping);
+     (:func:`rotorsmc.design.surface_filter.surface_gains`, natural frequency and damping);
   4. ``ρ = α1 + χ̄`` from the reaching condition (eq 17-20) with ``χ̄`` the bound of the
      disturbance term of ``Φ̇`` computed from the scenario's disturbance bounds
-     (:meth:`rotorsmc.linear.LinearRC.chi_bound`), and α1 from a target reach time;
+     (:meth:`rotorsmc.linear.rc.LinearRC.chi_bound`), and α1 from a target reach time;
   5. the ultimate bound of eq 29-34 (corrected, ``b = ζ̄ sqrt(λmax(ε X)/α2)``) and the reach
      time ``t_r = |Φ(0)|/α1`` (eq 20-25), with ``Φ(0)`` from the scenario's initial state.
 
@@ -73,14 +74,14 @@ docs/paper-notes.md):
   ξ) and ``b = ζ̄ sqrt(λmax(ε X)/α2)`` bounds ``|z1| = |e1|`` (eq 31-34, corrected).
 
 Design sanity: what the scenario's fixed step ``h`` and explicit integrator can realise
-(:func:`rotorsmc.sliding_bounds.stability_radius`, ``step_check`` in the report). A design
+(:func:`rotorsmc.design.sliding_bounds.stability_radius`, ``step_check`` in the report). A design
 beyond it is refused with one line naming the option and the value to choose:
 
 * **Poles.** One step of the method on ``ẏ = λ y`` multiplies y by ``R(λ h)`` (its stability
   polynomial, ``1 + z + z²/2 + z³/6`` for BS3), so every eigenvalue of the designed loop (the
   z1 pole, the surface-filter roots) needs ``λ h`` inside ``|R| <= 1``: on the negative real
   axis ``|λ| h <= 2.5127`` (BS3), ``2.7853`` (RK4), ``2`` (Euler). Of that radius a design may
-  use :data:`~rotorsmc.sliding_bounds.STEP_SAFETY` = 0.6 (a chosen margin for what the linear
+  use :data:`~rotorsmc.design.sliding_bounds.STEP_SAFETY` = 0.6 (a chosen margin for what the linear
   design leaves out), so ``pole_bound <= 0.6 · 2.5127 / h`` = 1507.6 rad/s at h = 1 ms with BS3
   (``design.pole_bound.<s>``), and the filter roots ``ωn (-ζ ± sqrt(ζ² - 1))`` the same along
   their direction (``design.natural_frequency.<s>``). Since the z1 pole is ``𝒜11 - 𝒜12 R``
@@ -89,8 +90,8 @@ beyond it is refused with one line naming the option and the value to choose:
 * **Chattering.** With sign switching Φ flips within ``|Φ| <= c h (ρ + χ̄)``
   (:func:`chattering_band`; also with a boundary layer thinner than the step resolves,
   ``ρ h/ε`` beyond the stability radius), which ripples ``φ`` by ``h Φ_band/K3`` a step and
-  ``(e1, e2)`` by :func:`rotorsmc.sliding_bounds.chattering_ripple`. Each must stay below
-  :data:`~rotorsmc.sliding_bounds.RIPPLE_FRACTION` = 0.25 of the subsystem's state scale
+  ``(e1, e2)`` by :func:`rotorsmc.design.sliding_bounds.chattering_ripple`. Each must stay below
+  :data:`~rotorsmc.design.sliding_bounds.RIPPLE_FRACTION` = 0.25 of the subsystem's state scale
   (:func:`state_scale`: the initial error and the reference jumps, at least
   :data:`STATE_SCALE_FLOOR`; for e2 also ``|λ_z1|`` times that and the reference's speed),
   else the option that set ρ is refused (``design.alpha1.<s>``, ``design.reach_time_target``,
@@ -429,7 +430,7 @@ def check_options_against_step(scenario: Scenario, options: DesignOptions) -> No
 
     Every z1 pole lies in ``[-pole_bound, 0)`` and the filter roots are
     ``ωn (-ζ ± sqrt(ζ² - 1))``: each ``|λ|`` must be at most
-    :func:`rotorsmc.sliding_bounds.max_stable_rate` along its direction (module notes).
+    :func:`rotorsmc.design.sliding_bounds.max_stable_rate` along its direction (module notes).
     """
     h, name, radius = _step_context(scenario)
     for s in SUBSYSTEMS:
@@ -922,6 +923,6 @@ def load_design_input(path: str | Path | None) -> tuple[Scenario, DesignOptions]
 # ``[controller] kind = "rc", preset = "designed"`` design the RC for that scenario. Registered
 # here, not in scenario.py, so that scenario.py does not import the design pipeline
 # (rotorsmc/__init__.py imports this module, so the preset is always there).
-# Replaces the stand-in of rotorsmc.designed_preset (which imports this module on first use, so
+# Replaces the stand-in of rotorsmc.design.preset (which imports this module on first use, so
 # that `import rotorsmc` does not load scipy).
 register_controller_preset("rc-designed", designed_rc, replace=True)

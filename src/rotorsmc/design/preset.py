@@ -1,9 +1,9 @@
 """The ``rc-designed`` controller preset, registered without loading the design pipeline.
 
 ``import rotorsmc`` imports this module: the preset is known to every loader, the CLI and the
-sweeps at once, while :mod:`rotorsmc.rc_design` (scipy.linalg, ~0.2 s; cvxpy is later still)
+sweeps at once, while :mod:`rotorsmc.design.pipeline` (scipy.linalg, ~0.2 s; cvxpy is later still)
 is imported the first time the preset is asked for. That import replaces this stand-in by
-:func:`rotorsmc.rc_design.designed_rc`, in the same place of the registry.
+:func:`rotorsmc.design.pipeline.designed_rc`, in the same place of the registry.
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ from ..scenario import Scenario, register_controller_preset
 
 
 def designed_rc_preset(scenario: Scenario) -> Controller:
-    """The RC designed for ``scenario`` (:func:`rotorsmc.rc_design.designed_rc`)."""
+    """The RC designed for ``scenario`` (:func:`rotorsmc.design.pipeline.designed_rc`)."""
     from .pipeline import designed_rc
 
     return designed_rc(scenario)

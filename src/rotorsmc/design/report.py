@@ -1,9 +1,9 @@
 """The report of an RC design: the ``design.json`` content and its text table.
 
-:func:`report_dict` turns a :class:`rotorsmc.rc_design.RcDesign` into the JSON-ready dict that
+:func:`report_dict` turns a :class:`rotorsmc.design.pipeline.RcDesign` into the JSON-ready dict that
 ``rotorsmc design`` writes as ``design.json`` (the contract keys per subsystem, the rest of the
 design, and the paper's preset checked against the same scenario); :func:`format_report` prints
-it as a table. The design itself is :mod:`rotorsmc.rc_design`.
+it as a table. The design itself is :mod:`rotorsmc.design.pipeline`.
 """
 
 from __future__ import annotations
@@ -49,7 +49,7 @@ PRINTED_BOUND_TIME = 2.046
 def report_dict(design: RcDesign) -> dict:
     """The ``design.json`` content of ``design``.
 
-    See :func:`rotorsmc.rc_design.design_report` for the keys.
+    See :func:`rotorsmc.design.pipeline.design_report` for the keys.
     """
     out: dict = {"scenario": design.scenario_name}
     for s in SUBSYSTEMS:
@@ -69,13 +69,13 @@ REPORT_NOTES = (
     "reach_time = |Phi(0)|/alpha1 (eq 20-25); every reference jump starts a new reaching "
     "phase (reference_jumps).",
     "The paper's random torques and sawtooth jump: Assumption 1 (eq 5) has no finite delta2; "
-    "the implemented RC (nominal phi_dot) does not need it (see rotorsmc.rc_design).",
+    "the implemented RC (nominal phi_dot) does not need it (see rotorsmc.design.pipeline).",
     "The paper's b = 0.0010 and T = 2.046 s cannot be reproduced from its data "
     "(docs/paper-notes.md, D10, eq 32).",
     "step_check: the poles against the explicit integrator's stability radius at the "
     "scenario's step (|lambda h| <= step_safety * stability_radius; max_pole, max_abs_R) and "
     "the step-scale chattering ripple of (e1, e2) against the state scale "
-    "(ripple <= ripple_fraction * state_scale); see rotorsmc.rc_design, 'Design sanity'.",
+    "(ripple <= ripple_fraction * state_scale); see rotorsmc.design.pipeline, 'Design sanity'.",
     "closed_loop_check (when present): the first duration_s of the scenario flown with the "
     "designed RC; rotorsmc design refuses a design whose run does not complete.",
 )
@@ -208,7 +208,7 @@ def _fmt(v, spec: str = ".4g") -> str:
 
 
 def format_report(report: dict) -> str:
-    """A readable table of a :func:`rotorsmc.rc_design.design_report`."""
+    """A readable table of a :func:`rotorsmc.design.pipeline.design_report`."""
     head = (
         f"{'':6} {'pole':>6} {'R':>10} {'X':>10} {'alpha2':>7} {'lmi_max_eig':>12} "
         f"{'surface roots (rad/s)':>24} {'rho':>10} {'rho paper':>10} {'bound':>10} "

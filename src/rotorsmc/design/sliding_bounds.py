@@ -2,12 +2,12 @@
 
 The reach time of the surface (eq 20-25), the disturbance bounds in z coordinates (eq 18),
 the unstructured reaching gain ρ of eq 17-20 and the bound ζ̄ of eq 28-29 that drives the
-ultimate bound (:func:`rotorsmc.ellipsoid_lmi.ultimate_bound`). Part of the RC design of
+ultimate bound (:func:`rotorsmc.design.ellipsoid_lmi.ultimate_bound`). Part of the RC design of
 Section IV (overview: :mod:`rotorsmc.design`).
 
 Also what the simulator's fixed step can realise (:func:`stability_function`,
 :func:`stability_radius`, :func:`max_stable_rate`, :func:`chattering_ripple`): the RC design
-checks its poles and its chattering against them (:mod:`rotorsmc.rc_design`, "Design sanity").
+checks its poles and its chattering against them (:mod:`rotorsmc.design.pipeline`, "Design sanity").
 """
 
 from __future__ import annotations
@@ -326,7 +326,7 @@ def chattering_ripple(
 ) -> tuple[float, float]:
     """Step-scale ripple ``(r_e1, r_e2)`` of the error state that a chattering band leaves.
 
-    After the reaching phase ``|Φ| <= Φ_band`` (:func:`rotorsmc.rc_design.chattering_band`)
+    After the reaching phase ``|Φ| <= Φ_band`` (:func:`rotorsmc.design.pipeline.chattering_band`)
     and Φ flips within the band from step to step. ``Φ = K3 φ̇ + K1 φ + K2 ∫φ``, and over one
     step ``K1 φ + K2 ∫φ`` moves by a fraction ``O(h K1/K3)`` of that, so to first order in h
     the fast part of ``φ̇`` is within ``±Φ_band/K3`` and ``φ`` moves by at most

@@ -31,11 +31,11 @@ belongs to a surface built on the true φ̇ (eq 16) and is absent here, so the r
 ``ρ_i >= α1 + |χ_i|`` needs no bound on ``ξ̇`` (see :meth:`LinearRC.chi_bound`).
 
 There is one implementation of the law: the compiled :func:`rc_law` here is general in ``n``
-and ``m``; the hexarotor kernel's scalar law :func:`rotorsmc.controllers.controller_law` is
+and ``m``; the hexarotor kernel's scalar law :func:`rotorsmc.compiled.laws.controller_law` is
 pinned to it by a test.
 
-A compiled simulator of the plant under this RC is :mod:`rotorsmc.linear_sim`
-(:func:`~rotorsmc.linear_sim.simulate_linear`).
+A compiled simulator of the plant under this RC is :mod:`rotorsmc.linear.simulation`
+(:func:`~rotorsmc.linear.simulation.simulate_linear`).
 """
 
 from __future__ import annotations
@@ -210,7 +210,8 @@ class LinearRC:
         B : array_like, shape (n, m) or (n,)
             Input matrix (1-D: one input).
         T : array_like, shape (n, n), optional
-            Transformation; default :func:`rotorsmc.regular_form.transformation_matrix` (eq 6,
+            Transformation; default
+            :func:`rotorsmc.design.regular_form.transformation_matrix` (eq 6,
             ``T = [N_B  B]^T`` with the sign that makes ``𝒜12`` negative).
         R : array_like, shape (m, n - m), or a scalar when ``m = n - m = 1``
             Adjoint gain (eq 8).

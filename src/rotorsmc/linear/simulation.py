@@ -1,7 +1,7 @@
 """A compiled fixed-step simulator of a linear plant under the general RC.
 
-``ẋ = A x + B u + ξ(t)`` flown by a :class:`rotorsmc.linear_rc.LinearRC` (its compiled law
-:func:`rotorsmc.linear_rc.rc_law`, evaluated at every stage), with a closed description of the
+``ẋ = A x + B u + ξ(t)`` flown by a :class:`rotorsmc.linear.rc.LinearRC` (its compiled law
+:func:`rotorsmc.linear.rc.rc_law`, evaluated at every stage), with a closed description of the
 disturbance (:class:`LinearDisturbance`: constants, cosines and a zero-order-hold table) and a
 Butcher tableau (default Bogacki-Shampine). ``u(0) = 0`` and ``∫φ(0) = 0`` (eq 14); the integer
 step index gives ``t = j h``.

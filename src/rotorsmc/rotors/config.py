@@ -56,12 +56,12 @@ class RotorConfig:
     Parameters
     ----------
     geometry
-        Rotor layout, limits and motor lag (:class:`rotorsmc.rotors.RotorGeometry`).
+        Rotor layout, limits and motor lag (:class:`rotorsmc.rotors.geometry.RotorGeometry`).
     priority
         Desaturation order once the wrench is unreachable: ``"thrust"`` (keep u_z, give up
         yaw, then roll/pitch) or ``"attitude"`` (PX4's: give up yaw, then u_z).
     failure
-        Optional :class:`rotorsmc.rotors.RotorFailure` (0-based rotor index).
+        Optional :class:`rotorsmc.rotors.geometry.RotorFailure` (0-based rotor index).
     ideal
         True for the ideal-actuator path through the rotor machinery: the wrench is applied as
         commanded (used to show the new path leaves the paper's numbers unchanged).

@@ -434,7 +434,7 @@ def report_blocks(result: AuditResult, base: Scenario, records: Mapping) -> list
     blocks.append(
         (
             "p",
-            "Rules of `rotorsmc.studies.claims` on the median cells: ISMC lowest in each "
+            "Rules of `rotorsmc.studies.paper.claims` on the median cells: ISMC lowest in each "
             "criterion; ISMC the most energy; RC strictly between ISMC and PD in each "
             "criterion; RC's energy within 10 % of PD's. The energy claims are checked under "
             "each energy definition."

@@ -17,14 +17,14 @@ and finds every run it needs already done:
 
 A *candidate* is one simulated reading; it is flown by PD, ISMC and the paper's RC over seeds
 0 .. K-1 (the same seeds for every candidate and controller: common random numbers, so the
-search compares readings, not draws) and scored by :mod:`rotorsmc.studies.audit_score` under
+search compares readings, not draws) and scored by :mod:`rotorsmc.studies.audit.score` under
 every value of the scoring choices; its objective is its best scoring variant. The budget
-counts distinct candidates. Runs go to :func:`rotorsmc.studies.sweep_run.run_chunk` in chunks,
+counts distinct candidates. Runs go to :func:`rotorsmc.studies.sweep.run.run_chunk` in chunks,
 in this process or on Dask (a local cluster by default, a scheduler by address), and each
 finished chunk is written at once to ``DIR/parts/`` (a whole file or none): a rerun on the
 same folder skips every run already there, so an interrupted audit (Ctrl-C, ``kill -9``)
 resumed evaluates every candidate once. The consolidated files
-(:mod:`rotorsmc.studies.audit_report`) are built beside DIR and swapped into place at the end.
+(:mod:`rotorsmc.studies.audit.report`) are built beside DIR and swapped into place at the end.
 """
 
 from __future__ import annotations
@@ -104,7 +104,7 @@ class AuditOptions:
     duration
         Simulated time, s (default: the paper scenario's 100 s).
     space
-        The choices and their explored values (:func:`rotorsmc.studies.audit_space.make_space`).
+        The choices and their explored values (:func:`rotorsmc.studies.audit.space.make_space`).
     target
         The twelve cells to reproduce, ``{(controller, criterion): value}`` (default: the
         paper's Table 3, :data:`rotorsmc.metrics.PAPER_TABLE3`).

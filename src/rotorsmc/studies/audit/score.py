@@ -10,7 +10,7 @@ and the search ranks it behind every reading that has one.
 The energies (eq 58) are not scored, because the paper's values cannot be eq 58 on u_z in
 newtons (docs/paper-notes.md, E2); their ratios are reported under each definition of
 :data:`ENERGY_DEFINITIONS`, and the paper's four claims are checked on the median cells with
-the rules of :func:`rotorsmc.studies.claims.evaluate_claims`, once per energy definition.
+the rules of :func:`rotorsmc.studies.paper.claims.evaluate_claims`, once per energy definition.
 """
 
 from __future__ import annotations
@@ -153,7 +153,7 @@ CLAIM_KEYS = {
     "rc_error_between[rc]": "RC's error lies between ISMC's and PD's",
     "rc_energy_close_to_pd[rc]": "RC's energy is close to PD's (within 10 %)",
 }
-"""The paper's four claims as :func:`~rotorsmc.studies.claims.evaluate_claims` keys them."""
+"""The paper's four claims as :func:`~rotorsmc.studies.paper.claims.evaluate_claims` keys them."""
 
 
 def table_claims(cells: Mapping, energies: Mapping[str, float]) -> dict[str, bool | None]:

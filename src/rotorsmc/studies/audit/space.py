@@ -16,7 +16,7 @@ ISMC and the RC (Table 3 is the paper's RC, not the designed one). Choices are o
 :data:`DEFAULT_CHOICES`, and :func:`make_space` narrows them (``--choices name=lo:hi`` or
 ``name=a,b`` or ``name=value``, or a ``[choices]`` table of a ``--space`` TOML file), checked
 against each choice's valid values. This module only describes and applies readings; the
-search is :mod:`rotorsmc.studies.audit_run`, the files :mod:`rotorsmc.studies.audit_report`.
+search is :mod:`rotorsmc.studies.audit.run`, the files :mod:`rotorsmc.studies.audit.report`.
 """
 
 from __future__ import annotations

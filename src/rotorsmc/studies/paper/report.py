@@ -412,9 +412,9 @@ def report_blocks(
 
     ``scenario_file`` names a scenario file flown instead of the paper's; ``audit`` is the
     ``(path, audit.json content)`` of a reproduction audit found in the same folder tree
-    (:func:`rotorsmc.studies.audit_report.find_audit`), cited in the report;
+    (:func:`rotorsmc.studies.audit.report.find_audit`), cited in the report;
     ``certificates`` maps an RC's label to its certificate check
-    (:func:`rotorsmc.studies.paper_study.certificate_checks`), reported after the claims.
+    (:func:`rotorsmc.studies.paper.run.certificate_checks`), reported after the claims.
     """
     reading = random_torque_reading(scenario.disturbances)
     blocks: list[tuple] = [("h", 1, "rotorsmc: the paper's study (Section V) rerun")]
@@ -525,7 +525,8 @@ def report_blocks(
                 "signal with its unit in the field metadata; the status, message, metrics and "
                 "study settings are "
                 "in the file metadata (key `rotorsmc`); read with `rotorsmc.io.read_timeseries`.",
-                "`design.json`: the attractive-ellipsoid design report (`rotorsmc.rc_design`).",
+                "`design.json`: the attractive-ellipsoid design report "
+                "(`rotorsmc.design.pipeline`).",
                 "`study.json`: settings, scenario, metrics, claims, sensitivity and "
                 "interpretations.",
                 "`report.md`, `report.html` (self-contained, figures embedded).",

@@ -17,7 +17,7 @@ Files written under ``DIR``::
                            the study settings in the file metadata under the key "rotorsmc");
                            a rerun into the same DIR removes the runs of controllers it did
                            not fly
-    design.json            the design report of rotorsmc.rc_design.design_report
+    design.json            the design report of rotorsmc.design.pipeline.design_report
     study.json             settings, scenario, per-run summaries, claims, sensitivity rows,
                            interpretations and the RC parameters flown, machine-readable
     report.md, report.html the report (the HTML is self-contained: figures embedded as base64)
@@ -29,9 +29,9 @@ an existing ``DIR`` that are not the study's (:data:`STUDY_FILES`) are moved int
 
 Only this module loops over the study's runs and writes its files; the runs themselves are
 :func:`rotorsmc.simulate` (logged) and :func:`rotorsmc.batch.simulate_batch` (metrics only, for
-the sensitivity table, :mod:`rotorsmc.studies.sensitivity`). The setup is
-:mod:`rotorsmc.studies.study_setup`, the claims :mod:`rotorsmc.studies.claims`, the files'
-content :mod:`rotorsmc.studies.paper_report`.
+the sensitivity table, :mod:`rotorsmc.studies.paper.sensitivity`). The setup is
+:mod:`rotorsmc.studies.paper.setup`, the claims :mod:`rotorsmc.studies.paper.claims`, the files'
+content :mod:`rotorsmc.studies.paper.report`.
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """A sweep's runs: deterministic expansion, stable run ids, seeds, and each run's scenario.
 
-:func:`expand` turns a :class:`~rotorsmc.studies.sweep_spec.SweepSpec` into a deterministic list
+:func:`expand` turns a :class:`~rotorsmc.studies.sweep.spec.SweepSpec` into a deterministic list
 of :class:`SweepRun`, each with a stable ``run_id`` (a hash of its parameters) and a
 disturbance seed that is a pure function of the root seed and the run's replicate and sample
 indices (:func:`run_seed`); :func:`build_scenario` applies a run's parameters to the base.

@@ -4,7 +4,7 @@
 process, on a local Dask cluster or on an existing Dask scheduler, writes one Parquet part per
 finished chunk (atomically), skips runs already written when started again on the same folder,
 and ends with ``results.parquet`` (one row per run), ``summary.md`` and plots
-(:mod:`rotorsmc.studies.sweep_summary`, :mod:`rotorsmc.studies.sweep_plots`).
+(:mod:`rotorsmc.studies.sweep.summary`, :mod:`rotorsmc.studies.sweep.plots`).
 
 The parts are the resumable state and go straight to ``DIR/parts/`` as the chunks finish;
 the consolidated files (results, ``sweep.json``, summary, plots) are built in a fresh folder

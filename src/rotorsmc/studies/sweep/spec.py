@@ -4,7 +4,7 @@ A sweep file (TOML) names a base scenario and the axes to vary; :func:`load_swee
 as strictly as a scenario (unknown key or axis, empty list, wrong type, bad range: one
 :class:`~rotorsmc.errors.ConfigError` naming the field). Its sections and keys are the data of
 :func:`rotorsmc.scenario_docs.sweep_schema` (listed in ``docs/scenarios.md``); ``docs/sweeps.md``
-explains the runs; :mod:`rotorsmc.studies.sweep_expand` turns a spec into runs.
+explains the runs; :mod:`rotorsmc.studies.sweep.expand` turns a spec into runs.
 """
 
 from __future__ import annotations

@@ -1,11 +1,12 @@
 """One verified flight: fly an RC, compute its certificate signals and the verdict per subsystem.
 
 :func:`verify_flight` flies a scenario (compiled or reference backend, any logging), checks
-each subsystem's certificate (:mod:`rotorsmc.certificate`, :mod:`rotorsmc.certificate_signals`,
-:mod:`rotorsmc.certificate_verdict`) up to the flight's end (a diverged flight is checked up
-to its divergence) and returns a :class:`FlightVerification`. The certificates are computed
-once per design (:func:`rotorsmc.certificate.flight_certificates`) and may be passed in, so
-that a Monte Carlo (:mod:`rotorsmc.studies.verify_monte_carlo`) checks every flight against
+each subsystem's certificate (:mod:`rotorsmc.design.certificate`,
+:mod:`rotorsmc.design.certificate_signals`, :mod:`rotorsmc.design.certificate_verdict`) up to
+the flight's end (a diverged flight is checked up to its divergence) and returns a
+:class:`FlightVerification`. The certificates are computed once per design
+(:func:`rotorsmc.design.certificate.flight_certificates`) and may be passed in, so that a Monte
+Carlo (:mod:`rotorsmc.studies.verify.monte_carlo`) checks every flight against
 the nominal design's certificate.
 """
 
@@ -174,7 +175,7 @@ def verify_flight(
     ----------
     scenario : Scenario
     certificates : mapping, optional
-        Default :func:`rotorsmc.certificate.flight_certificates` of ``scenario``.
+        Default :func:`rotorsmc.design.certificate.flight_certificates` of ``scenario``.
     seed, log_every, backend
         As :func:`rotorsmc.simulate` (the scenario's logging by default: the reach times and
         ``ζ`` are resolved to the logging interval, the sliding variables' interval min and

@@ -4,7 +4,7 @@ Every run flies the scenario with its disturbances multiplied by a scale and dra
 (explicit integer seeds ``0 .. K-1``, the same for every scale: common random numbers, so a
 scale compares one and the same realisation, as in ``rotorsmc sweep``) and checks it against
 the **nominal** design's certificate (designed once for the scenario as given; the scales are
-what it then faces). The machinery is the sweep's (:mod:`rotorsmc.studies.sweep_run`): chunks
+what it then faces). The machinery is the sweep's (:mod:`rotorsmc.studies.sweep.run`): chunks
 in this process, on a local Dask cluster or on a scheduler by address; each finished chunk is
 written at once as a Parquet part in ``DIR/parts`` stamped with the folder's key
 (:func:`fingerprint`: rotorsmc's code, the scenario's parameters, its file and the files it
@@ -14,7 +14,7 @@ runs already there, and a folder of another key is refused in one line.
 :func:`summarise` gives per scale and subsystem the fraction of flights whose assumption held,
 whose bound held or broke, the distribution of ``ratio_to_ultimate`` (observed over certified
 ultimate bound, certified or not) and the a-priori ``ζ̄`` at that scale over the design's
-(:meth:`rotorsmc.certificate.SubsystemCertificate.zeta_bar_at_scale`): the design's ζ̄ is
+(:meth:`rotorsmc.design.certificate.SubsystemCertificate.zeta_bar_at_scale`): the design's ζ̄ is
 exceeded a priori above scale 1, and the observed scale where a flight's ζ first exceeds it.
 """
 

@@ -2,10 +2,10 @@
 a Monte Carlo (docs/verify.md).
 
 :func:`run_verify` loads the scenario (the controller from ``--controller`` or the file),
-builds its certificates (:func:`rotorsmc.certificate.flight_certificates`; ``rc-designed`` is
+builds its certificates (:func:`rotorsmc.design.certificate.flight_certificates`; ``rc-designed`` is
 designed once, for the scenario as given), checks the certificate on the scenario's flight
-(:func:`rotorsmc.studies.verify_flight.verify_flight`) and over seeds x disturbance scales
-(:mod:`rotorsmc.studies.verify_monte_carlo`, resumable in ``DIR/parts``), and writes
+(:func:`rotorsmc.studies.verify.flight.verify_flight`) and over seeds x disturbance scales
+(:mod:`rotorsmc.studies.verify.monte_carlo`, resumable in ``DIR/parts``), and writes
 ``verify.md``, ``verify.json``, ``verify.parquet`` (one row per flight: the nominal flight
 ``run_id = "flight"``, then the Monte Carlo's), ``signals.parquet`` (the nominal flight's
 certificate signals, every logged sample) and the figures (:mod:`.verify_plots`), all built
