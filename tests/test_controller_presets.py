@@ -1,7 +1,7 @@
 """The controller-preset registry of rotorsmc.scenario: names -> factories of a scenario.
 
 ``pd``, ``ismc``, ``rc`` and ``rc-paper`` are registered by scenario.py, ``rc-designed`` by
-rc_design.py (imported by ``import rotorsmc``); users may register their own.
+design/preset.py (imported by ``import rotorsmc``); users may register their own.
 """
 
 from __future__ import annotations

@@ -217,13 +217,13 @@ def test_closed_loop_check_reports_a_diverging_controller(paper):
 
 
 def test_a_failed_closed_loop_check_refuses_the_design(paper, monkeypatch):
-    import rotorsmc.design.pipeline as rc_design
+    from rotorsmc.design import pipeline
 
     def diverged(scenario, controller, duration):
         return {"duration_s": 2.0, "status": "diverged", "passed": False, "t_end": 0.5,
                 "message": "diverged at t = 0.501 s: non-finite state", "iae": 0.0}  # fmt: skip
 
-    monkeypatch.setattr(rc_design, "closed_loop_check", diverged)
+    monkeypatch.setattr(pipeline, "closed_loop_check", diverged)
     with pytest.raises(DesignError) as exc:
         design_rc(paper, check_closed_loop=True)
     text = str(exc.value)

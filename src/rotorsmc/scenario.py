@@ -387,7 +387,7 @@ def _controller(table: dict, partial: Scenario, base_dir: Path | None = None) ->
     if preset == "paper":
         base = RobustController.paper()
     elif preset == "designed":
-        base = controller_from_name("rc-designed", partial)  # registered by rc_design
+        base = controller_from_name("rc-designed", partial)  # registered by design.preset
         if not isinstance(base, RobustController):
             raise ConfigError(
                 "controller.preset", preset, "the 'rc-designed' preset must build an RC"

@@ -9,7 +9,7 @@ leaves that signal unclear.
 
 Files written under ``DIR``::
 
-    metrics.csv            one row per controller (columns: paper_report.METRICS_CSV_COLUMNS)
+    metrics.csv            one row per controller (columns: report.METRICS_CSV_COLUMNS)
     table3.md              Table 3 and the energies, ours beside the paper's, with ratios
     figures/fig2.png..fig6.png   the paper's figures 2-6
     runs/<controller>.parquet    the logged run of each controller (rotorsmc.io.write_timeseries:

@@ -8,7 +8,7 @@ designed once, for the scenario as given), checks the certificate on the scenari
 (:mod:`rotorsmc.studies.verify.monte_carlo`, resumable in ``DIR/parts``), and writes
 ``verify.md``, ``verify.json``, ``verify.parquet`` (one row per flight: the nominal flight
 ``run_id = "flight"``, then the Monte Carlo's), ``signals.parquet`` (the nominal flight's
-certificate signals, every logged sample) and the figures (:mod:`.verify_plots`), all built
+certificate signals, every logged sample) and the figures (:mod:`.plots`), all built
 beside DIR and swapped into place together (:func:`rotorsmc.io.atomic_directory`).
 """
 
