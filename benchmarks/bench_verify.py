@@ -6,7 +6,7 @@ Usage::
 
 The designed RC on the paper scenario (100 s, h = 1 ms, logged every 10 steps as the file
 says), once compiled. *Unverified*: :func:`rotorsmc.simulate`. *Verified*:
-:func:`rotorsmc.studies.verify_flight.verify_flight` with the certificates given (computed
+:func:`rotorsmc.studies.verify.flight.verify_flight` with the certificates given (computed
 once per design, as the Monte Carlo does): the same flight, then the certificate signals and
 the verdicts of the four subsystems. Also the check alone on an every-step log (``log_every =
 1``), for scale. The certificates' own cost (the design, the LMI) is paid once per design, not
@@ -20,9 +20,9 @@ import argparse
 from _machine import best_of, common_arguments, start
 
 import rotorsmc
-from rotorsmc.certificate import certificates_from_design
-from rotorsmc.rc_design import design_rc
-from rotorsmc.studies.verify_flight import check_result, verify_flight
+from rotorsmc.design.certificate import certificates_from_design
+from rotorsmc.design.pipeline import design_rc
+from rotorsmc.studies.verify.flight import check_result, verify_flight
 
 
 def main() -> None:

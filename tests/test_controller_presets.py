@@ -1,7 +1,7 @@
 """The controller-preset registry of rotorsmc.scenario: names -> factories of a scenario.
 
 ``pd``, ``ismc``, ``rc`` and ``rc-paper`` are registered by scenario.py, ``rc-designed`` by
-rc_design.py (imported by ``import rotorsmc``); users may register their own.
+design/preset.py (imported by ``import rotorsmc``); users may register their own.
 """
 
 from __future__ import annotations
@@ -81,11 +81,13 @@ def test_registration_is_checked(registry):
     register_controller_preset("mine", lambda sc: ISMC(), replace=True)
     assert isinstance(controller_from_name("mine"), ISMC)
     # the same function again (e.g. a module reloaded) is not a conflict; importing the design
-    # pipeline put its designed_rc in place of the stand-in (rotorsmc.designed_preset)
-    import rotorsmc.rc_design
+    # pipeline put its designed_rc in place of the stand-in (rotorsmc.design.preset)
+    import rotorsmc.design.pipeline
 
-    assert rotorsmc.scenario._CONTROLLER_PRESETS["rc-designed"] is rotorsmc.rc_design.designed_rc
-    register_controller_preset("rc-designed", rotorsmc.rc_design.designed_rc)
+    assert (
+        rotorsmc.scenario._CONTROLLER_PRESETS["rc-designed"] is rotorsmc.design.pipeline.designed_rc
+    )
+    register_controller_preset("rc-designed", rotorsmc.design.pipeline.designed_rc)
     for bad in ("", " pd", None, 3):
         with pytest.raises(ConfigError, match="controller preset"):
             register_controller_preset(bad, lambda sc: PD())
@@ -124,10 +126,11 @@ def test_import_rotorsmc_leaves_the_design_pipeline_until_rc_designed_is_asked_f
     code = (
         "import sys, rotorsmc\n"
         "from rotorsmc.scenario import CONTROLLER_NAMES\n"
-        "print('rotorsmc.rc_design' in sys.modules, 'scipy.linalg' in sys.modules,"
+        "print('rotorsmc.design.pipeline' in sys.modules, 'scipy.linalg' in sys.modules,"
         " list(CONTROLLER_NAMES))\n"
         "c = rotorsmc.paper_scenario('rc-designed').controller\n"
-        "print(type(c).__name__, 'rotorsmc.rc_design' in sys.modules, list(CONTROLLER_NAMES))\n"
+        "print(type(c).__name__, 'rotorsmc.design.pipeline' in sys.modules,"
+        " list(CONTROLLER_NAMES))\n"
     )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     names = ["pd", "ismc", "rc", "rc-paper", "rc-designed"]

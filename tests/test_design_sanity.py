@@ -1,7 +1,7 @@
 """Design sanity: a designed RC the scenario's step cannot realise is refused with one line.
 
-The bounds (rotorsmc.rc_design, "Design sanity"): every pole within STEP_SAFETY of the explicit
-integrator's stability radius at the step, the step-scale chattering ripple within
+The bounds (rotorsmc.design.pipeline, "Design sanity"): every pole within STEP_SAFETY of the
+explicit integrator's stability radius at the step, the step-scale chattering ripple within
 RIPPLE_FRACTION of the state scale, and a short closed-loop run before ``rotorsmc design``
 reports success.
 """
@@ -17,17 +17,16 @@ import pytest
 import rotorsmc
 from rotorsmc.cli import main
 from rotorsmc.controllers import RobustController
-from rotorsmc.errors import ConfigError, DesignError
-from rotorsmc.rc_design import (
+from rotorsmc.design.options import DesignOptions
+from rotorsmc.design.pipeline import (
     CLOSED_LOOP_CHECK_DURATION,
-    DesignOptions,
     check_options_against_step,
     closed_loop_check,
     design_rc,
-    format_report,
     state_scale,
 )
-from rotorsmc.sliding_bounds import (
+from rotorsmc.design.report import format_report
+from rotorsmc.design.sliding_bounds import (
     RIPPLE_FRACTION,
     STEP_SAFETY,
     chattering_ripple,
@@ -35,6 +34,7 @@ from rotorsmc.sliding_bounds import (
     stability_function,
     stability_radius,
 )
+from rotorsmc.errors import ConfigError, DesignError
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -217,13 +217,13 @@ def test_closed_loop_check_reports_a_diverging_controller(paper):
 
 
 def test_a_failed_closed_loop_check_refuses_the_design(paper, monkeypatch):
-    import rotorsmc.rc_design as rc_design
+    from rotorsmc.design import pipeline
 
     def diverged(scenario, controller, duration):
         return {"duration_s": 2.0, "status": "diverged", "passed": False, "t_end": 0.5,
                 "message": "diverged at t = 0.501 s: non-finite state", "iae": 0.0}  # fmt: skip
 
-    monkeypatch.setattr(rc_design, "closed_loop_check", diverged)
+    monkeypatch.setattr(pipeline, "closed_loop_check", diverged)
     with pytest.raises(DesignError) as exc:
         design_rc(paper, check_closed_loop=True)
     text = str(exc.value)

@@ -29,16 +29,16 @@ from rotorsmc.plots import (
     plt,
     quicklook,
 )
-from rotorsmc.studies.sweep_plots import boxplot_figure, versus_figure
-from rotorsmc.studies.sweep_spec import METRIC_NAMES, sweep_from_dict
-from rotorsmc.studies.sweep_summary import (
+from rotorsmc.studies.paper.setup import DEFAULT_CONTROLLERS, study_scenario
+from rotorsmc.studies.sweep.plots import boxplot_figure, versus_figure
+from rotorsmc.studies.sweep.spec import METRIC_NAMES, sweep_from_dict
+from rotorsmc.studies.sweep.summary import (
     controller_ranking,
     divergence_rate,
     metric_unit,
     ranked,
     write_summary,
 )
-from rotorsmc.study import DEFAULT_CONTROLLERS, study_scenario
 
 LOG_EVERY = 10
 

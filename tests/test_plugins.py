@@ -28,7 +28,7 @@ from rotorsmc.errors import ConfigError
 from rotorsmc.kernel_variants import kernel_for, kernel_key
 from rotorsmc.lti import StateSpaceController, SubsystemLTI
 from rotorsmc.plugins import load_attribute
-from rotorsmc.sweep import load_sweep
+from rotorsmc.studies.sweep.spec import load_sweep
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"
@@ -159,7 +159,7 @@ import sys
 import rotorsmc
 from rotorsmc.kernel_variants import kernel_for
 from rotorsmc.plugins import load_attribute
-from rotorsmc.sweep import load_sweep
+from rotorsmc.studies.sweep.spec import load_sweep
 module = kernel_for(load_attribute(sys.argv[1] + ":SuperTwisting")())
 print(module.key, module.run_one._cache._cache_path)
 """

@@ -16,11 +16,9 @@ import rotorsmc
 from rotorsmc.cli import main
 from rotorsmc.controllers import RobustController
 from rotorsmc.conventions import SUBSYSTEMS, S, Sig
-from rotorsmc.ellipsoid_lmi import check_lmi
-from rotorsmc.errors import ConfigError, DesignError
-from rotorsmc.linear_sim import LinearDisturbance, simulate_linear
-from rotorsmc.rc_design import (
-    DEFAULT_POLE_BOUND,
+from rotorsmc.design.ellipsoid_lmi import check_lmi
+from rotorsmc.design.options import DEFAULT_POLE_BOUND
+from rotorsmc.design.pipeline import (
     chattering_band,
     design_rc,
     design_report,
@@ -29,8 +27,10 @@ from rotorsmc.rc_design import (
     reference_jumps,
     subsystem_disturbance,
 )
-from rotorsmc.sliding_bounds import reaching_rho
-from rotorsmc.surface_filter import is_hurwitz, surface_roots
+from rotorsmc.design.sliding_bounds import reaching_rho
+from rotorsmc.design.surface_filter import is_hurwitz, surface_roots
+from rotorsmc.errors import ConfigError, DesignError
+from rotorsmc.linear.simulation import LinearDisturbance, simulate_linear
 
 REPO = Path(__file__).resolve().parents[1]
 CONTRACT_KEYS = (
@@ -276,8 +276,9 @@ def test_infeasible_design_raises_design_error_with_the_solver_status(paper):
 
 
 def test_eq19_reaching_bound_uses_design_reaching_rho(paper, design):
-    """GIVEN reaching_bound="eq19" THEN ρ is rotorsmc.design.reaching_rho with δ3 = ||T|| d̄ and
-    δ4 = ||T|| δ2 (smooth terms), i.e. eq 19-20 as printed (corrected), for every subsystem."""
+    """GIVEN reaching_bound="eq19" THEN ρ is rotorsmc.design.sliding_bounds.reaching_rho with
+    δ3 = ||T|| d̄ and δ4 = ||T|| δ2 (smooth terms), i.e. eq 19-20 as printed (corrected), for
+    every subsystem."""
     eq19 = design_rc(paper, reaching_bound="eq19")
     for s in SUBSYSTEMS:
         d, ref = eq19.subsystems[s], design.subsystems[s]

@@ -1001,14 +1001,14 @@ def _disturbance_sections() -> list[Section]:
 
 
 def _rotor_sections() -> list[Section]:
-    from .rotor_config import _FAILURE_KEYS, _ROTOR_KEYS, LAYOUTS, PRIORITIES, RotorConfig
-    from .rotors import (
+    from .conventions import N_ROTORS_MAX
+    from .rotors.config import _FAILURE_KEYS, _ROTOR_KEYS, LAYOUTS, PRIORITIES, RotorConfig
+    from .rotors.geometry import (
         DEFAULT_ARM_LENGTH,
         DEFAULT_DRAG_TO_THRUST,
         DEFAULT_MAX_THRUST,
         DEFAULT_MOTOR_TIME_CONSTANT,
         HEXA_SPINS,
-        N_ROTORS_MAX,
         N_ROTORS_MIN,
         RotorFailure,
         RotorGeometry,
@@ -1166,8 +1166,8 @@ def _rotor_sections() -> list[Section]:
 
 def _design_section() -> Section:
     from .controllers import LAWS, SWITCHING
-    from .ellipsoid_lmi import PAPER_EPSILON
-    from .rc_design_options import (
+    from .design.ellipsoid_lmi import PAPER_EPSILON
+    from .design.options import (
         DEFAULT_DAMPING,
         DEFAULT_K3,
         DEFAULT_NATURAL_FREQUENCY,
@@ -1640,7 +1640,7 @@ def _axes(sweep_module, scenario_module) -> tuple[Axis, ...]:
 
 @functools.cache
 def sweep_schema(sweep_module, scenario_module) -> Schema:
-    """The sweep file format; the modules are :mod:`rotorsmc.studies.sweep_spec` and
+    """The sweep file format; the modules are :mod:`rotorsmc.studies.sweep.spec` and
     :mod:`rotorsmc.scenario` (passed in by the sweep loader, see :func:`scenario_schema`)."""
     DEFAULT_CHUNK_SIZE = sweep_module.DEFAULT_CHUNK_SIZE
     DEFAULT_SUMMARY_METRICS = sweep_module.DEFAULT_SUMMARY_METRICS

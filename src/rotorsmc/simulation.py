@@ -51,7 +51,7 @@ from .results import (
     SimulationResult,
     status_message,
 )
-from .rotor_config import R_ENABLED, R_N
+from .rotors.config import R_ENABLED, R_N
 from .scenario import Scenario
 from .vehicle import PLANT_MODELS
 

@@ -2,7 +2,8 @@
 
 Every offset into a parameter array, every kind code and every size the compiled code reads
 lives here, once; the parameter modules (:mod:`rotorsmc.vehicle`, :mod:`rotorsmc.controllers`,
-...) lay their ``to_array`` out with these names and re-export them under their old names.
+...) lay their ``to_array`` out with these names. The layout of a run itself (the workspace,
+the counters, the plug-in sizes) is :mod:`rotorsmc.compiled.run_model`.
 Only :mod:`rotorsmc.conventions` (the state and signal layout) is imported.
 """
 

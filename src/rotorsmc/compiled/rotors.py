@@ -1,8 +1,8 @@
 """The rotor stage in compiled form: allocation and desaturation, the motors' first-order lag,
 a failed rotor's health, and :func:`rotor_stage` (what the kernel calls at every stage when the
 rotors are on). The parameter classes, the geometry and the documentation of the allocator are
-in :mod:`rotorsmc.rotors`, :mod:`rotorsmc.rotor_geometry` and :mod:`rotorsmc.rotor_config`; the
-reference is :mod:`rotorsmc.reference_model.rotors`.
+in :mod:`rotorsmc.rotors.allocation`, :mod:`rotorsmc.rotors.geometry` and
+:mod:`rotorsmc.rotors.config`; the reference is :mod:`rotorsmc.reference_model.rotors`.
 """
 
 from __future__ import annotations
@@ -468,7 +468,7 @@ def allocate(
 def rotor_stage(t, x, rot, rB, rBp, rfmax, rpart, rbinv, rvoff, ws, wr, wsr, dx, row, sig):
     """Replace the commanded wrench ``ws[wr:wr+4]`` by the rotors' wrench; returns saturation.
 
-    ``ws[wsr:wsr+W_ROTOR_SCRATCH]`` is scratch. ``rot`` as laid out by rotor_config.
+    ``ws[wsr:wsr+W_ROTOR_SCRATCH]`` is scratch. ``rot`` as laid out by rotors.config.
     """
     n = int(rot[R_N])
     ideal = rot[R_ENABLED] == 2.0

@@ -163,7 +163,7 @@ def run_model(scenario, seed=None, window_steps: int | None = None):
     its plug-ins' sizes and rows. The kernel that flies it is chosen elsewhere
     (``kernel_variants.kernel_for``)."""
     from ..plugins import ReferenceSignal
-    from ..rotor_config import RotorArrays
+    from ..rotors.config import RotorArrays
 
     plant = scenario.plant_vehicle
     rows, table, windows = scenario.disturbances.compile_windowed(

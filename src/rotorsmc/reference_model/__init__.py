@@ -7,7 +7,7 @@ terms (:mod:`.signals`), the rotor stage (:mod:`.rotors`), the closed loop that 
 (:mod:`.closed_loop`), the fixed-step driver (:mod:`.runner`) and the metrics (:mod:`.metrics`).
 No numba, no precomputed reciprocals, no carried phases, no kind codes.
 
-The compiled kernel (:mod:`rotorsmc.kernel`) is an optimisation of this model; the test suite
+The compiled kernel (:mod:`rotorsmc.compiled`) is an optimisation of this model; the test suite
 holds the two together (tests/test_differential.py). Run it with
 ``rotorsmc.simulate(scenario, backend="reference")`` or ``rotorsmc simulate --backend reference``.
 """

@@ -1,7 +1,7 @@
 """The rotor stage written for reading: allocation, motor lag, rotor failure, produced wrench.
 
 Between the controller and the plant, when a scenario has ``[rotors]``
-(:class:`rotorsmc.rotor_config.RotorConfig`), the commanded wrench
+(:class:`rotorsmc.rotors.config.RotorConfig`), the commanded wrench
 ``w = (u_z, τφ, τθ, τψ)`` (N, N m, N m, N m) goes through four steps (:func:`rotor_stage`):
 
 1. **Allocation** (:func:`allocate`): rotor thrust commands ``f`` (N) with ``B f = w`` and
@@ -22,7 +22,7 @@ Between the controller and the plant, when a scenario has ``[rotors]``
    only reports the thrusts (the allocation, after the failure, without motor lag).
 
 This module is the readable twin of the compiled stage
-(:func:`rotorsmc.rotor_kernel.rotor_stage` and :func:`rotorsmc.rotors.allocate`). It
+(:func:`rotorsmc.compiled.rotors.rotor_stage` and :func:`rotorsmc.compiled.rotors.allocate`). It
 uses the geometry's Python-level matrices, plain numpy and scipy, and no precomputed tables.
 
 Tolerances
@@ -48,11 +48,12 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from rotorsmc.rotor_config import PRIORITIES
-from rotorsmc.rotors import Priority, effectiveness_matrix, failed_effectiveness_matrix
+from rotorsmc.rotors.allocation import Priority
+from rotorsmc.rotors.config import PRIORITIES
+from rotorsmc.rotors.geometry import effectiveness_matrix, failed_effectiveness_matrix
 
 if TYPE_CHECKING:
-    from rotorsmc.rotor_config import RotorConfig
+    from rotorsmc.rotors.config import RotorConfig
     from rotorsmc.vehicle import Vehicle
 
 __all__ = [
