@@ -391,7 +391,7 @@ def initialise(x0, model):
     acc, out = np.zeros(N_ACC), np.zeros(N_COUNTERS, dtype=np.int64)
     # Zero steps and no logging as int64 variables: integer literals would make numba compile
     # a second specialisation of run_one (~17 s) instead of reusing the one of the runs.
-    zero = out[0]
+    zero = out[O_STATUS]
     run_one(x0, 1.0, zero, zero, tableau, model, zero, 0.0, logs, acc, out, scratch)
     return scratch[1].copy(), scratch[5].copy()
 
