@@ -139,18 +139,57 @@ class DrydenTurbulence:
         a, b, _ = self.filter(axis)
         return solve_continuous_lyapunov(a, -math.pi * (b @ b.T))
 
+    def sampler(self, step: float, rng: np.random.Generator) -> DrydenSampler:
+        """The three filters discretised at ``step`` (s), started from their stationary
+        distribution with draws of ``rng``: :meth:`DrydenSampler.draw` gives the gusts at
+        t = 0, step, 2 step, ... in order, any number at a time."""
+        step = number("dryden.step", step, positive=True)
+        a_d, chol, p = (np.zeros((N_STATES, N_STATES)) for _ in range(3))
+        c = np.zeros((3, N_STATES))
+        for i, axis in enumerate(AXES):
+            s = slice(*STATE_SLICES[i])
+            a_i, q_i, c_i = self.discretised(axis, step)
+            a_d[s, s], chol[s, s], c[i, s] = a_i, _cholesky(q_i), c_i[0]
+            p[s, s] = _cholesky(self.stationary_covariance(axis))
+        state = p @ rng.standard_normal(N_STATES)
+        return DrydenSampler(a_d, chol, c, state, rng)
+
     def sample(self, n: int, step: float, rng: np.random.Generator) -> np.ndarray:
         """``n`` gust velocities (n, 3) in m/s at t = 0, step, ..., stationary from the start."""
         if int(n) < 1:
             raise ConfigError("dryden.samples", n, "must be >= 1")
-        step = number("dryden.step", step, positive=True)
+        return self.sampler(step, rng).draw(int(n))
+
+
+N_STATES = 5
+"""States of the three forming filters together: u one, v two, w two."""
+STATE_SLICES = ((0, 1), (1, 3), (3, 5))
+"""Each axis's states in the stacked state vector."""
+
+
+@dataclass
+class DrydenSampler:
+    """The forming filters of u, v, w stacked (block-diagonal ``a_d``, ``chol`` with
+    ``chol cholᵀ = Q_d``, rows of ``c`` the gusts), their current ``state`` and the generator
+    ``rng`` they draw from: one run's gusts, drawn in order.
+
+    Each step takes :data:`N_STATES` standard normals from ``rng`` (the whole step's at once,
+    in state order), so ``draw(n)`` then ``draw(m)`` gives the ``n + m`` gusts of one
+    ``draw(n + m)`` bit for bit: a run's gusts can be drawn window by window.
+    """
+
+    a_d: np.ndarray
+    chol: np.ndarray
+    c: np.ndarray
+    state: np.ndarray
+    rng: np.random.Generator
+
+    def draw(self, n: int) -> np.ndarray:
+        """The next ``n`` gusts (n, 3) in m/s; the state advances by n steps."""
         out = np.zeros((int(n), 3))
-        for i, axis in enumerate(AXES):
-            a_d, q_d, c = self.discretised(axis, step)
-            x = _gaussian(rng, self.stationary_covariance(axis))
-            chol = _cholesky(q_d)
-            noise = rng.standard_normal((int(n), a_d.shape[0])) @ chol.T
-            propagate(a_d, c[0], x, noise, out[:, i])
+        if n > 0:
+            noise = self.rng.standard_normal((int(n), N_STATES))
+            propagate(self.a_d, self.chol, self.c, self.state, noise, out)
         return out
 
 
@@ -167,7 +206,3 @@ def _cholesky(cov: np.ndarray) -> np.ndarray:
     decomposition: Q_d of a nearly deterministic step is singular to rounding)."""
     w, v = np.linalg.eigh(0.5 * (cov + cov.T))
     return v * np.sqrt(np.clip(w, 0.0, None))
-
-
-def _gaussian(rng: np.random.Generator, cov: np.ndarray) -> np.ndarray:
-    return _cholesky(cov) @ rng.standard_normal(cov.shape[0])
