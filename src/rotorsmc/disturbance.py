@@ -20,16 +20,19 @@ returning a table-driven ``RandomHold``-style row.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 
+from . import dryden as _dryden
 from . import tabulated as _tab
 from .compiled.disturbances import (  # the compiled code, under its old names
     BAND_LIMITED_TERMS,  # noqa: F401
     CONSTANT_TERMS,  # noqa: F401
     COSINE_TERMS,  # noqa: F401
+    DRYDEN_TERMS,  # noqa: F401
     PULSE_TERMS,  # noqa: F401
     RANDOM_HOLD_TERMS,  # noqa: F401
     SAWTOOTH_TERMS,  # noqa: F401
@@ -40,6 +43,7 @@ from .compiled.disturbances import (  # the compiled code, under its old names
     _held_over,  # noqa: F401
     _hold_index,  # noqa: F401
     _rotations,  # noqa: F401
+    _sampled_value,  # noqa: F401
     _tabulated_value,  # noqa: F401
     _term_value,  # noqa: F401
     carried_slots,  # noqa: F401
@@ -60,6 +64,7 @@ from .compiled.layout import (
     D_P3,
     D_TABLE_LEN,
     D_TABLE_START,
+    DRYDEN,
     N_TERM_COLS,
     NONE,  # noqa: F401 - re-exported
     PULSE,
@@ -71,6 +76,7 @@ from .compiled.layout import ZERO as _OUTSIDE_ZERO  # noqa: F401
 from .compiled.layout import ZOH as _ZOH  # noqa: F401
 from .compiled.signals import segment  # noqa: F401 - re-exported
 from .conventions import CHANNELS, N_CHANNELS
+from .dryden import W20_KNOTS, DrydenTurbulence
 from .errors import ConfigError
 from .validation import check_allocation
 from .validation import number as _num
@@ -166,10 +172,19 @@ class Term:
     slides: ClassVar[bool] = False
     """Its draws can be laid out as a window that slides as the run advances
     (:meth:`Disturbances.compile_windowed`): its ``compile`` and ``table_bytes`` then take
-    ``window_steps``."""
+    ``window_steps``, and its :meth:`draws` gives the run's values in order."""
+    own_rows: ClassVar[bool] = False
+    """It lays out a row per channel itself (``compile`` returns rows (m, N_TERM_COLS), each
+    reading its own block of the term's table, D_TABLE_START counted from the table's start)
+    instead of one row that :meth:`Disturbances.compile` copies per channel of its unit."""
 
     channel: str
     unit: str | None = None
+
+    def channel_gains(self, plant: Vehicle | None = None) -> tuple[tuple[str, float], ...]:
+        """(channel, gain) pairs the term adds to: :func:`unit_gains` of its channel and
+        unit (``plant``, the true vehicle, converts a force or torque)."""
+        return unit_gains(self.channel, self.unit, plant)
 
     def _check_channel_and_unit(self) -> None:
         object.__setattr__(self, "channel", _channel(self.channel))
@@ -338,13 +353,26 @@ class RandomHold(Term):
         what = f"{n:.3g} held random values of a {duration:g} s run"
         return 8.0 * n, "frequency", what, "lower the frequency or shorten the run"
 
-    def compile(self, scale, duration, step, rng, window_steps: int | None = None):
+    def draws(self, rng: np.random.Generator, step: float) -> Callable[[int], np.ndarray]:
+        """The run's held values in order: ``count -> (1, count)`` values in [-1, 1]."""
+        return lambda count: rng.uniform(-1.0, 1.0, count)[None, :]
+
+    def compile(
+        self,
+        scale,
+        duration,
+        step,
+        rng,
+        window_steps: int | None = None,
+        draws: Callable[[int], np.ndarray] | None = None,
+    ):
         """Row and table; with ``window_steps``, a run advanced that many steps at a time
         whose draws outnumber a window gets only the window's first values
-        (:class:`DrawWindows` slides it, drawing the rest in order as the run advances)."""
+        (:class:`DrawWindows` slides it, drawing the rest in order from ``draws``, default
+        :meth:`draws` of ``rng``, as the run advances)."""
         total = self.held_values(duration, step)
         size = total if window_steps is None else min(total, self.window_values(window_steps, step))
-        table = rng.uniform(-1.0, 1.0, size)
+        table = (draws or self.draws(rng, step))(size)[0]
         # D_P2: the hold index of the table's first value; D_P3: the run's count of values
         row = self._row(RANDOM_HOLD, scale * self.amplitude, self.hold_rate(step), 0.0, total)
         return row, table
@@ -538,6 +566,147 @@ class Tabulated(Term):
         return row, np.concatenate([self.times, self.values])
 
 
+DRYDEN_CHANNELS = ("accel_x", "accel_y", "accel_z")
+"""The channels of a Dryden term's gusts u, v, w (world x, y, z; docs/dryden.md)."""
+
+
+@dataclass(frozen=True)
+class Dryden(Term):
+    """Dryden turbulence (MIL-F-8785C 3.7.2): the accelerations ``drag (mean_wind + gust(t))``
+    (m/s²) on ``accel_x``, ``accel_y``, ``accel_z`` (docs/dryden.md).
+
+    ``drag`` (1/s, >= 0): the linear drag coefficient per unit mass, so a wind velocity w
+    (m/s) relative to a vehicle at rest gives the acceleration ``drag w``; the drag of the
+    vehicle's own velocity is a plant property the paper does not model, and is left out, so
+    the term stays a pure function of time. ``level`` (``light``, ``moderate``, ``severe``:
+    W20 = 15, 30, 45 kt) and ``altitude`` (m) give the low-altitude intensities σ and scale
+    lengths L (:func:`rotorsmc.dryden.low_altitude`); ``speed`` V (m/s, > 0) is the speed at
+    which the frozen turbulence field is carried past the vehicle, by default the mean wind's
+    magnitude; ``mean_wind`` (m/s, world frame) the steady wind. The gusts u, v, w act along
+    world x, y, z (for a hovering vehicle its body axes are the world's up to its small tilt
+    and its yaw).
+
+    The gusts are the forming filters' outputs sampled exactly at the integration step h
+    (:class:`rotorsmc.dryden.DrydenSampler`, drawn once per run from the run's seed) and read
+    linearly between samples at the stage times; a long run lays them out window by window
+    (:meth:`Disturbances.compile_windowed`), the same values bit for bit.
+    """
+
+    kind: ClassVar[int] = DRYDEN  # its compiled rows' D_KIND
+    slides: ClassVar[bool] = True
+    own_rows: ClassVar[bool] = True
+    channels: ClassVar[tuple[str, ...]] = DRYDEN_CHANNELS
+
+    drag: float
+    level: str = "light"
+    altitude: float = 10.0
+    speed: float | None = None
+    mean_wind: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    model: DrydenTurbulence = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "drag", _num("disturbance.drag", self.drag, nonneg=True))
+        if self.level not in W20_KNOTS:
+            raise ConfigError("disturbance.level", self.level, f"must be one of {list(W20_KNOTS)}")
+        object.__setattr__(
+            self, "altitude", _num("disturbance.altitude", self.altitude, positive=True)
+        )
+        wind = self.mean_wind
+        if not isinstance(wind, (list, tuple, np.ndarray)) or len(wind) != 3:
+            raise ConfigError("disturbance.mean_wind", wind, "must be 3 numbers (x, y, z) in m/s")
+        wind = tuple(_num("disturbance.mean_wind", v) for v in wind)
+        object.__setattr__(self, "mean_wind", wind)
+        if self.speed is None:
+            v = math.sqrt(sum(w * w for w in wind))
+            if v <= 0.0:
+                raise ConfigError(
+                    "disturbance.speed",
+                    None,
+                    "is needed when mean_wind is 0: the speed (m/s) at which the turbulence "
+                    "is carried past the vehicle",
+                )
+        else:
+            v = _num("disturbance.speed", self.speed, positive=True)
+        object.__setattr__(self, "speed", self.speed if self.speed is None else v)
+        sigma, length = _dryden.low_altitude(self.altitude, self.level)
+        object.__setattr__(self, "model", DrydenTurbulence(sigma, length, v))
+
+    @property
+    def channel(self) -> str:
+        """Where it adds, for messages: the three channels of :attr:`channels`."""
+        return "accel_x/y/z"
+
+    @property
+    def stochastic(self) -> bool:
+        return True
+
+    def channel_gains(self, plant: Vehicle | None = None) -> tuple[tuple[str, float], ...]:
+        return tuple((c, 1.0) for c in self.channels)
+
+    def bound(self) -> float:
+        return math.inf  # Gaussian gusts have no bound
+
+    def rate_bound(self) -> float:
+        return math.inf
+
+    @staticmethod
+    def samples(duration: float, step: float) -> int:
+        """Gust samples per axis of a run of ``duration`` s at ``step`` s: one per step, the
+        end's and two spare."""
+        return int(math.ceil(duration / step)) + 2
+
+    def window_samples(self, window_steps: int, step: float) -> int:
+        """Samples per axis a window covering ``window_steps`` steps holds (the stages of a
+        step and the samples either side of the span included)."""
+        return int(window_steps) + 9
+
+    def draws(self, rng: np.random.Generator, step: float) -> Callable[[int], np.ndarray]:
+        """The run's wind velocities ``mean_wind + gust`` (m/s) at t = 0, step, ... in order:
+        ``count -> (3, count)``, one row per axis."""
+        sampler = self.model.sampler(step, rng)
+        mean = np.array(self.mean_wind)[:, None]
+        return lambda count: sampler.draw(count).T + mean
+
+    def table_bytes(
+        self, duration: float, step: float, window_steps: int | None = None
+    ) -> tuple[float, str, str, str]:
+        n = float(self.samples(duration, step))
+        if window_steps is not None:
+            n = min(n, float(self.window_samples(window_steps, step)))
+        what = f"{3 * n:.3g} Dryden gust samples of a {duration:g} s run"
+        # the normals (5 per sample), the gusts, the wind, the table: 14 floats per sample
+        return 14 * 8.0 * n, "drag", what, "lengthen the step or shorten the run"
+
+    def compile(
+        self,
+        scale,
+        duration,
+        step,
+        rng,
+        window_steps: int | None = None,
+        draws: Callable[[int], np.ndarray] | None = None,
+    ):
+        """Rows (3, N_TERM_COLS), one per axis, and the table of the three axes' blocks of
+        wind velocities (m/s); with ``window_steps``, the first window's only (see
+        :meth:`RandomHold.compile`). D_P0: scale x drag; D_P1: samples per second (1/step);
+        D_P2: the sample index of the blocks' first value; D_P3: the run's samples."""
+        total = self.samples(duration, step)
+        size = (
+            total if window_steps is None else min(total, self.window_samples(window_steps, step))
+        )
+        table = np.ascontiguousarray((draws or self.draws(rng, step))(size)).ravel()
+        rows = np.zeros((3, N_TERM_COLS))
+        for i, channel in enumerate(self.channels):
+            rows[i, D_KIND] = DRYDEN
+            rows[i, D_CHANNEL] = CHANNELS.index(channel)
+            rows[i, D_P0] = scale * self.drag
+            rows[i, D_P1] = 1.0 / step
+            rows[i, D_P3] = total
+            rows[i, D_TABLE_START] = i * size
+            rows[i, D_TABLE_LEN] = size
+        return rows, table
+
+
 TERM_TYPES = {
     "cosine": Cosine,
     "sawtooth": Sawtooth,
@@ -546,6 +715,7 @@ TERM_TYPES = {
     "constant": Constant,
     "pulse": Pulse,
     "tabulated": Tabulated,
+    "dryden": Dryden,
 }
 
 
@@ -563,20 +733,23 @@ def _child_seed(parent: np.random.SeedSequence, i: int) -> np.random.SeedSequenc
 
 @dataclass
 class HoldWindow:
-    """One random hold's draws as a window of its run's values (see :class:`DrawWindows`).
+    """One sliding term's draws as a window of its run's values (see :class:`DrawWindows`):
+    a random hold's held values, or a Dryden term's gust samples.
 
     ``rows``: its rows in the sorted rows (one per channel it reaches); ``start``, ``size``:
-    the window's place and length in the table; ``total``: the values a whole-run table
-    would hold; ``rate``: new values per second (Hz); ``rng``: its generator, positioned
-    after the ``drawn`` values drawn so far; ``base``: the hold index of the window's first
-    value."""
+    the window's place in the table and its length per block; ``blocks``: its blocks of
+    ``size`` values side by side (1; a Dryden term's 3, one per axis); ``total``: the values
+    per block a whole-run table would hold; ``rate``: values per second (Hz); ``draw``: the
+    term's :meth:`~RandomHold.draws` (``count -> (blocks, count)``), positioned after the
+    ``drawn`` values drawn so far; ``base``: the index of the window's first value."""
 
     rows: tuple[int, ...]
     start: int
     size: int
     total: int
     rate: float
-    rng: np.random.Generator = field(repr=False)
+    draw: Callable[[int], np.ndarray] = field(repr=False)
+    blocks: int = 1
     base: int = 0
     drawn: int = -1
 
@@ -595,13 +768,14 @@ class HoldWindow:
                 f"a window of {self.size} held values cannot cover indices {lo}..{hi} "
                 f"from {self.base}"
             )
-        window = table[self.start : self.start + self.size]
+        window = table[self.start : self.start + self.blocks * self.size]
+        window = window.reshape(self.blocks, self.size)
         kept = max(0, self.drawn - lo)
-        window[:kept] = window[self.drawn - kept - self.base : self.drawn - self.base]
+        window[:, :kept] = window[:, self.drawn - kept - self.base : self.drawn - self.base]
         while self.drawn < lo:  # values skipped over are drawn and dropped, in order
-            self.drawn += self.rng.uniform(-1.0, 1.0, min(self.size, lo - self.drawn)).size
+            self.drawn += self.draw(min(self.size, lo - self.drawn)).shape[1]
         end = min(self.total, lo + self.size)
-        window[kept : end - lo] = self.rng.uniform(-1.0, 1.0, end - lo - kept)
+        window[:, kept : end - lo] = self.draw(end - lo - kept)
         self.base, self.drawn = lo, end
         rows[list(self.rows), D_P2] = lo
 
@@ -687,14 +861,33 @@ class Disturbances:
         start = 0
         for i, term in enumerate(self.terms):
             with _under(f"disturbances.terms[{i}]", "disturbance"):
-                gains = unit_gains(term.channel, term.unit, plant)
                 first_start = start
                 first_row = len(rows_list)
                 windowed = term.slides and window_steps is not None
+                if term.own_rows:  # its rows, each on its own block of its table
+                    rng = self.term_rng(ss, i)
+                    extra = {}
+                    if windowed:
+                        extra = {"window_steps": window_steps, "draws": term.draws(rng, step)}
+                    rows_t, table = term.compile(self.scale, duration, step, rng, **extra)
+                    rows_t[:, D_TABLE_START] += first_start
+                    start += table.size
+                    tables.append(table)
+                    rows_list.extend(rows_t)
+                    row = rows_t[0]
+                    if windowed and row[D_TABLE_LEN] < row[D_P3]:  # fewer than the run's
+                        n_rows = len(rows_t)  # one block per row
+                        windows.append(
+                            (first_row, n_rows, n_rows, first_start, extra["draws"], row)
+                        )
+                    continue
+                gains = term.channel_gains(plant)
                 for n, (channel, gain) in enumerate(gains):
                     # A fresh generator from the same child seed: the same draws for each row.
                     rng = self.term_rng(ss, i)
-                    extra = {"window_steps": window_steps} if windowed else {}
+                    extra = {}
+                    if windowed:
+                        extra = {"window_steps": window_steps, "draws": term.draws(rng, step)}
                     row, table = term.compile(self.scale * gain, duration, step, rng, **extra)
                     row[D_CHANNEL] = CHANNELS.index(channel)
                     row[D_TABLE_START] = first_start
@@ -703,7 +896,8 @@ class Disturbances:
                         start += table.size
                         tables.append(table)
                         if windowed and table.size < row[D_P3]:  # fewer than the run's
-                            windows.append((first_row, len(gains), first_start, rng, row))
+                            draws = extra["draws"]  # one block read by every row
+                            windows.append((first_row, len(gains), 1, first_start, draws, row))
                     rows_list.append(row)
         rows = np.zeros((max(len(rows_list), 1), N_TERM_COLS))
         for k, row in enumerate(rows_list):
@@ -724,9 +918,10 @@ class Disturbances:
                 size=int(row[D_TABLE_LEN]),
                 total=int(row[D_P3]),
                 rate=float(row[D_P1]),
-                rng=rng,
+                draw=draw,
+                blocks=blocks,
             )
-            for first, count, start, rng, row in windows
+            for first, count, blocks, start, draw, row in windows
         ]
         return rows, table, DrawWindows(rows, table, tuple(slides))
 
@@ -771,7 +966,7 @@ class Disturbances:
         out = {c: (0.0, 0.0) for c in CHANNELS}
         for i, t in enumerate(self.terms):
             with _under(f"disturbances.terms[{i}]", "disturbance"):
-                gains = unit_gains(t.channel, t.unit, plant)
+                gains = t.channel_gains(plant)
             for channel, gain in gains:
                 b, r = out[channel]
                 k = self.scale * abs(gain)

@@ -196,6 +196,7 @@ _TERM_KIND_NAMES = {
     "pulse": layout.PULSE,
     "band_limited": layout.BAND_LIMITED,
     "tabulated": layout.TERM_TABULATED,
+    "dryden": layout.DRYDEN,
 }
 
 

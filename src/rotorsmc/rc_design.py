@@ -116,7 +116,6 @@ import numpy as np
 
 from .controllers import SWITCHING, RobustController
 from .conventions import SUBSYSTEMS
-from .disturbance import unit_gains
 from .ellipsoid_lmi import LmiDesign, design_lmi, ultimate_bound
 from .errors import ConfigError, DesignError
 from .integrator import get_integrator
@@ -271,7 +270,7 @@ def subsystem_disturbance(
     for i, term in enumerate(dist.terms):
         # A force or torque term reaches its channels through the plant's mass and inertia.
         with under(f"disturbances.terms[{i}]", "disturbance"):
-            parts = unit_gains(term.channel, term.unit, scenario.plant_vehicle)
+            parts = term.channel_gains(scenario.plant_vehicle)
         for channel, unit_gain in parts:
             g = gains.get(channel, 0.0)
             if g == 0.0:

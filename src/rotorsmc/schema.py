@@ -313,6 +313,12 @@ _TERM_DOC = {
     ),
     "constant": "A constant `value` (a constant force per unit mass, or a constant torque).",
     "pulse": "`value` from `start` to `stop` s, else 0: a gust.",
+    "dryden": (
+        "Dryden turbulence (MIL-F-8785C 3.7.2, low-altitude model): the accelerations "
+        "`drag (mean_wind + gust)` on `accel_x`, `accel_y`, `accel_z`, the gusts u, v, w along "
+        "world x, y, z from the standard's forming filters, sampled exactly at the integration "
+        "step from the run's seed and linear between samples (docs/dryden.md)."
+    ),
     "tabulated": (
         "A recorded signal: column `column` of a CSV or Parquet `file` against its "
         "`time_column`, interpolated (`linear` or held, `zoh`), times `scale`; the table's "
@@ -335,6 +341,9 @@ _TERM_EXAMPLE = {
     ),
     "constant": 'channel = "accel_x"\nvalue = 0.6\nunit = "N"\n',
     "pulse": 'channel = "accel_y"\nvalue = 1.5\nstart = 20.0\nstop = 22.0\nunit = "m/s^2"\n',
+    "dryden": (
+        'drag = 0.25\nlevel = "light"\naltitude = 10.0\nmean_wind = [4.0, 0.0, 0.0]\nspeed = 4.0\n'
+    ),
     "tabulated": (
         'channel = "accel_x"\nfile = "scenarios/data/recorded_wind.csv"\ncolumn = "force_x"\n'
         'time_column = "t"\nunit = "N"\ninterpolation = "linear"\noutside = "hold"\n'
@@ -810,6 +819,7 @@ def _controller_sections() -> list[Section]:
 def _disturbance_sections() -> list[Section]:
     from .conventions import CHANNELS
     from .disturbance import FORCE_UNITS, NATIVE_UNITS, RANDOM_READINGS, TERM_TYPES, Disturbances
+    from .dryden import W20_KNOTS
     from .tabulated import OUTSIDE_MODES
 
     dist = Disturbances()
@@ -855,6 +865,49 @@ def _disturbance_sections() -> list[Section]:
             Key("value", "number", "Value during the pulse.", _CHANNEL_UNIT),
             Key("start", "number", "Start of the pulse.", "s"),
             Key("stop", "number", "End of the pulse.", "s", ">= start"),
+        ],
+        "dryden": [
+            Key(
+                "drag",
+                "number",
+                "Linear drag coefficient per unit mass: a wind velocity w gives the "
+                "acceleration `drag w`. The vehicle's own drag on its velocity is not modelled "
+                "(a plant property the paper leaves out): the term is a function of time.",
+                "1/s",
+                ">= 0",
+            ),
+            Key(
+                "level",
+                "string",
+                "MIL-F-8785C low-altitude turbulence level: the wind speed at 20 ft W20 = 15, "
+                "30, 45 kt; σ_w = 0.1 W20.",
+                choices=tuple(W20_KNOTS),
+            ),
+            Key(
+                "altitude",
+                "number",
+                "Altitude of the low-altitude model (its scale lengths and intensities; the "
+                "standard's formulas hold from 3 m to 300 m and the altitude is clipped to "
+                "that range).",
+                "m",
+                "> 0",
+            ),
+            Key(
+                "speed",
+                "number",
+                "Speed V at which the frozen turbulence field is carried past the vehicle "
+                "(sets the time scales L/V). Needed when `mean_wind` is 0.",
+                "m/s",
+                "> 0",
+                default_text="|mean_wind|",
+            ),
+            Key(
+                "mean_wind",
+                "list of numbers",
+                "Steady wind velocity, world frame; the gusts add to it.",
+                "m/s",
+                shape="[x, y, z]",
+            ),
         ],
         "tabulated": [
             Key(
@@ -945,7 +998,8 @@ def _disturbance_sections() -> list[Section]:
             "control signals `control_uz_bar` (m/s², before the feedback linearisation), "
             "`control_tau_phi`, `control_tau_theta`, `control_tau_psi` (N m); the unit of an "
             "amplitude or value is its channel's unless the term's `unit` gives a force (N) "
-            "or a body torque (N m) on an acceleration channel.",
+            "or a body torque (N m) on an acceleration channel. A `dryden` term is the "
+            "exception: it adds to `accel_x`, `accel_y`, `accel_z` at once.",
             (
                 Key(
                     "type",
@@ -964,11 +1018,14 @@ def _disturbance_sections() -> list[Section]:
         ),
     ]
     for name, cls in TERM_TYPES.items():
+        # Every term has a channel and a unit, but a Dryden term: its three channels are fixed
+        channel_keys = [] if cls.own_rows else [channel]
+        unit_keys = [] if cls.own_rows else [unit]
         sections.append(
             Section(
                 "disturbances.terms",
                 _TERM_DOC[name],
-                _fields(cls, [channel, *term_keys[name], unit]),
+                _fields(cls, [*channel_keys, *term_keys[name], *unit_keys]),
                 f'[[disturbances.terms]]\ntype = "{name}"\n{_TERM_EXAMPLE[name]}',
                 variant=name,
                 dispatch="type",

@@ -28,6 +28,7 @@ from .layout import (
     D_P3,
     D_TABLE_LEN,
     D_TABLE_START,
+    DRYDEN,
     NONE,
     PULSE,
     RANDOM_HOLD,
@@ -43,7 +44,7 @@ from .signals import segment
 # with the kinds its run does not have set False, and numba prunes those branches before typing.
 # Each is tested first in its branch, so that the branch is pruned rather than tested at run time.
 COSINE_TERMS = SAWTOOTH_TERMS = RANDOM_HOLD_TERMS = CONSTANT_TERMS = True
-PULSE_TERMS = BAND_LIMITED_TERMS = TABULATED_TERMS = True
+PULSE_TERMS = BAND_LIMITED_TERMS = TABULATED_TERMS = DRYDEN_TERMS = True
 TERM_FLAGS = {
     COSINE: "COSINE_TERMS",
     SAWTOOTH: "SAWTOOTH_TERMS",
@@ -52,6 +53,7 @@ TERM_FLAGS = {
     PULSE: "PULSE_TERMS",
     BAND_LIMITED: "BAND_LIMITED_TERMS",
     TABULATED: "TABULATED_TERMS",
+    DRYDEN: "DRYDEN_TERMS",
 }
 """The module flag of each term kind (what a specialised kernel sets)."""
 
@@ -90,6 +92,25 @@ def _tabulated_value(rows, k, table, t, j):
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False, inline="always")
+def _sampled_value(rows, k, table, t):
+    """Row k of samples at ``D_P1`` Hz (a Dryden axis) at time t (s), linear between them.
+
+    Sample j is at t = j / D_P1; the row's table starts at sample D_P2 (0 unless the samples
+    slide as a window) and the run has D_P3 of them; beyond the last segment the line goes on.
+    """
+    n = int(rows[k, D_P3])
+    s = t * rows[k, D_P1]
+    j = int(np.floor(s + 1e-9))
+    if j > n - 2:
+        j = n - 2
+    if j < 0:
+        j = 0
+    i = int(rows[k, D_TABLE_START]) + j - int(rows[k, D_P2])
+    w0 = table[i]
+    return rows[k, D_P0] * (w0 + (s - j) * (table[i + 1] - w0))
+
+
+@njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False, inline="always")
 def _term_value(kind, rows, k, table, t):
     """Value of the non-cosine term ``k`` at time ``t`` (cosines are handled by the callers)."""
     a = rows[k, D_P0]
@@ -121,6 +142,8 @@ def _term_value(kind, rows, k, table, t):
     if TABULATED_TERMS and kind == TABULATED:
         j = segment(table, int(rows[k, D_TABLE_START]), int(rows[k, D_P3]), t, 0)
         return _tabulated_value(rows, k, table, t, j)
+    if DRYDEN_TERMS and kind == DRYDEN:
+        return _sampled_value(rows, k, table, t)
     return 0.0
 
 

@@ -80,7 +80,8 @@ N_REF_OUT = 12
 TAB_HEADER = 2 + N_REF_OUT  # rows, interpolation, then the column slot of each output (-1: none)
 
 # ----------------------------------------------------------------------------- disturbances
-NONE, COSINE, SAWTOOTH, RANDOM_HOLD, CONSTANT, PULSE, BAND_LIMITED, TERM_TABULATED = range(8)
+(NONE, COSINE, SAWTOOTH, RANDOM_HOLD, CONSTANT, PULSE, BAND_LIMITED, TERM_TABULATED,
+ DRYDEN) = range(9)  # fmt: skip
 """Disturbance term kinds (``disturbance.TABULATED`` is ``TERM_TABULATED``)."""
 # Row layout of a compiled term.
 D_KIND, D_CHANNEL, D_P0, D_P1, D_P2, D_P3, D_TABLE_START, D_TABLE_LEN = range(8)

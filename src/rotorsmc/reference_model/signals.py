@@ -24,11 +24,11 @@ from ..disturbance import (
     Constant,
     Cosine,
     Disturbances,
+    Dryden,
     Pulse,
     RandomHold,
     Sawtooth,
     Tabulated,
-    unit_gains,
 )
 from ..errors import ConfigError
 from ..reference import (
@@ -320,6 +320,15 @@ def tabulated_value(term: Tabulated, scale: float, t: float) -> float:
     return a * float(np.interp(t, times, values))
 
 
+def sampled_value(gain: float, rate: float, samples: list, t: float) -> float:
+    """``gain`` times samples taken at t = j / rate (``rate`` Hz), linear between them: on the
+    segment of t (:func:`hold_index`, clipped to the table's segments; past the last the line
+    goes on). A Dryden axis: the wind velocity (m/s) times the drag per unit mass (1/s)."""
+    j = min(max(hold_index(rate, t), 0), len(samples) - 2)
+    s = t * rate
+    return gain * (samples[j] + (s - j) * (samples[j + 1] - samples[j]))
+
+
 class DisturbanceSample(NamedTuple):
     """The summed disturbance on every channel at one time (conventions.CHANNELS order)."""
 
@@ -366,7 +375,7 @@ def disturbance_terms(
     out = []
     for i, term in enumerate(disturbances.terms):
         with under(f"disturbances.terms[{i}]", "disturbance"):
-            gains = unit_gains(term.channel, term.unit, plant)
+            gains = term.channel_gains(plant)
         kind = type(term)
         if isinstance(term, PluginTerm):
             signal = term.signal.signal_function()
@@ -377,13 +386,13 @@ def disturbance_terms(
                 out.append(DisturbanceTerm(CHANNELS.index(channel), partial(
                     plugin_value, signal, params, k)))  # fmt: skip
             continue
-        if kind not in (Cosine, Sawtooth, RandomHold, BandLimitedNoise, Constant, Pulse, Tabulated):
+        if kind not in KNOWN_TERMS:
             # a subclass included: what it overrides would be ignored
             raise ConfigError(
                 f"disturbances.terms[{i}]",
                 kind.__name__,
-                "is not a disturbance term rotorsmc knows; known: Cosine, Sawtooth, RandomHold, "
-                "BandLimitedNoise, Constant, Pulse, Tabulated",
+                "is not a disturbance term rotorsmc knows; known: "
+                + ", ".join(c.__name__ for c in KNOWN_TERMS),
             )
         if kind is Tabulated:
             with under(f"disturbances.terms[{i}]", "disturbance"):
@@ -394,7 +403,10 @@ def disturbance_terms(
             draws = term.draw(rng, duration, step).tolist()
         elif kind is BandLimitedNoise:
             draws = tuple(a.tolist() for a in term.draw(rng, duration, step))
-        for channel, gain in gains:
+        elif kind is Dryden:
+            # the run's wind velocities, one row per axis (gusts sampled at the step)
+            draws = term.draws(rng, step)(term.samples(duration, step)).tolist()
+        for n, (channel, gain) in enumerate(gains):
             k = disturbances.scale * gain
             if kind is Cosine:
                 fn = partial(cosine_value, term, k)
@@ -408,10 +420,16 @@ def disturbance_terms(
                 fn = partial(constant_value, term, k)
             elif kind is Pulse:
                 fn = partial(pulse_value, term, k)
+            elif kind is Dryden:
+                fn = partial(sampled_value, k * term.drag, 1.0 / step, draws[n])
             else:
                 fn = partial(tabulated_value, term, k)
             out.append(DisturbanceTerm(CHANNELS.index(channel), fn))
     return out
+
+
+KNOWN_TERMS = (Cosine, Sawtooth, RandomHold, BandLimitedNoise, Constant, Pulse, Tabulated, Dryden)
+"""The disturbance classes the reference model knows."""
 
 
 def plugin_value(signal, params, gain: float, t: float) -> float:
