@@ -162,7 +162,11 @@ def test_key_lists_and_choices_match_the_registries():
     assert set(SCENARIO.variants("disturbances.terms")) == {*TERM_TYPES, "plugin"}
     assert choices("controller", "kind") == (*CONTROLLER_KINDS, "plugin")
     assert set(SCENARIO.variants("controller")) == {*CONTROLLER_KINDS, "plugin"}
-    for t in (*TERM_TYPES, "plugin"):
+    for t, cls in (*TERM_TYPES.items(), ("plugin", None)):
+        if cls is not None and cls.own_rows:  # a dryden term: its channels are fixed
+            keys = {k.name for k in SCENARIO.section("disturbances.terms", t).keys}
+            assert not keys & {"channel", "unit"}, t
+            continue
         assert choices("disturbances.terms", "channel", t) == CHANNELS
     assert choices("disturbances", "random_reading") == RANDOM_READINGS
     assert set(choices("simulation", "integrator")) == set(INTEGRATORS) | set(INTEGRATOR_ALIASES)
