@@ -1,11 +1,12 @@
 """The compiled kernel against the reference model (the source of truth).
 
 GIVEN a configuration (plant kind x controller x law x switching function x reference x every
-disturbance term x outer-loop readings x rotors off/on with failure) and a random state and
-time, WHEN both backends evaluate the closed loop's right-hand side, THEN the state derivative,
-the control actions and the applied inputs agree to 1e-12 relative (the two differ only in
-rounding: reciprocals, FMA contraction, fdlibm-style trigonometry). Closed loops of a few
-seconds agree to 1e-9 in state, and the paper's 100 s runs give the same metrics to 1e-9.
+disturbance term, Dryden gusts included x outer-loop readings x rotors off/on with failure) and
+a random state and time, WHEN both backends evaluate the closed loop's right-hand side, THEN the
+state derivative, the control actions and the applied inputs agree to 1e-12 relative (the two
+differ only in rounding: reciprocals, FMA contraction, fdlibm-style trigonometry). Closed loops
+of a few seconds agree to 1e-9 in state, and the paper's 100 s runs give the same metrics to
+1e-9.
 
 A change of sign or coefficient in any term of either implementation moves some output by far
 more than these tolerances, so it fails here.
@@ -34,6 +35,7 @@ from rotorsmc.disturbance import (
     Constant,
     Cosine,
     Disturbances,
+    Dryden,
     Pulse,
     RandomHold,
     Sawtooth,
@@ -209,9 +211,15 @@ CHANNEL_NAMES = (
 def terms(draw):
     kind = draw(
         st.sampled_from(
-            ["cosine", "sawtooth", "hold", "step_hold", "band", "const", "pulse", "tabulated"]
+            ["cosine", "sawtooth", "hold", "step_hold", "band", "const", "pulse", "tabulated",
+             "dryden"]
         )
-    )
+    )  # fmt: skip
+    if kind == "dryden":  # on accel_x/y/z at once, in m/s² (no channel, no unit)
+        return Dryden(
+            draw(st.floats(0.0, 0.5)), draw(st.sampled_from(["light", "moderate", "severe"])),
+            draw(st.floats(1.0, 400.0)), draw(st.floats(0.5, 30.0)), _vec(draw, -8.0, 8.0),
+        )  # fmt: skip
     ch = draw(st.sampled_from(CHANNEL_NAMES))
     a = draw(st.floats(-1.5, 1.5))
     unit = None
@@ -413,6 +421,15 @@ SHORT_RUNS = {
                 Tabulated("accel_x", str(TABLE), "vx", scale=0.3),
                 Tabulated("accel_z", str(TABLE), "ay", interpolation="zoh", scale=0.2),
                 Tabulated("control_tau_theta", str(TABLE), "az", outside="zero", scale=0.1),
+            )
+        ),
+    ),
+    "dryden-ismc": dict(
+        controller=ISMC(),
+        disturbances=Disturbances(
+            (
+                *paper_disturbances().terms,
+                Dryden(0.3, "severe", 10.0, mean_wind=(5.0, -2.0, 0.5)),
             )
         ),
     ),

@@ -27,6 +27,7 @@ from rotorsmc.disturbance import (
     Constant,
     Cosine,
     Disturbances,
+    Dryden,
     Pulse,
     RandomHold,
     Sawtooth,
@@ -97,6 +98,7 @@ MIXED = {  # one kernel for the other kinds of every role (a compile costs ~15-3
                 Cosine("accel_y", 0.02, 1.0, 0.3, 0.01),
                 Sawtooth("accel_psi", 0.1, 2.0),
                 RandomHold("accel_x", 0.1, 5.0),
+                Dryden(0.2, "moderate", 20.0, mean_wind=(3.0, 0.0, 0.0)),
             )
         ),
         rotors=RotorConfig(hexa_x(), failure=RotorFailure(2, 0.8, 0.5, True)),

@@ -112,6 +112,73 @@ def test_a_sliding_window_reads_the_values_of_the_whole_draw(rate, spans):
         k = stop
 
 
+def _dryden_and_holds():
+    """Eq 49's cosines, Dryden gusts on accel_x/y/z (three rows on three blocks of one
+    table) and a per-step random torque."""
+    from rotorsmc.disturbance import Disturbances, Dryden, RandomHold, eq49_cosines
+
+    terms = [
+        *eq49_cosines(),
+        Dryden(0.3, "moderate", 10.0, mean_wind=(4.0, 1.0, 0.0)),
+        RandomHold("control_tau_phi", 1.2, None),
+    ]
+    return Disturbances(tuple(terms), seed=13)
+
+
+def test_dryden_gusts_laid_out_window_by_window_give_the_numbers_of_one_table():
+    # GIVEN a run whose Dryden samples (one per step and axis) outnumber a chunk of steps
+    sc = rotorsmc.paper_scenario("ismc").replace(
+        duration=3.0, log_every=1, disturbances=_dryden_and_holds()
+    )
+    whole = rotorsmc.simulate(sc, chunk_steps=10**9)
+    for chunk in (1, 250, 999):
+        run = rotorsmc.simulation.compile_run(sc, window_steps=chunk)
+        assert run.draw_windows is not None and run.model.disturbance_table.size < 4 * 3002
+        part = rotorsmc.simulate(sc, chunk_steps=chunk)
+        # THEN the same numbers, bit for bit: the filter state and the generator go on from
+        # window to window
+        assert part.metrics == whole.metrics
+        np.testing.assert_array_equal(part.states, whole.states)
+        np.testing.assert_array_equal(part.signals, whole.signals)
+
+
+def test_dryden_samples_take_memory_bounded_by_the_chunk_not_the_duration():
+    from rotorsmc.simulation import compile_run
+
+    sc = rotorsmc.paper_scenario("pd").replace(disturbances=_dryden_and_holds())
+    sizes = {
+        d: compile_run(sc.replace(duration=d), window_steps=10_000).model.disturbance_table.size
+        for d in (20.0, 2000.0, 2e5)
+    }
+    assert len(set(sizes.values())) == 1 and sizes[2e5] < 4 * 10_100
+
+
+@settings(max_examples=40, deadline=None)
+@given(spans=st.lists(st.integers(0, 700), min_size=1, max_size=12))
+def test_a_sliding_dryden_window_reads_the_values_of_the_whole_draw(spans):
+    # GIVEN Dryden gusts in a 3 s run at h = 1 ms advanced by spans of steps
+    from rotorsmc.disturbance import DRYDEN, Disturbances, Dryden, _term_value
+
+    h, duration = 1e-3, 3.0
+    d = Disturbances((Dryden(0.5, "severe", 30.0, speed=8.0),), seed=4)
+    rows_full, table_full = d.compile(duration, h)
+    rows, table, windows = d.compile_windowed(duration, h, window_steps=700)
+    assert windows is not None
+    k = 0
+    for span in spans:
+        stop = min(k + span, 3000)
+        windows.cover(k * h, (stop + 1) * h)
+        # THEN every stage time of the span reads, on each axis, the value the whole table holds
+        for step in range(k, stop + 1):
+            for c in (0.0, 0.5, 0.75, 1.0):
+                t = (step + c) * h
+                for axis in range(3):
+                    assert _term_value(DRYDEN, rows, axis, table, t) == _term_value(
+                        DRYDEN, rows_full, axis, table_full, t
+                    )
+        k = stop
+
+
 def test_a_diverging_run_in_chunks_stops_at_the_same_step():
     sc = rotorsmc.paper_scenario("rc-paper").replace(duration=20.0)
     a = rotorsmc.simulate(sc, chunk_steps=10**9)
