@@ -664,8 +664,8 @@ class Dryden(Term):
         """The run's wind velocities ``mean_wind + gust`` (m/s) at t = 0, step, ... in order:
         ``count -> (3, count)``, one row per axis."""
         sampler = self.model.sampler(step, rng)
-        mean = np.array(self.mean_wind)[:, None]
-        return lambda count: sampler.draw(count).T + mean
+        mean = np.array(self.mean_wind)
+        return lambda count: sampler.draw_axes(count, mean)
 
     def table_bytes(
         self, duration: float, step: float, window_steps: int | None = None
@@ -694,7 +694,7 @@ class Dryden(Term):
         size = (
             total if window_steps is None else min(total, self.window_samples(window_steps, step))
         )
-        table = np.ascontiguousarray((draws or self.draws(rng, step))(size)).ravel()
+        table = (draws or self.draws(rng, step))(size).ravel()  # the axes' blocks in a row
         rows = np.zeros((3, N_TERM_COLS))
         for i, channel in enumerate(self.channels):
             rows[i, D_KIND] = DRYDEN

@@ -29,6 +29,7 @@ This module holds the model and its sampler; a gust becomes a force by :func:`dr
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -143,14 +144,7 @@ class DrydenTurbulence:
         """The three filters discretised at ``step`` (s), started from their stationary
         distribution with draws of ``rng``: :meth:`DrydenSampler.draw` gives the gusts at
         t = 0, step, 2 step, ... in order, any number at a time."""
-        step = number("dryden.step", step, positive=True)
-        a_d, chol, p = (np.zeros((N_STATES, N_STATES)) for _ in range(3))
-        c = np.zeros((3, N_STATES))
-        for i, axis in enumerate(AXES):
-            s = slice(*STATE_SLICES[i])
-            a_i, q_i, c_i = self.discretised(axis, step)
-            a_d[s, s], chol[s, s], c[i, s] = a_i, _cholesky(q_i), c_i[0]
-            p[s, s] = _cholesky(self.stationary_covariance(axis))
+        a_d, chol, c, p = _stacked(self, number("dryden.step", step, positive=True))
         state = p @ rng.standard_normal(N_STATES)
         return DrydenSampler(a_d, chol, c, state, rng)
 
@@ -165,6 +159,7 @@ N_STATES = 5
 """States of the three forming filters together: u one, v two, w two."""
 STATE_SLICES = ((0, 1), (1, 3), (3, 5))
 """Each axis's states in the stacked state vector."""
+BLOCKS = np.array(STATE_SLICES, dtype=np.int64)
 
 
 @dataclass
@@ -186,11 +181,34 @@ class DrydenSampler:
 
     def draw(self, n: int) -> np.ndarray:
         """The next ``n`` gusts (n, 3) in m/s; the state advances by n steps."""
-        out = np.zeros((int(n), 3))
+        return self.draw_axes(n).T
+
+    def draw_axes(self, n: int, offset: np.ndarray | None = None) -> np.ndarray:
+        """The next ``n`` gusts plus ``offset`` (3 values, m/s; default 0) as (3, n), one row
+        per axis: the same numbers as :meth:`draw`, laid out as a term's table holds them."""
+        out = np.empty((3, int(n)))
         if n > 0:
             noise = self.rng.standard_normal((int(n), N_STATES))
-            propagate(self.a_d, self.chol, self.c, self.state, noise, out)
+            offset = np.zeros(3) if offset is None else np.asarray(offset, dtype=float)
+            propagate(self.a_d, self.chol, self.c, BLOCKS, self.state, noise, offset, out)
         return out
+
+
+@functools.lru_cache(maxsize=64)
+def _stacked(model: DrydenTurbulence, step: float) -> tuple[np.ndarray, ...]:
+    """``(A_d, chol, C, P_factor)`` of the three filters of ``model`` stacked at ``step`` s
+    (block-diagonal; ``chol cholᵀ = Q_d``, ``P_factor P_factorᵀ = P``): a pure function of
+    σ, L, V and h, computed once for the runs of a batch (read-only arrays)."""
+    a_d, chol, p = (np.zeros((N_STATES, N_STATES)) for _ in range(3))
+    c = np.zeros((3, N_STATES))
+    for i, axis in enumerate(AXES):
+        s = slice(*STATE_SLICES[i])
+        a_i, q_i, c_i = model.discretised(axis, step)
+        a_d[s, s], chol[s, s], c[i, s] = a_i, _cholesky(q_i), c_i[0]
+        p[s, s] = _cholesky(model.stationary_covariance(axis))
+    for m in (a_d, chol, c, p):
+        m.flags.writeable = False
+    return a_d, chol, c, p
 
 
 def drag_force(gust: np.ndarray, drag_coefficient: float) -> np.ndarray:

@@ -92,20 +92,26 @@ def _tabulated_value(rows, k, table, t, j):
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False, inline="always")
-def _sampled_value(rows, k, table, t):
-    """Row k of samples at ``D_P1`` Hz (a Dryden axis) at time t (s), linear between them.
-
-    Sample j is at t = j / D_P1; the row's table starts at sample D_P2 (0 unless the samples
-    slide as a window) and the run has D_P3 of them; beyond the last segment the line goes on.
-    """
+def _sample_segment(rows, k, s):
+    """(segment j, its first sample's index in the table) of row k of samples (a Dryden
+    axis) at ``s`` = t x D_P1: sample j is at t = j / D_P1; the row's table starts at sample
+    D_P2 (0 unless the samples slide as a window) and the run has D_P3 of them; beyond the
+    last segment the line goes on."""
     n = int(rows[k, D_P3])
-    s = t * rows[k, D_P1]
     j = int(np.floor(s + 1e-9))
     if j > n - 2:
         j = n - 2
     if j < 0:
         j = 0
-    i = int(rows[k, D_TABLE_START]) + j - int(rows[k, D_P2])
+    return j, int(rows[k, D_TABLE_START]) + j - int(rows[k, D_P2])
+
+
+@njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False, inline="always")
+def _sampled_value(rows, k, table, t):
+    """Row k of samples at ``D_P1`` Hz (a Dryden axis) at time t (s), linear between them
+    (:func:`_sample_segment`)."""
+    s = t * rows[k, D_P1]
+    j, i = _sample_segment(rows, k, s)
     w0 = table[i]
     return rows[k, D_P0] * (w0 + (s - j) * (table[i + 1] - w0))
 
@@ -287,6 +293,15 @@ def disturbance_eval_stages(rows, table, t, offsets, trig, phase, anchor, out, o
                 out[ch + s * stride] += _tabulated_value(
                     rows, k, table, ts, segment(table, s0, n, ts, j)
                 )
+        elif DRYDEN_TERMS and kind == DRYDEN:
+            # One sample per step: every stage of the step is on the segment of t (the last,
+            # at t + h, at its end), so its two samples are read once.
+            rate = rows[k, D_P1]
+            j, i = _sample_segment(rows, k, t * rate)
+            a, w0 = rows[k, D_P0], table[i]
+            dw = table[i + 1] - w0
+            for s in range(ns):
+                out[ch + s * stride] += a * (w0 + ((t + offsets[s]) * rate - j) * dw)
         elif RANDOM_HOLD_TERMS and kind == RANDOM_HOLD and _held_over(rows[k, D_P1], t, t_last):
             # One value for every stage (the usual case: a hold outlasts a step).
             v = _term_value(kind, rows, k, table, t)
