@@ -128,3 +128,13 @@ def test_the_example_flies_from_the_cli_on_both_backends(tmp_path, capsys):
     for k, v in numbers["reference"].items():
         assert math.isclose(numbers["compiled"][k], v, rel_tol=1e-9, abs_tol=1e-12), k
     assert "completed" in capsys.readouterr().out
+
+
+def test_a_whole_table_over_the_memory_budget_is_refused_and_a_window_is_not():
+    d = Disturbances((Dryden(0.1, speed=3.0),))
+    with pytest.raises(ConfigError) as err:
+        d.compile(1e8, 1e-3)  # 3e11 samples
+    assert "disturbances.terms[0].level" in str(err.value)
+    assert "Dryden gust samples" in str(err.value) and "\n" not in str(err.value)
+    rows, table, windows = d.compile_windowed(1e8, 1e-3, window_steps=1000)
+    assert windows is not None and table.size == 3 * 1009

@@ -674,8 +674,10 @@ class Dryden(Term):
         if window_steps is not None:
             n = min(n, float(self.window_samples(window_steps, step)))
         what = f"{3 * n:.3g} Dryden gust samples of a {duration:g} s run"
-        # the normals (5 per sample), the gusts, the wind, the table: 14 floats per sample
-        return 14 * 8.0 * n, "drag", what, "lengthen the step or shorten the run"
+        # while drawn: 5 normals and the 3 axes' values per step (named by its level: no key
+        # of the term sets the count, one sample per step does)
+        hint = "the samples are one per step: lengthen the step or shorten the run"
+        return 8 * 8.0 * n, "level", what, hint
 
     def compile(
         self,
