@@ -649,8 +649,7 @@ class Dryden(Term):
     def rate_bound(self) -> float:
         return math.inf
 
-    @staticmethod
-    def samples(duration: float, step: float) -> int:
+    def samples(self, duration: float, step: float) -> int:
         """Gust samples per axis of a run of ``duration`` s at ``step`` s: one per step, the
         end's and two spare."""
         return int(math.ceil(duration / step)) + 2
