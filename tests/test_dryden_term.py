@@ -44,6 +44,27 @@ def test_the_channels_have_the_drag_times_the_dryden_mean_and_variance():
     assert not np.any(np.delete(d.evaluate(np.arange(100) * h, h), XYZ, axis=1))
 
 
+def test_x_carries_the_longitudinal_spectrum_y_the_lateral_and_z_the_vertical():
+    # GIVEN light turbulence at 30 m carried past at 20 m/s, drag 0.5, 2^19 samples at 20 ms
+    from scipy.signal import welch
+
+    h, n = 0.02, 1 << 19
+    term = Dryden(0.5, "light", 30.0, speed=20.0)
+    values = Disturbances((term,), seed=8).evaluate(np.arange(n) * h, h)[:, XYZ]
+    for i, axis in enumerate("uvw"):
+        f, pxx = welch(values[:, i], fs=1.0 / h, nperseg=1 << 13)
+        measured = pxx / (2.0 * math.pi) / 0.5**2  # per rad/s, in (m/s)²
+        # THEN channel i has the PSD of axis i within 10 % in octave bands from 0.2 to 3.2 Hz
+        for lo in 0.2 * 2.0 ** np.arange(4):
+            band = (f >= lo) & (f < 2.0 * lo)
+            expected = term.model.psd(axis, 2.0 * math.pi * f[band]).mean()
+            assert measured[band].mean() / expected == pytest.approx(1.0, abs=0.10), (axis, lo)
+    # AND in those bands the lateral PSD is ~1.5 x the longitudinal one (same σ and L at low
+    # altitude, first- against second-order filter), so x and y are told apart
+    w = 2.0 * math.pi * np.array([0.2, 3.2])
+    assert np.all(term.model.psd("v", w) / term.model.psd("u", w) > 1.3)
+
+
 def test_between_samples_the_value_is_linear_and_the_backends_agree():
     h = 1e-3
     d = Disturbances((*eq49_cosines(), Dryden(0.2, mean_wind=(3.0, 0.0, 1.0))), seed=2)
