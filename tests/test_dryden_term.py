@@ -159,3 +159,14 @@ def test_a_whole_table_over_the_memory_budget_is_refused_and_a_window_is_not():
     assert "Dryden gust samples" in str(err.value) and "\n" not in str(err.value)
     rows, table, windows = d.compile_windowed(1e8, 1e-3, window_steps=1000)
     assert windows is not None and table.size == 3 * 1009
+
+
+def test_the_rc_design_refuses_an_unbounded_dryden_channel_in_one_line():
+    from rotorsmc.rc_design import design_rc
+
+    sc = load_scenario(ROOT / "scenarios" / "dryden.toml")
+    with pytest.raises(ConfigError) as err:
+        design_rc(sc)
+    text = str(err.value)
+    assert text.startswith("disturbances.terms[0] = 'Dryden': has no bound on accel_z")
+    assert "\n" not in text

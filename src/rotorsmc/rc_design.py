@@ -277,6 +277,15 @@ def subsystem_disturbance(
                 continue
             label = f"{type(term).__name__}({channel})[{i}]"
             k = g * dist.scale * abs(unit_gain)
+            if not math.isfinite(term.bound()):  # Dryden gusts, a plug-in of unknown bound
+                j = i - dist.preset_terms
+                where = f"disturbances.terms[{j}]" if j >= 0 else f"disturbances term {i}"
+                raise ConfigError(
+                    where,
+                    type(term).__name__,
+                    f"has no bound on {channel}, which the {subsystem} subsystem reads: the RC "
+                    "design and its certificate need a bounded disturbance there",
+                )
             contributions[channel] = contributions.get(channel, 0.0) + k * term.bound()
             term_rate = term.rate_bound()
             if math.isfinite(term_rate):
