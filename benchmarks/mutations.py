@@ -27,6 +27,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
+COPIED = ("src", "tests", "scenarios", "examples", "docs", "benchmarks", "pyproject.toml",
+          "README.md")  # fmt: skip
+"""What the tests read of the repository (no .git, no run outputs)."""
 
 
 @dataclass(frozen=True)
@@ -83,9 +86,12 @@ def run(m: Mutation, tests: list[str], pytest_args: list[str]) -> tuple[int, lis
     """(tests passed, failed test ids) of the suite on a copy with mutation ``m``."""
     with tempfile.TemporaryDirectory(prefix="rotorsmc-mutation-") as tmp:
         root = Path(tmp) / "repo"
-        shutil.copytree(
-            REPO, root, ignore=shutil.ignore_patterns(".git", "__pycache__", "*.egg-info", "out*")
-        )
+        for name in COPIED:
+            source = REPO / name
+            if source.is_dir():
+                shutil.copytree(source, root / name, ignore=shutil.ignore_patterns("__pycache__"))
+            elif source.exists():
+                shutil.copy2(source, root / name)
         _apply(root, m)
         env = {
             **os.environ,
@@ -100,8 +106,10 @@ def run(m: Mutation, tests: list[str], pytest_args: list[str]) -> tuple[int, lis
             capture_output=True,
             text=True,
         )
-    failed = sorted(set(re.findall(r"^FAILED (\S+)", proc.stdout, flags=re.M)))
+    failed = sorted(set(re.findall(r"^(?:FAILED|ERROR) (\S+)", proc.stdout, flags=re.M)))
     passed = re.search(r"(\d+) passed", proc.stdout)
+    if not failed and not passed:
+        raise SystemExit(f"pytest ran no test:\n{proc.stdout[-2000:]}{proc.stderr[-2000:]}")
     return (int(passed.group(1)) if passed else 0), failed
 
 

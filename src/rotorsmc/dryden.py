@@ -29,6 +29,7 @@ This module holds the model and its sampler; a gust becomes a force by :func:`dr
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -139,19 +140,75 @@ class DrydenTurbulence:
         a, b, _ = self.filter(axis)
         return solve_continuous_lyapunov(a, -math.pi * (b @ b.T))
 
+    def sampler(self, step: float, rng: np.random.Generator) -> DrydenSampler:
+        """The three filters discretised at ``step`` (s), started from their stationary
+        distribution with draws of ``rng``: :meth:`DrydenSampler.draw` gives the gusts at
+        t = 0, step, 2 step, ... in order, any number at a time."""
+        a_d, chol, c, p = _stacked(self, number("dryden.step", step, positive=True))
+        state = p @ rng.standard_normal(N_STATES)
+        return DrydenSampler(a_d, chol, c, state, rng)
+
     def sample(self, n: int, step: float, rng: np.random.Generator) -> np.ndarray:
         """``n`` gust velocities (n, 3) in m/s at t = 0, step, ..., stationary from the start."""
         if int(n) < 1:
             raise ConfigError("dryden.samples", n, "must be >= 1")
-        step = number("dryden.step", step, positive=True)
-        out = np.zeros((int(n), 3))
-        for i, axis in enumerate(AXES):
-            a_d, q_d, c = self.discretised(axis, step)
-            x = _gaussian(rng, self.stationary_covariance(axis))
-            chol = _cholesky(q_d)
-            noise = rng.standard_normal((int(n), a_d.shape[0])) @ chol.T
-            propagate(a_d, c[0], x, noise, out[:, i])
+        return self.sampler(step, rng).draw(int(n))
+
+
+N_STATES = 5
+"""States of the three forming filters together: u one, v two, w two."""
+STATE_SLICES = ((0, 1), (1, 3), (3, 5))
+"""Each axis's states in the stacked state vector."""
+BLOCKS = np.array(STATE_SLICES, dtype=np.int64)
+
+
+@dataclass
+class DrydenSampler:
+    """The forming filters of u, v, w stacked (block-diagonal ``a_d``, ``chol`` with
+    ``chol cholᵀ = Q_d``, rows of ``c`` the gusts), their current ``state`` and the generator
+    ``rng`` they draw from: one run's gusts, drawn in order.
+
+    Each step takes :data:`N_STATES` standard normals from ``rng`` (the whole step's at once,
+    in state order), so ``draw(n)`` then ``draw(m)`` gives the ``n + m`` gusts of one
+    ``draw(n + m)`` bit for bit: a run's gusts can be drawn window by window.
+    """
+
+    a_d: np.ndarray
+    chol: np.ndarray
+    c: np.ndarray
+    state: np.ndarray
+    rng: np.random.Generator
+
+    def draw(self, n: int) -> np.ndarray:
+        """The next ``n`` gusts (n, 3) in m/s; the state advances by n steps."""
+        return self.draw_axes(n).T
+
+    def draw_axes(self, n: int, offset: np.ndarray | None = None) -> np.ndarray:
+        """The next ``n`` gusts plus ``offset`` (3 values, m/s; default 0) as (3, n), one row
+        per axis: the same numbers as :meth:`draw`, laid out as a term's table holds them."""
+        out = np.empty((3, int(n)))
+        if n > 0:
+            noise = self.rng.standard_normal((int(n), N_STATES))
+            offset = np.zeros(3) if offset is None else np.asarray(offset, dtype=float)
+            propagate(self.a_d, self.chol, self.c, BLOCKS, self.state, noise, offset, out)
         return out
+
+
+@functools.lru_cache(maxsize=64)
+def _stacked(model: DrydenTurbulence, step: float) -> tuple[np.ndarray, ...]:
+    """``(A_d, chol, C, P_factor)`` of the three filters of ``model`` stacked at ``step`` s
+    (block-diagonal; ``chol cholᵀ = Q_d``, ``P_factor P_factorᵀ = P``): a pure function of
+    σ, L, V and h, computed once for the runs of a batch (read-only arrays)."""
+    a_d, chol, p = (np.zeros((N_STATES, N_STATES)) for _ in range(3))
+    c = np.zeros((3, N_STATES))
+    for i, axis in enumerate(AXES):
+        s = slice(*STATE_SLICES[i])
+        a_i, q_i, c_i = model.discretised(axis, step)
+        a_d[s, s], chol[s, s], c[i, s] = a_i, _cholesky(q_i), c_i[0]
+        p[s, s] = _cholesky(model.stationary_covariance(axis))
+    for m in (a_d, chol, c, p):
+        m.flags.writeable = False
+    return a_d, chol, c, p
 
 
 def drag_force(gust: np.ndarray, drag_coefficient: float) -> np.ndarray:
@@ -167,7 +224,3 @@ def _cholesky(cov: np.ndarray) -> np.ndarray:
     decomposition: Q_d of a nearly deterministic step is singular to rounding)."""
     w, v = np.linalg.eigh(0.5 * (cov + cov.T))
     return v * np.sqrt(np.clip(w, 0.0, None))
-
-
-def _gaussian(rng: np.random.Generator, cov: np.ndarray) -> np.ndarray:
-    return _cholesky(cov) @ rng.standard_normal(cov.shape[0])

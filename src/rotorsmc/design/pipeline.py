@@ -118,7 +118,6 @@ import numpy as np
 from ..compiled.layout import R_AZ, R_DDPSI, R_DPSI, R_PSI, R_VZ, R_Z
 from ..controllers import SWITCHING, RobustController
 from ..conventions import SUBSYSTEMS
-from ..disturbance import unit_gains
 from ..errors import ConfigError, DesignError
 from ..integrator import get_integrator
 from ..linear.rc import DOUBLE_INTEGRATOR, DOUBLE_INTEGRATOR_INPUT, LinearRC
@@ -249,13 +248,22 @@ def subsystem_disturbance(
     for i, term in enumerate(dist.terms):
         # A force or torque term reaches its channels through the plant's mass and inertia.
         with under(f"disturbances.terms[{i}]", "disturbance"):
-            parts = unit_gains(term.channel, term.unit, scenario.plant_vehicle)
+            parts = term.channel_gains(scenario.plant_vehicle)
         for channel, unit_gain in parts:
             g = gains.get(channel, 0.0)
             if g == 0.0:
                 continue
             label = f"{type(term).__name__}({channel})[{i}]"
             k = g * dist.scale * abs(unit_gain)
+            if not math.isfinite(term.bound()):  # Dryden gusts, a plug-in of unknown bound
+                j = i - dist.preset_terms
+                where = f"disturbances.terms[{j}]" if j >= 0 else f"disturbances term {i}"
+                raise ConfigError(
+                    where,
+                    type(term).__name__,
+                    f"has no bound on {channel}, which the {subsystem} subsystem reads: the RC "
+                    "design and its certificate need a bounded disturbance there",
+                )
             contributions[channel] = contributions.get(channel, 0.0) + k * term.bound()
             term_rate = term.rate_bound()
             if math.isfinite(term_rate):
