@@ -159,7 +159,9 @@ def test_dryden_samples_take_memory_bounded_by_the_chunk_not_the_duration():
 @given(spans=st.lists(st.integers(0, 700), min_size=1, max_size=12))
 def test_a_sliding_dryden_window_reads_the_values_of_the_whole_draw(spans):
     # GIVEN Dryden gusts in a 3 s run at h = 1 ms advanced by spans of steps
-    from rotorsmc.disturbance import DRYDEN, Disturbances, Dryden, _term_value
+    from rotorsmc.compiled.disturbances import _term_value
+    from rotorsmc.compiled.layout import DRYDEN
+    from rotorsmc.disturbance import Disturbances, Dryden
 
     h, duration = 1e-3, 3.0
     d = Disturbances((Dryden(0.5, "severe", 30.0, speed=8.0),), seed=4)
