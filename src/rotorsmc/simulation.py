@@ -23,10 +23,10 @@ from .compiled.run_model import (
     O_LOGGED,
     O_STATUS,
     O_STEP,
-    PLUGIN_TOTAL_DIAGNOSTICS,
-    PLUGIN_TOTAL_STATES,
     RunModel,
     run_model,
+    signal_size,
+    state_size,
 )
 from .controllers import ISMC, PD, RobustController
 from .conventions import (
@@ -72,11 +72,11 @@ class CompiledRun:
 
     @property
     def n_state(self) -> int:
-        return N_STATE + int(self.model.plugin_sizes[PLUGIN_TOTAL_STATES])
+        return int(state_size.py_func(self.model.plugin_sizes))
 
     @property
     def n_signals(self) -> int:
-        return Sig.N + int(self.model.plugin_sizes[PLUGIN_TOTAL_DIAGNOSTICS])
+        return int(signal_size.py_func(self.model.plugin_sizes))
 
     @property
     def n_rotors(self) -> int:
