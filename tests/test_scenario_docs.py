@@ -70,7 +70,7 @@ def _table_at(doc: dict, section) -> tuple[dict, str]:
     node: object = doc
     at = []
     for part in section.path.split("."):
-        if part == "<s>":
+        if part.startswith("<") and part.endswith(">"):  # <s>, <sensor>
             part = next(iter(node))
         node = node[part]
         at.append(part)
@@ -289,6 +289,7 @@ _WRONG = {
     "number or table": "one",
     "array of tables": "one",
     "list of numbers": ["one"],
+    "number or list of numbers": "one",
     "list of integers": [1.5],
     "list of strings": [5],
     "list": "one",
@@ -377,6 +378,8 @@ def test_every_error_path_in_the_messages_is_a_documented_key_path():
             parts = ["controller", "subsystems", "<s>", parts[3]]
         elif parts[:2] == ["controller", "gains"]:
             parts = parts[:2]
+        elif parts[0] == "sensing" and parts[1] in ("position", "velocity", "attitude", "rate"):
+            parts = ["sensing", "<sensor>", *parts[2:]]
         elif parts[0] == "design" and len(parts) > 2:
             parts = parts[:2]
         path, key = ".".join(parts[:-1]), parts[-1]

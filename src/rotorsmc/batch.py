@@ -185,7 +185,9 @@ def _fly_group(module, x0, models, h, n, tableau, log_every, g_log, g_acc, g_out
     stages = tableau[1].size
     for j in range(x0.shape[0]):
         model = model_at.py_func(models, j)
-        scratch = module.make_scratch.py_func(stages, model.disturbance_rows, model.plugin_sizes)
+        scratch = module.make_scratch.py_func(
+            stages, model.disturbance_rows, model.plugin_sizes, model.sensing
+        )
         module.run_one(
             x0[j], h, n, n, tableau, model, log_every, high_pass_alpha(h),
             tuple(a[j] for a in g_log), g_acc[j], g_out[j], scratch,

@@ -149,6 +149,14 @@ SIGNAL_NAMES = (
 )
 
 
+SENSED_SIGNAL_NAMES = tuple(f"{n}_measured" for n in STATE_NAMES) + tuple(
+    f"{n}_estimated" for n in STATE_NAMES
+)
+"""The signals a run with sensing (rotorsmc.sensing) logs after the built-in ones and a
+plug-in's diagnostics: each plant state as the sensors deliver it (after the latency), then as
+the controllers read it (after the estimator)."""
+
+
 def wrap_angle(angle: float) -> float:
     """Wrap an angle in rad to [-π, π)."""
     return (angle + np.pi) % (2.0 * np.pi) - np.pi
@@ -176,21 +184,25 @@ def controller_state_block(controller, log_x: np.ndarray) -> np.ndarray:
     return log_x[:, CONTROLLER_OFFSET : CONTROLLER_OFFSET + N_CONTROLLER]
 
 
-def plugin_widths(controller) -> tuple[int, int]:
-    """(closed-loop state length, signal vector length) of a run flown by ``controller``."""
+def plugin_widths(controller, sensed: bool = False) -> tuple[int, int]:
+    """(closed-loop state length, signal vector length) of a run flown by ``controller``
+    (``sensed``: with the sensing signals)."""
+    extra = len(SENSED_SIGNAL_NAMES) if sensed else 0
     if hasattr(controller, "state_count"):
-        return N_STATE + controller.state_count(), N_SIGNALS + len(controller.diagnostic_names())
-    return N_STATE, N_SIGNALS
+        n_diag = len(controller.diagnostic_names())
+        return N_STATE + controller.state_count(), N_SIGNALS + n_diag + extra
+    return N_STATE, N_SIGNALS + extra
 
 
 def log_columns(
-    time, states, controller_states, signals, envelope=None, controller=None
+    time, states, controller_states, signals, envelope=None, controller=None, sensed=False
 ) -> dict[str, np.ndarray]:
     """The columns of a run's time series (one layout for results and streamed logs):
     ``time``, the plant states, ``controller_state_<subsystem>_<i>`` (a plug-in ``controller``:
     its state names), the signals (then a plug-in's diagnostics, by name) and, given
     ``envelope = (min, max, mean)``, ``<signal>_min``, ``<signal>_max``, ``<signal>_mean`` for
-    the signals of :data:`ENVELOPE_SIGNALS` and a plug-in's diagnostics."""
+    the signals of :data:`ENVELOPE_SIGNALS` and a plug-in's diagnostics; ``sensed``: the
+    sensing signals (:data:`SENSED_SIGNAL_NAMES`) follow."""
     cols = {"time": time}
     for i, n in enumerate(STATE_NAMES):
         cols[n] = states[:, i]
@@ -202,10 +214,12 @@ def log_columns(
         for i in range(N_CONTROLLER):
             cols[f"controller_state_{SUBSYSTEMS[i // 2]}_{i % 2}"] = controller_states[:, i]
     names = SIGNAL_NAMES + (tuple(controller.diagnostic_names()) if plugin else ())
+    n_enveloped = len(names)
+    names += SENSED_SIGNAL_NAMES if sensed else ()
     for i, n in enumerate(names):
         cols[n] = signals[:, i]
     if envelope is not None:
-        enveloped = (*ENVELOPE_SIGNALS, *range(N_SIGNALS, len(names)))
+        enveloped = (*ENVELOPE_SIGNALS, *range(N_SIGNALS, n_enveloped))
         for suffix, values in zip(ENVELOPE_SUFFIXES, envelope, strict=True):
             for i in enveloped:
                 cols[names[i] + suffix] = values[:, i]

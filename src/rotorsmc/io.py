@@ -33,6 +33,7 @@ from .conventions import (
     INPUT_UNITS,
     N_PLANT,
     N_ROTORS_MAX,
+    SENSED_SIGNAL_NAMES,
     SIGNAL_NAMES,
     STATE_NAMES,
     STATE_UNITS,
@@ -398,6 +399,8 @@ def signal_units() -> dict[str, str]:
     units["saturated"] = "1"
     for i in range(N_ROTORS_MAX):
         units[f"rotor_thrust_{i + 1}"] = "N"
+    for name, unit in zip(SENSED_SIGNAL_NAMES, STATE_UNITS + STATE_UNITS, strict=True):
+        units[name] = unit
     missing = [n for n in SIGNAL_NAMES if n not in units]
     for n in missing:  # pragma: no cover - kept in step with conventions by a test
         units[n] = ""
@@ -439,6 +442,7 @@ class TimeseriesWriter:
         controller = self._scenario.controller
         cols = log_columns(
             t, x[:, :N_PLANT], controller_state_block(controller, x), sig, envelope, controller,
+            not self._scenario.sensing.ideal,
         )  # fmt: skip
         table = _arrow_table(cols, self._units)
         if self._writer is None:
@@ -448,7 +452,7 @@ class TimeseriesWriter:
     def close(self, result, extra: dict | None = None) -> Path:
         """Finish the file with the run's summary in its metadata and move it into place."""
         if self._writer is None:
-            self.write(_empty_chunk(self._scenario.controller))
+            self.write(_empty_chunk(self._scenario))
         meta = {"rotorsmc": json.dumps(_jsonable({**result.summary(), **(extra or {})}))}
         self._writer.add_key_value_metadata(meta)
         self._writer.close()
@@ -468,10 +472,10 @@ class TimeseriesWriter:
             self._tmp.unlink()
 
 
-def _empty_chunk(controller):
+def _empty_chunk(scenario):
     from .conventions import plugin_widths
 
-    n_state, n_signals = plugin_widths(controller)
+    n_state, n_signals = plugin_widths(scenario.controller, not scenario.sensing.ideal)
     return (np.zeros(0), np.zeros((0, n_state))) + tuple(np.zeros((0, n_signals)) for _ in range(4))
 
 

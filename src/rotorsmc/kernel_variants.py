@@ -120,6 +120,7 @@ class Composition:
     terms: frozenset[int] | None = None  # disturbance kinds present
     rotors: bool = True  # the rotor stage compiled in
     plugins: PluginParts = PluginParts()
+    sensing: bool = True  # the sensors and the estimator compiled in
 
     @property
     def general(self) -> bool:
@@ -130,6 +131,7 @@ class Composition:
             and self.references is None
             and self.terms is None
             and self.rotors
+            and self.sensing
             and self.plugins.empty
         )
 
@@ -148,6 +150,7 @@ class Composition:
             terms=merge(self.terms, other.terms),
             rotors=self.rotors or other.rotors,
             plugins=self.plugins,
+            sensing=self.sensing or other.sensing,
         )
 
     def covers(self, other: Composition) -> bool:
@@ -163,6 +166,7 @@ class Composition:
             and holds(self.references, other.references)
             and holds(self.terms, other.terms)
             and (self.rotors or not other.rotors)
+            and (self.sensing or not other.sensing)
         )
 
     def describe(self) -> dict:
@@ -185,6 +189,7 @@ class Composition:
             "disturbances": names(_TERM_NAMES, self.terms),
             "disturbance_plugins": [_class_name(c) for c in p.terms],
             "rotors": self.rotors,
+            "sensing": self.sensing,
         }
 
 
@@ -235,6 +240,7 @@ def composition_of(scenario, kernel_policy: str | None = None) -> Composition:
         terms=kinds,
         rotors=scenario.rotors is not None,
         plugins=parts,
+        sensing=not scenario.sensing.ideal,
     )
 
 
@@ -341,6 +347,7 @@ def _hooks(comp: Composition) -> dict[ModuleType, dict]:
         hooks["plant_accelerations"] = plant.PLANT_FUNCTIONS[next(iter(comp.plants))]
     hooks.update(_reference_hooks(comp))
     hooks["ROTORS"] = comp.rotors
+    hooks["SENSING"] = comp.sensing
     term_flags = {}
     if comp.terms is not None:
         for kind, flag in compiled_disturbances.TERM_FLAGS.items():

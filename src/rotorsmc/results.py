@@ -161,6 +161,7 @@ class SimulationResult:
             self.signals,
             envelope,
             self.scenario.controller,
+            not self.scenario.sensing.ideal,
         )
 
     def summary(self) -> dict:

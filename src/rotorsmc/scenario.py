@@ -2,8 +2,9 @@
 
 A scenario file has the sections ``[simulation]``, ``[vehicle]``, ``[uncertainty]``,
 ``[initial_state]``, ``[reference]``, ``[controller]``, ``[architecture]``, ``[disturbances]``,
-``[rotors]`` and ``[design]``; every key, with its type, unit, default and valid values, is the
-data of :func:`rotorsmc.schema.scenario_schema`, from which ``docs/scenarios.md`` is generated.
+``[rotors]``, ``[sensing]`` and ``[design]``; every key, with its type, unit, default and valid
+values, is the data of :func:`rotorsmc.schema.scenario_schema`, from which
+``docs/scenarios.md`` is generated.
 Unknown keys are errors that list the valid keys; every error names the field by its path as
 written in the file, and its value (:class:`rotorsmc.errors.ConfigError`). The paper's
 Section V scenario ships as ``scenarios/paper.toml`` and as :func:`paper_scenario`.
@@ -32,6 +33,7 @@ from .disturbance import RANDOM_READINGS, TERM_TYPES, Disturbances, paper_distur
 from .errors import ConfigError
 from .integrator import get_integrator
 from .reference import REFERENCES, Reference
+from .sensing import SENSOR_GROUPS, Sensing, sensing_from_dict
 from .validation import under as _under
 from .vehicle import Vehicle
 
@@ -91,6 +93,9 @@ class Scenario:
         :mod:`rotorsmc.architecture`, :mod:`rotorsmc.disturbance`.
     rotors
         ``None`` (ideal actuators, the paper) or a :class:`rotorsmc.rotors.config.RotorConfig`.
+    sensing
+        What the controllers see (:class:`rotorsmc.sensing.Sensing`; the default, ``ideal``,
+        is the true state, continuously, as in the paper).
     design
         Options of the ``rc-designed`` preset (:class:`rotorsmc.design.options.DesignOptions`,
         the file's ``[design]`` table), or ``None`` for the defaults.
@@ -110,6 +115,7 @@ class Scenario:
     disturbances: Disturbances = field(default_factory=Disturbances)
     rotors: object | None = None
     design: object | None = None
+    sensing: Sensing = field(default_factory=Sensing)
 
     def __post_init__(self) -> None:
         for f in ("duration", "step"):
@@ -140,6 +146,9 @@ class Scenario:
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
                 raise ConfigError(f"initial_state.{STATE_NAMES[i]}", v, "must be a finite number")
         object.__setattr__(self, "initial_state", tuple(float(v) for v in x0))
+        if not isinstance(self.sensing, Sensing):
+            raise ConfigError("sensing", self.sensing, "must be a rotorsmc.sensing.Sensing")
+        self.sensing.check(self.step)
 
     @property
     def n_steps(self) -> int:
@@ -426,6 +435,14 @@ def scenario_from_dict(data: dict, *, source: str = "<dict>") -> Scenario:
         if isinstance(rotors.get("failure"), dict):
             _checked("rotors.failure", rotors["failure"])
         kw["rotors"] = rotor_config_from_dict(rotors)
+    if "sensing" in data:
+        table = _checked("sensing", data["sensing"])
+        for g in SENSOR_GROUPS:
+            if g in table:
+                _checked("sensing.<sensor>", table[g], at=f"sensing.{g}")
+        if "estimator" in table:
+            _checked("sensing.estimator", table["estimator"])
+        kw["sensing"] = sensing_from_dict(table)
     if "design" in data:
         from .design.options import DesignOptions
 

@@ -67,6 +67,11 @@ TYPES: dict[str, tuple[str, object, object]] = {
         None,
     ),
     "array of tables": ("an array of tables", _is_list, ("a table", dict)),
+    "number or list of numbers": (
+        "a number or a list of numbers",
+        lambda v: _is_number(v) or (_is_list(v) and all(_is_number(e) for e in v)),
+        None,
+    ),
     "list of numbers": (
         "a list of numbers",
         _is_list,
@@ -1221,6 +1226,104 @@ def _rotor_sections() -> list[Section]:
     ]
 
 
+def _sensing_sections() -> list[Section]:
+    """``[sensing]``: the sensors and the estimator (rotorsmc.sensing, docs/sensing.md)."""
+    from .sensing import ESTIMATORS, GROUP_UNITS, SENSING_PRESETS, SENSOR_GROUPS
+
+    axes = "one number for the three axes, or [x, y, z] / [φ, θ, ψ]"
+    per_axis = "number or list of numbers"
+    sensor_keys = (
+        Key("noise", per_axis, "White-noise standard deviation of one sample.", "unit", ">= 0",
+            shape=axes, default=0.0),
+        Key("bias", per_axis, "Constant bias (the random walk's start).", "unit", "finite",
+            shape=axes, default=0.0),
+        Key("bias_walk", per_axis, "Bias random-walk density σ_w: the bias moves by "
+            "σ_w √Δt w between samples Δt apart.", "unit/√s", ">= 0", shape=axes, default=0.0),
+        Key("quantisation", per_axis, "Quantisation step of the output (0: none).", "unit",
+            ">= 0", shape=axes, default=0.0),
+        Key("rate", "number", "Sample rate (0: every integration step); a sample is taken at "
+            "the first step at or after its instant, and held.", "Hz", ">= 0 and <= 1/step",
+            default=0.0),
+        Key("latency", "number", "Age of a sample when the controllers get it (rounded up to "
+            "whole steps).", "s", ">= 0", default=0.0),
+        Key("source", "string", "Where the numbers come from.", default=""),
+    )  # fmt: skip
+    units = ", ".join(f"`{g}` {u}" for g, u in GROUP_UNITS.items())
+    return [
+        Section(
+            "sensing",
+            "What the controllers and the outer loop (eq 41, 47-48) read: the sensors, then the "
+            "estimator (docs/sensing.md). The metrics, the divergence test and the figures read "
+            "the true state. The default, `ideal`, is the true state continuously (the paper).",
+            (
+                Key(
+                    "preset",
+                    "string",
+                    "The sensors to start from; the group tables below "
+                    "change a preset's sensor key by key.",
+                    choices=tuple(SENSING_PRESETS),
+                    default="ideal",
+                ),
+                Key(
+                    "seed",
+                    "integer",
+                    "Seed of the sensors' random stream (independent of `disturbances.seed`).",
+                    valid=">= 0",
+                    default=0,
+                ),
+                *(
+                    Key(
+                        g, "table", f"The {g} sensor: `[sensing.{g}]`.", default_text="the preset's"
+                    )
+                    for g in SENSOR_GROUPS
+                ),
+                Key(
+                    "estimator",
+                    "table",
+                    "The estimator: `[sensing.estimator]`.",
+                    default_text="none",
+                ),
+            ),  # fmt: skip
+            '[sensing]\npreset = "mocap"\nseed = 3\n\n[sensing.position]\nlatency = 0.01\n\n'
+            "[sensing.velocity]\nnoise = 0.05\n\n[sensing.attitude]\nrate = 200.0\n\n"
+            "[sensing.rate]\nquantisation = 0.001\n",
+        ),
+        Section(
+            "sensing.<sensor>",
+            f"One sensor, `<sensor>` one of {_codes(SENSOR_GROUPS)} (units: {units}); keys not "
+            "given keep the preset's value.",
+            sensor_keys,
+            "[sensing.attitude]\nnoise = [0.001, 0.001, 0.003]\nrate = 200.0\nlatency = 0.004\n",
+        ),
+        Section(
+            "sensing.estimator",
+            "The stage between the sensors and the controllers: a first-order low-pass per "
+            "channel, x̂_k = x̂_{k-1} + α (ỹ_k - x̂_{k-1}), α = 1 - exp(-h/τ), per group.",
+            (
+                Key(
+                    "kind",
+                    "string",
+                    "`none`: the measurements as they are; `low-pass`.",
+                    choices=ESTIMATORS,
+                    default="low-pass",
+                ),
+                *(
+                    Key(
+                        g,
+                        "number",
+                        f"τ of the {g} channels (0: as measured).",
+                        "s",
+                        ">= 0",
+                        default=0.0,
+                    )
+                    for g in SENSOR_GROUPS
+                ),
+            ),  # fmt: skip
+            '[sensing.estimator]\nkind = "low-pass"\nvelocity = 0.01\nrate = 0.005\n',
+        ),
+    ]
+
+
 def _design_section() -> Section:
     from .controllers import LAWS, SWITCHING
     from .design.ellipsoid_lmi import PAPER_EPSILON
@@ -1429,6 +1532,12 @@ def scenario_schema(scenario_module) -> Schema:
                     default_text="ideal actuators",
                 ),
                 Key(
+                    "sensing",
+                    table,
+                    "What the controllers see: `[sensing]`.",
+                    default_text="ideal (the true state)",
+                ),
+                Key(
                     "design",
                     table,
                     "Options of the designed RC: `[design]`.",
@@ -1592,6 +1701,7 @@ def scenario_schema(scenario_module) -> Schema:
         ),
         *_disturbance_sections(),
         *_rotor_sections(),
+        *_sensing_sections(),
         _design_section(),
     ]
     return Schema(

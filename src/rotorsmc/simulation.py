@@ -318,7 +318,7 @@ class _CompiledRunner:
         # the batch kernel compiles it for its threads.
         model = self.run_arrays.model
         self.scratch = self.kernel.make_scratch.py_func(
-            len(self.tableau[1]), model.disturbance_rows, model.plugin_sizes
+            len(self.tableau[1]), model.disturbance_rows, model.plugin_sizes, model.sensing
         )
         self.parts: list[tuple[np.ndarray, ...]] = []
         self.writer = None

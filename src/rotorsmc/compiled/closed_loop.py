@@ -48,6 +48,7 @@ from .layout import (
     R_X,
     R_Y,
     R_Z,
+    SE_ENABLED,
     V_G,
     V_MASS,
 )
@@ -77,6 +78,7 @@ from .run_model import (
     PLUGIN_STATES,
     PLUGIN_TOTAL_DIAGNOSTICS,
     PLUGIN_TOTAL_STATES,
+    SENSED_SIGNALS,
     SUBSYSTEM_PLUGIN,
     T_DISTURBANCE,
     T_REFERENCE,
@@ -88,7 +90,9 @@ from .run_model import (
     W_ACTION,
     W_E0,
     W_ERROR,
+    W_ESTIMATE,
     W_INIT,
+    W_MEASURED,
     W_ROTOR,
     W_SAMPLE,
     W_TORQUE,
@@ -133,6 +137,7 @@ def _no_full_state_update(t, plant_state, reference, params, state):
 builtin_law = controller_law  # a built-in law (laws.pd_law, ...) or the dispatcher
 plant_accelerations = plant_accel  # plant.paper_plant_accel, ... or the dispatcher
 ROTORS = True  # the rotor stage is compiled in (it runs when model.rotor[R_ENABLED] != 0)
+SENSING = True  # the controllers may read the sensors' estimate (model.sensing[SE_ENABLED])
 CONTROLLER_HOOK = BUILTIN_LAWS
 subsystem_law = _no_subsystem_law
 subsystem_start = _no_subsystem_start
@@ -179,18 +184,20 @@ def _subsystem(t, model, i, e1, e2, x, ws, dx, row, sig):
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False, inline="always")
-def _cascade(t, x, model, ws, rf, dx, row, sig, g, cphi, sphi, cth, sth, cpsi, spsi):
+def _cascade(t, x, xs, model, ws, rf, dx, row, sig, g, cphi, sphi, cth, sth, cpsi, spsi):
     """The paper's loops (Section V): ū_z from the z law, the virtual attitude references of
-    eq 47-48 with their filtered rates, then the φ, θ, ψ laws. Returns the four actions, the
-    virtual references and the rates the angle errors use."""
+    eq 47-48 with their filtered rates, then the φ, θ, ψ laws, on the plant state as the
+    controllers see it (``xs``: the true state ``x`` or the sensors' estimate; the trig is
+    of its angles). Returns the four actions, the virtual references and the rates the angle
+    errors use."""
     arch = model.outer_loop
-    phi, theta, psi = x[S.PHI], x[S.THETA], x[S.PSI]
+    phi, theta, psi = xs[S.PHI], xs[S.THETA], xs[S.PSI]
     # Altitude first: ū_z feeds the virtual x/y loops (eq 47-48).
     uz_bar = _subsystem(
-        t, model, 0, x[S.Z] - ws[rf + R_Z], x[S.VZ] - ws[rf + R_VZ], x, ws, dx, row, sig
+        t, model, 0, xs[S.Z] - ws[rf + R_Z], xs[S.VZ] - ws[rf + R_VZ], x, ws, dx, row, sig
     )
-    ex, evx = x[S.X] - ws[rf + R_X], x[S.VX] - ws[rf + R_VX]
-    ey, evy = x[S.Y] - ws[rf + R_Y], x[S.VY] - ws[rf + R_VY]
+    ex, evx = xs[S.X] - ws[rf + R_X], xs[S.VX] - ws[rf + R_VX]
+    ey, evy = xs[S.Y] - ws[rf + R_Y], xs[S.VY] - ws[rf + R_VY]
     if ws[W_INIT] != 0.0:
         x[F_UZ_BAR] = uz_bar
     uz_virtual = x[F_UZ_BAR] if arch[A_THRUST_FILTERED] != 0.0 else uz_bar
@@ -226,7 +233,7 @@ def _cascade(t, x, model, ws, rf, dx, row, sig, g, cphi, sphi, cth, sth, cpsi, s
         dtheta_ref = 0.0
     # The three attitude laws through one inlined copy of the law (a loop, not three copies).
     e1s = (phi - phi_ref, theta - theta_ref, psi - ws[rf + R_PSI])
-    e2s = (x[S.P] - dphi_ref, x[S.Q] - dtheta_ref, x[S.R] - ws[rf + R_DPSI])
+    e2s = (xs[S.P] - dphi_ref, xs[S.Q] - dtheta_ref, xs[S.R] - ws[rf + R_DPSI])
     for k in range(3):
         ws[W_TORQUE + k] = _subsystem(t, model, k + 1, e1s[k], e2s[k], x, ws, dx, row, sig)
     tau_phi, tau_theta, tau_psi = ws[W_TORQUE], ws[W_TORQUE + 1], ws[W_TORQUE + 2]
@@ -235,22 +242,22 @@ def _cascade(t, x, model, ws, rf, dx, row, sig, g, cphi, sphi, cth, sth, cpsi, s
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False, inline="always")
-def _full_state(t, x, model, ws, rf, dx, row, sig):
-    """A plug-in's full-state law: plant state and reference in, (ū_z, τφ, τθ, τψ) out; the
-    outer-loop filters stay where they are and the virtual references read 0."""
+def _full_state(t, x, xs, model, ws, rf, dx, row, sig):
+    """A plug-in's full-state law: plant state as seen (``xs``) and reference in, (ū_z, τφ,
+    τθ, τψ) out; the outer-loop filters stay where they are and the virtual references read 0."""
     sizes = model.plugin_sizes
     n, nd = sizes[PLUGIN_TOTAL_STATES], sizes[PLUGIN_TOTAL_DIAGNOSTICS]
     params = model.controller[0]
     reference = ws[rf : rf + N_REF_OUT]
     state = x[N_STATE : N_STATE + n]
     if ws[W_INIT] != 0.0:
-        full_state_start(x[:N_PLANT], reference, params, state)
+        full_state_start(xs[:N_PLANT], reference, params, state)
     if ws[W_SAMPLE] != 0.0:
-        full_state_update(t, x[:N_PLANT], reference, params, state)
+        full_state_update(t, xs[:N_PLANT], reference, params, state)
     action = ws[W_ACTION : W_ACTION + 4]
     full_state_law(
         t,
-        x[:N_PLANT],
+        xs[:N_PLANT],
         reference,
         params,
         state,
@@ -279,20 +286,33 @@ def closed_loop_rhs(t, x, model, ws, toff, dx, row, sig):
     spsi, cpsi = sincos(psi)
     rf = toff + T_REFERENCE
     ds = toff + T_DISTURBANCE
+    # What the controllers see: the true state, or (sensing on) the estimate of this step.
+    xs = x
+    cphi_s, sphi_s, cth_s, sth_s, cpsi_s, spsi_s = cphi, sphi, cth, sth, cpsi, spsi
+    sensing = False
+    if SENSING:
+        if model.sensing[SE_ENABLED] != 0.0:
+            sensing = True
+            xs = ws[W_ESTIMATE : W_ESTIMATE + N_PLANT]
+            sphi_s, cphi_s = sincos(xs[S.PHI])
+            sth_s, cth_s = sincos(xs[S.THETA])
+            spsi_s, cpsi_s = sincos(xs[S.PSI])
 
     if CONTROLLER_HOOK == FULL_STATE_PLUGIN:
         uz_bar, tau_phi, tau_theta, tau_psi, phi_ref, theta_ref, dphi_ref, dtheta_ref = _full_state(
-            t, x, model, ws, rf, dx, row, sig
+            t, x, xs, model, ws, rf, dx, row, sig
         )
     else:
         uz_bar, tau_phi, tau_theta, tau_psi, phi_ref, theta_ref, dphi_ref, dtheta_ref = _cascade(
-            t, x, model, ws, rf, dx, row, sig, g, cphi, sphi, cth, sth, cpsi, spsi
-        )
+            t, x, xs, model, ws, rf, dx, row, sig, g,
+            cphi_s, sphi_s, cth_s, sth_s, cpsi_s, spsi_s,
+        )  # fmt: skip
 
-    # Disturbances on the control signals enter before the feedback linearisation.
+    # Disturbances on the control signals enter before the feedback linearisation (eq 41, on
+    # the attitude the controllers see).
     wr = W_WRENCH
     ws[wr + U_THRUST] = feedback_linearised_thrust(
-        vm[V_MASS], g, uz_bar + ws[ds + CH_UZ_BAR], cphi, cth
+        vm[V_MASS], g, uz_bar + ws[ds + CH_UZ_BAR], cphi_s, cth_s
     )
     ws[wr + U_TAU_PHI] = tau_phi + ws[ds + CH_TAU_PHI]
     ws[wr + U_TAU_THETA] = tau_theta + ws[ds + CH_TAU_THETA]
@@ -366,6 +386,11 @@ def closed_loop_rhs(t, x, model, ws, toff, dx, row, sig):
     for c in range(N_CHANNELS):
         sig[Sig.DIST0 + c] = ws[ds + c]
     sig[Sig.SAT] = sat
+    if SENSING:
+        if sensing:  # the measured, then the estimated plant states, after the diagnostics
+            o = N_SIGNALS + model.plugin_sizes[PLUGIN_TOTAL_DIAGNOSTICS]
+            for c in range(model.plugin_sizes[SENSED_SIGNALS]):
+                sig[o + c] = ws[W_MEASURED + c]
 
 
 # The same function, not inlined, for ``runner.rhs_only`` (scipy reference solutions, tests): it

@@ -120,6 +120,25 @@ ALLOCATION_WORK_SIZE = 96
 """Length of the float64 scratch buffer ``allocate`` needs (any n <= N_ROTORS_MAX)."""
 W_ROTOR_SCRATCH = 8 + 8 + ALLOCATION_WORK_SIZE  # command thrusts, actual thrusts, allocator work
 
+# ----------------------------------------------------------------------------- sensing
+# Layout of the flat sensing parameter array (rotorsmc.sensing.Sensing.compile; kernel side:
+# compiled/sensing.py): a header, then one block of N_SC per measured plant state (state order).
+SE_ENABLED, SE_RING, SE_CHANNELS = 0, 1, 2  # SE_RING: the latency ring's length (steps)
+(
+    SC_NOISE,  # white-noise standard deviation (the quantity's unit)
+    SC_BIAS,  # the bias at t = 0
+    SC_WALK,  # the bias random walk's standard deviation per sample (σ_w √Δt)
+    SC_QUANT,  # quantisation step (0: none)
+    SC_RATE,  # samples per integration step (≤ 1): sample j at the first step k with k·this ≥ j
+    SC_DELAY,  # latency, whole steps
+    SC_NOISE_AT,  # start of the channel's noise draws in the draw table (-1: no noise)
+    SC_WALK_AT,  # start of its bias-walk draws (-1: no walk)
+    SC_ALPHA,  # the estimator's low-pass factor per step (1: the measurement as it is)
+) = range(9)
+N_SC = 9
+SENSED_CHANNELS = 12  # the plant state (conventions.STATE_NAMES)
+N_SENSING_PARAMS = SE_CHANNELS + SENSED_CHANNELS * N_SC
+
 # ----------------------------------------------------------------------------- the integrator
 MAX_STAGES = 4
 """The most stages of an explicit tableau the kernel's workspace holds."""

@@ -28,7 +28,7 @@ import numpy as np
 from numba import njit
 
 from ..conventions import CHANNELS, N_CHANNELS, N_SIGNALS, N_STATE
-from .layout import MAX_STAGES, N_REF_OUT, W_ROTOR_SCRATCH
+from .layout import MAX_STAGES, N_REF_OUT, SENSED_CHANNELS, W_ROTOR_SCRATCH
 
 
 class RunModel(NamedTuple):
@@ -58,6 +58,8 @@ class RunModel(NamedTuple):
     plugin_sizes: np.ndarray  # int64 (N_PLUGIN_SIZES,): PLUGIN_* below
     plugin_terms: np.ndarray  # (rows, 3 + m): plug-in disturbance terms (slot, channel, gain, p)
     plugin_reference: np.ndarray  # (m,): a plug-in reference's parameters
+    sensing: np.ndarray  # layout.SE_* / SC_*: the sensors and the estimator (all 0: ideal)
+    sensing_draws: np.ndarray  # the sensors' random draws (rotorsmc.sensing.Sensing.compile)
 
 
 MODEL_FIELDS = RunModel._fields
@@ -66,8 +68,9 @@ MODEL_FIELDS = RunModel._fields
 # RunModel.plugin_sizes: a plug-in's states and diagnostics per subsystem (subsystem laws; for
 # a full-state law the totals), and their totals, which follow the built-in state and signals.
 # PLUGIN_SAMPLE_STEPS: steps between a sampled plug-in's updates (0: continuous time).
+# SENSED_SIGNALS: the measured and estimated plant states logged after them (0: ideal sensing).
 (PLUGIN_STATES, PLUGIN_DIAGNOSTICS, PLUGIN_TOTAL_STATES, PLUGIN_TOTAL_DIAGNOSTICS,
- PLUGIN_SAMPLE_STEPS, N_PLUGIN_SIZES) = range(6)  # fmt: skip
+ PLUGIN_SAMPLE_STEPS, SENSED_SIGNALS, N_PLUGIN_SIZES) = range(7)  # fmt: skip
 NO_PLUGIN = np.zeros(N_PLUGIN_SIZES, dtype=np.int64)
 
 # Which laws the closed loop runs (closed_loop.CONTROLLER_HOOK): the built-in ones, a plug-in's
@@ -90,7 +93,9 @@ W_ERROR = W_ROTOR + W_ROTOR_SCRATCH  # a plug-in law's error (e, ė) of one subs
 W_ACTION = W_ERROR + 2  # a full-state plug-in's actions (ū_z, τφ, τθ, τψ)
 W_SAMPLE = W_ACTION + 4  # 1 during a sample pass: a sampled plug-in updates its states
 W_TORQUE = W_SAMPLE + 1  # the three attitude laws' torques (τφ, τθ, τψ)
-N_WORK = W_TORQUE + 3
+W_MEASURED = W_TORQUE + 3  # the plant state as the sensors deliver it this step (sensing on)
+W_ESTIMATE = W_MEASURED + SENSED_CHANNELS  # as the controllers read it (after the estimator)
+N_WORK = W_ESTIMATE + SENSED_CHANNELS
 
 # Disturbance channels inside a time block (conventions.CHANNELS order).
 (CH_ACCEL_X, CH_ACCEL_Y, CH_ACCEL_Z, CH_ACCEL_PHI, CH_ACCEL_THETA, CH_ACCEL_PSI,
@@ -121,8 +126,9 @@ def state_size(plugin_sizes):
 
 @njit(cache=True, inline="always")
 def signal_size(plugin_sizes):
-    """Length of the signal vector: the built-in signals, then a plug-in's diagnostics."""
-    return N_SIGNALS + plugin_sizes[PLUGIN_TOTAL_DIAGNOSTICS]
+    """Length of the signal vector: the built-in signals, a plug-in's diagnostics, then the
+    measured and estimated plant states (sensing on)."""
+    return N_SIGNALS + plugin_sizes[PLUGIN_TOTAL_DIAGNOSTICS] + plugin_sizes[SENSED_SIGNALS]
 
 
 @njit(cache=True, error_model="numpy", _nrt=False, inline="always")
@@ -150,6 +156,8 @@ def model_at(models, b):
         models.plugin_sizes[b],
         models.plugin_terms[b],
         models.plugin_reference[b],
+        models.sensing[b],
+        models.sensing_draws[b],
     )
 
 
@@ -174,6 +182,10 @@ def run_model(scenario, seed=None, window_steps: int | None = None):
     else:
         rotors = RotorArrays.empty()
     reference = scenario.reference
+    sensing, sensing_draws = scenario.sensing.compile(scenario.duration, scenario.step)
+    sizes = plugin_sizes(scenario.controller, scenario.step)
+    if not scenario.sensing.ideal:
+        sizes[SENSED_SIGNALS] = 2 * SENSED_CHANNELS
     model = RunModel(
         plant_kind=plant.kind,
         plant=np.array(plant.to_array()),
@@ -186,11 +198,13 @@ def run_model(scenario, seed=None, window_steps: int | None = None):
         disturbance_rows=rows,
         disturbance_table=table,
         **rotors.model_fields(),
-        plugin_sizes=plugin_sizes(scenario.controller, scenario.step),
+        plugin_sizes=sizes,
         plugin_terms=plugin_term_rows(scenario, plant),
         plugin_reference=(
             reference.parameters() if isinstance(reference, ReferenceSignal) else np.zeros(1)
         ),
+        sensing=sensing,
+        sensing_draws=sensing_draws,
     )
     return model, windows
 

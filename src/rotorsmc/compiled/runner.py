@@ -24,7 +24,7 @@ import numpy as np
 from numba import njit, prange
 
 from ..conventions import N_STATE, ROTOR_OFFSET, S
-from .closed_loop import CONTROLLER_HOOK, closed_loop_rhs, closed_loop_rhs_call
+from .closed_loop import CONTROLLER_HOOK, SENSING, closed_loop_rhs, closed_loop_rhs_call
 from .disturbances import carried_slots, disturbance_eval, disturbance_eval_stages, stage_rotations
 from .layout import (
     A_POS_BOUND,
@@ -33,6 +33,7 @@ from .layout import (
     N_REF_OUT,
     R_ENABLED,
     R_N,
+    SE_ENABLED,
     STATUS_ATTITUDE,
     STATUS_COMPLETED,
     STATUS_NONFINITE,
@@ -57,13 +58,16 @@ from .run_model import (
     T_DISTURBANCE,
     T_REFERENCE,
     TIME_BLOCK,
+    W_ESTIMATE,
     W_INIT,
+    W_MEASURED,
     W_SAMPLE,
     W_TIME,
     model_at,
     signal_size,
     state_size,
 )
+from .sensing import memory_size, sense
 from .signals import reference_eval, reference_eval_stages, stage_rotation
 from .stepper import stage_state, step_state
 
@@ -229,7 +233,7 @@ def run_one(x0, h, n, k_stop, tableau, model, log_every, hp_alpha, logs, acc, ou
     numba's reference counting.
     """
     ta, tb, tc = tableau
-    kst, x, y, sig, stage_sig, ws, offsets, ref_trig, dist_trig, hta, phase, env = scratch
+    kst, x, y, sig, stage_sig, ws, offsets, ref_trig, dist_trig, hta, phase, env, sensed = scratch
     ns = tb.size
     for s in range(ns):
         offsets[s] = tc[s] * h
@@ -269,6 +273,9 @@ def run_one(x0, h, n, k_stop, tableau, model, log_every, hp_alpha, logs, acc, ou
         anchor = until_anchor == 0
         until_anchor = ANCHOR_STEPS - 1 if anchor else until_anchor - 1
         step_signals(model, t, offsets, ns, ref_trig, dist_trig, phase, anchor, ws)
+        if SENSING:
+            if model.sensing[SE_ENABLED] != 0.0:  # what the controllers read over this step
+                sense(k, x, model.sensing, model.sensing_draws, sensed, ws, W_MEASURED, W_ESTIMATE)
         # One call site for the right-hand side (it is inlined): stage 0 is the sample at t_k.
         # At k = 0 a start-up pass (s = -1) comes first: with ws[W_INIT] set, the right-hand
         # side records the initial errors and sets the filter states (in y, then in x). Going
@@ -327,9 +334,10 @@ def run_one(x0, h, n, k_stop, tableau, model, log_every, hp_alpha, logs, acc, ou
 
 
 @njit(cache=True)
-def make_scratch(stages, rows, plugin_sizes):
+def make_scratch(stages, rows, plugin_sizes, sensing):
     """What :func:`run_one` carries between calls: stage slopes, state, signals, workspace,
-    stage offsets and rotations, carried phases, and the signal envelope (min, max, sum)."""
+    stage offsets and rotations, carried phases, the signal envelope (min, max, sum) and the
+    sensing memory (``sensing``: the run's sensing parameters)."""
     # Carried phases: the disturbances' slots (disturbances.carried_slots), then the reference's.
     slots = carried_slots(rows)
     nx, nsig = state_size(plugin_sizes), signal_size(plugin_sizes)
@@ -346,6 +354,7 @@ def make_scratch(stages, rows, plugin_sizes):
         np.zeros((stages, stages)),
         np.zeros((slots + 1, 2)),
         (np.zeros(nsig), np.zeros(nsig), np.zeros(nsig)),
+        np.zeros(memory_size(sensing)),
     )
 
 
@@ -356,7 +365,9 @@ def run_batch(x0, h, n, tableau, models, log_every, hp_alpha, logs, acc, out):
     log_t, log_x, log_sig, log_min, log_max, log_mean = logs
     for b in prange(x0.shape[0]):
         model = model_at(models, b)
-        scratch = make_scratch(tableau[1].size, models.disturbance_rows[b], model.plugin_sizes)
+        scratch = make_scratch(
+            tableau[1].size, models.disturbance_rows[b], model.plugin_sizes, model.sensing
+        )
         run_one(
             x0[b],
             h,
@@ -378,7 +389,7 @@ def initialise(x0, model):
     """(x, ws): the initial closed-loop state with its filter states set, and the workspace
     holding the initial errors: :func:`run_one`'s own start-up, a run of zero steps."""
     tableau = (np.zeros((1, 1)), np.ones(1), np.zeros(1))  # one stage at t = 0
-    scratch = make_scratch(1, model.disturbance_rows, model.plugin_sizes)
+    scratch = make_scratch(1, model.disturbance_rows, model.plugin_sizes, model.sensing)
     nx, nsig = state_size(model.plugin_sizes), signal_size(model.plugin_sizes)
     logs = (
         np.zeros(1),

@@ -41,6 +41,7 @@ from . import outer_loop as eq
 from .laws import LawOutput, PluginFullStateLaw, PluginSubsystemLaw, subsystem_laws
 from .plant import Attitude, Wrench, accelerations
 from .rotors import rotor_stage
+from .sensing import SensorChain
 from .signals import (
     DisturbanceSample,
     ReferenceSample,
@@ -82,6 +83,7 @@ class Sample(NamedTuple):
     saturated: bool
     rotor_thrusts: tuple[float, ...]  # N (empty when rotors are off)
     plugin_diagnostics: tuple[float, ...] = ()  # a plug-in controller's, in its order
+    sensed: tuple[float, ...] = ()  # measured then estimated plant states (sensing on)
 
 
 def reference_vector(ref: ReferenceSample) -> list[float]:
@@ -140,6 +142,23 @@ class ClosedLoop:
             if isinstance(controller, (SubsystemController, FullStateController))
             else 0
         )
+        self.sensors = None if sc.sensing.ideal else SensorChain(sc.sensing, sc.step, sc.duration)
+        self.estimate: PlantState | None = None  # what the controllers read (sensing on)
+        self.sensed: tuple[float, ...] = ()
+
+    # ------------------------------------------------------------------------------ sensing
+
+    def sense(self, k: int, state) -> None:
+        """Read the sensors at step k's sample (true plant state ``state[:12]``): the
+        estimate the controllers read during the step's stages (nothing with ideal sensing)."""
+        if self.sensors is not None:
+            measured, estimated = self.sensors.read(k, state[:N_PLANT])
+            self.estimate = PlantState._make(estimated)
+            self.sensed = measured + estimated
+
+    def seen(self, p: PlantState) -> PlantState:
+        """The plant state as the controllers see it: the estimate, or the truth ``p``."""
+        return p if self.estimate is None else self.estimate
 
     # ------------------------------------------------------------------ the pieces in order
 
@@ -197,7 +216,7 @@ class ClosedLoop:
         """The initial closed-loop state with the filters at the values they filter, and
         every law's initial error recorded (eq 55's e(0))."""
         x = [float(v) for v in x0]
-        p = PlantState._make(x[:N_PLANT])
+        p = self.seen(PlantState._make(x[:N_PLANT]))
         ref = self.reference(0.0)
         # A sampled plug-in's first sample is part of the start-up (the kernel's start-up pass
         # is its first sample pass): the filters start on its first held output.
@@ -210,9 +229,9 @@ class ClosedLoop:
     def _start_up(self, x: list, p: PlantState, ref) -> np.ndarray:
         if self.full_state is not None:
             state = np.zeros(self.n_plugin_states)
-            self.full_state.start(x[:N_PLANT], reference_vector(ref), state)
+            self.full_state.start(list(p), reference_vector(ref), state)
             if self._sampling:
-                self.full_state.update(0.0, x[:N_PLANT], reference_vector(ref), state)
+                self.full_state.update(0.0, list(p), reference_vector(ref), state)
             x[N_STATE:] = state.tolist()
             self.initial_errors = {}
             return np.array(x)
@@ -274,17 +293,18 @@ class ClosedLoop:
         x = state.tolist()
         self._last_x = x  # what a sample pass updated (sample)
         p = PlantState._make(x[:N_PLANT])
+        m = self.seen(p)  # the controllers' and the outer loop's view (eq 41, 47-48)
         loop = self.loop
         ref = self.reference(t)
         dist = disturbance_values(self.terms, t)
         dx = [0.0] * len(x)
         if self.full_state is not None and self._sampling:
             plugin_state = np.array(x[N_STATE:], dtype=float)
-            self.full_state.update(t, x[:N_PLANT], reference_vector(ref), plugin_state)
+            self.full_state.update(t, list(m), reference_vector(ref), plugin_state)
             x[N_STATE:] = plugin_state.tolist()
         if self.full_state is not None:
             actions, rates, diagnostics = self.full_state(
-                t, x[:N_PLANT], reference_vector(ref), x[N_STATE:]
+                t, list(m), reference_vector(ref), x[N_STATE:]
             )
             dx[N_STATE:] = rates
             zero = LawOutput(0.0, (), 0.0, 0.0)
@@ -294,7 +314,7 @@ class ClosedLoop:
                 diagnostics,
             )  # fmt: skip
 
-        z_law = self.law(0, self.altitude_error(p, ref), x, t)
+        z_law = self.law(0, self.altitude_error(m, ref), x, t)
         uz_bar = z_law.control
         uz_filtered, phi_ref_filtered, theta_ref_filtered = (
             x[F_UZ_BAR],
@@ -305,13 +325,13 @@ class ClosedLoop:
         tau = loop.filter_time_constant
         dx[F_UZ_BAR] = eq.first_order_rate(uz_bar, uz_filtered, tau)
 
-        phi_ref, theta_ref = self.virtual_references(p, ref, uz_virtual)
+        phi_ref, theta_ref = self.virtual_references(m, ref, uz_virtual)
         dx[F_PHI_REF] = phi_ref_rate = eq.first_order_rate(phi_ref, phi_ref_filtered, tau)
         dx[F_THETA_REF] = theta_ref_rate = eq.first_order_rate(theta_ref, theta_ref_filtered, tau)
         if loop.angle_rate_reference != "filtered":
             phi_ref_rate = theta_ref_rate = 0.0
         e_phi, e_theta, e_psi = self.angle_errors(
-            p, ref, phi_ref, theta_ref, phi_ref_rate, theta_ref_rate
+            m, ref, phi_ref, theta_ref, phi_ref_rate, theta_ref_rate
         )
         outputs = {
             "z": z_law,
@@ -337,7 +357,7 @@ class ClosedLoop:
                     diagnostics):  # fmt: skip
         """From the control actions on: eq 41, the rotors, the plant (steps 4-6)."""
         phi_ref, theta_ref, phi_ref_rate, theta_ref_rate = references
-        wrench = self.applied_wrench(p, actions, dist)
+        wrench = self.applied_wrench(self.seen(p), actions, dist)  # eq 41 on what is seen
 
         saturated, thrusts = False, ()
         if self.rotors is not None:
@@ -374,6 +394,7 @@ class ClosedLoop:
             saturated,
             thrusts,
             tuple(diagnostics),
+            self.sensed,
         )
         return np.array(dx), sample
 

@@ -28,13 +28,14 @@ from ..integrator import get_integrator
 from ..plugins import is_plugin
 from ..results import STATUS_CODES, STATUS_NAMES, SimulationResult, status_message
 from ..scenario import Scenario
+from ..sensing import N_SENSING_SIGNALS
 from .closed_loop import ClosedLoop, Sample
 from .metrics import run_metrics
 
 
 def signal_vector(sample: Sample) -> np.ndarray:
     """The sample in the layout of :class:`rotorsmc.conventions.Sig` (the logged signals)."""
-    sig = np.zeros(Sig.N + len(sample.plugin_diagnostics))
+    sig = np.zeros(Sig.N + len(sample.plugin_diagnostics) + len(sample.sensed))
     ref = sample.reference
     sig[Sig.X_REF], sig[Sig.VX_REF] = ref.position[0], ref.velocity[0]
     sig[Sig.Y_REF], sig[Sig.VY_REF] = ref.position[1], ref.velocity[1]
@@ -51,7 +52,9 @@ def signal_vector(sample: Sample) -> np.ndarray:
         sig[Sig.ADJ0 + i] = sample.laws[name].adjoint
     sig[Sig.SAT] = float(sample.saturated)
     sig[Sig.F0 : Sig.F0 + len(sample.rotor_thrusts)] = sample.rotor_thrusts
-    sig[Sig.N :] = sample.plugin_diagnostics
+    n_diag = len(sample.plugin_diagnostics)
+    sig[Sig.N : Sig.N + n_diag] = sample.plugin_diagnostics
+    sig[Sig.N + n_diag :] = sample.sensed  # measured, then estimated plant states
     return sig
 
 
@@ -121,7 +124,9 @@ def _simulate_reference(
     le = scenario.log_every if log_every is None else int(log_every)
     h, n = scenario.step, scenario.n_steps
     loop = ClosedLoop(scenario, seed)
-    x = loop.start_up(initial_state(scenario))
+    x0 = initial_state(scenario)
+    loop.sense(0, x0)
+    x = loop.start_up(x0)
     nx = loop.integrated_states()
 
     times, errors, inputs, actions, saturated, thrusts = [], [], [], [], [], []
@@ -146,6 +151,8 @@ def _simulate_reference(
     sample = x_prev = None
     while True:
         t = k * h
+        if k > 0:
+            loop.sense(k, x)  # step k's measurements, held over its stages
         try:
             if loop.sample_steps and k > 0 and k % loop.sample_steps == 0:
                 x = loop.sample(t, x)  # a sampled plug-in's update (at k = 0: in the start-up)
@@ -210,6 +217,7 @@ def _simulate_reference(
     n_log = len(log_t)
     controller = scenario.controller
     n_signals = Sig.N + (len(controller.diagnostic_names()) if is_plugin(controller) else 0)
+    n_signals += 0 if scenario.sensing.ideal else N_SENSING_SIGNALS
 
     def logged(values):
         return np.array(values).reshape(n_log, n_signals)

@@ -1,0 +1,103 @@
+"""The sensors and the estimator, one step at a time (docs/sensing.md; :mod:`rotorsmc.sensing`).
+
+:class:`SensorChain` is read once per integration step k, at the step's sample (t_k, x_k): each
+channel takes its sample when one is due, holds it, delays it by its latency, and the estimator
+turns the delayed measurements into what the controllers read during the step's stages.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+
+import numpy as np
+
+from ..conventions import N_PLANT
+from ..sensing import Sensing
+
+_TIME_TOLERANCE = 1e-9
+
+
+class _Channel:
+    """One measured plant state: its sampling, bias, noise, quantisation, latency, estimate."""
+
+    def __init__(self, sensing: Sensing, state: int, group: str, axis: int, step: float,
+                 n_steps: int, noise_rng, walk_rng) -> None:  # fmt: skip
+        sensor = getattr(sensing, group)
+        self.state = state
+        self.noise = sensor.noise[axis]
+        self.bias = sensor.bias[axis]
+        per = sensor.steps_per_sample(step)
+        self.rate = 1.0 / per  # samples per step
+        self.walk = sensor.bias_walk[axis] * math.sqrt(per * step)  # per sample
+        self.quantisation = sensor.quantisation[axis]
+        self.delay = sensor.delay_steps(step)
+        self.alpha = sensing.estimator.alpha(group, step)
+        n_samples = math.floor(n_steps * self.rate + _TIME_TOLERANCE) + 1
+        self.noise_draws = noise_rng.standard_normal(n_samples) if self.noise > 0.0 else None
+        self.walk_draws = walk_rng.standard_normal(n_samples - 1) if self.walk > 0.0 else None
+        self.sample_index = -1
+        self.held = 0.0
+        self.history: deque[float] = deque(maxlen=self.delay + 1)  # held values, newest last
+        self.estimate = 0.0
+
+    def sample(self, true_value: float, j: int) -> float:
+        """Sample j: y_j = Q(x + b_j + σ n_j), with b_j the bias after j walk steps."""
+        if j > 0 and self.walk_draws is not None:
+            self.bias = self.bias + self.walk * self.walk_draws[j - 1]
+        value = true_value + self.bias
+        if self.noise_draws is not None:
+            value = value + self.noise * self.noise_draws[j]
+        q = self.quantisation
+        if q > 0.0:
+            value = q * math.floor(value / q + 0.5)
+        return value
+
+    def read(self, k: int, true_value: float) -> tuple[float, float]:
+        """(the measurement the controllers get at step k, the estimate they read)."""
+        j = math.floor(k * self.rate + _TIME_TOLERANCE)
+        if j != self.sample_index:
+            self.sample_index = j
+            self.held = self.sample(true_value, j)
+        if k == 0:
+            self.history.extend([self.held] * (self.delay + 1))  # until the first arrives
+        else:
+            self.history.append(self.held)
+        measured = self.history[0]  # held at step k - delay
+        if k == 0 or self.alpha == 1.0:
+            self.estimate = measured
+        else:
+            self.estimate = self.estimate + self.alpha * (measured - self.estimate)
+        return measured, self.estimate
+
+
+class SensorChain:
+    """The sensing of one run (``seed`` overrides the sensing's own seed)."""
+
+    def __init__(self, sensing: Sensing, step: float, duration: float,
+                 seed: int | np.random.SeedSequence | None = None) -> None:  # fmt: skip
+        ss = (
+            seed
+            if isinstance(seed, np.random.SeedSequence)
+            else np.random.SeedSequence(sensing.seed if seed is None else int(seed))
+        )
+        children = ss.spawn(2 * N_PLANT)
+        n_steps = round(duration / step)
+        self.channels = [
+            _Channel(
+                sensing,
+                c,
+                group,
+                axis,
+                step,
+                n_steps,
+                np.random.default_rng(children[2 * c]),
+                np.random.default_rng(children[2 * c + 1]),
+            )  # fmt: skip
+            for c, group, axis, _ in sensing.channels()
+        ]
+
+    def read(self, k: int, plant_state) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """(measured, estimated) plant states at step k from the true plant state x_k."""
+        pairs = [ch.read(k, float(plant_state[ch.state])) for ch in self.channels]
+        return tuple(p[0] for p in pairs), tuple(p[1] for p in pairs)
