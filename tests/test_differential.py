@@ -57,6 +57,7 @@ from rotorsmc.reference_model.runner import initial_state, signal_vector
 from rotorsmc.rotors.config import RotorConfig
 from rotorsmc.rotors.geometry import RotorFailure, hexa_plus, hexa_x
 from rotorsmc.scenario import Scenario
+from rotorsmc.sensing import ESTIMATORS, SENSOR_GROUPS, Estimator, Sensing, Sensor, mocap_sensing
 from rotorsmc.simulation import compile_run
 from rotorsmc.vehicle import Vehicle
 
@@ -308,7 +309,32 @@ def scenarios(draw, rotors=True):
             seed=draw(st.integers(0, 2**31)),
         ),
         rotors=draw(rotor_configs()) if rotors else None,
+        sensing=draw(sensings()),
     )
+
+
+@st.composite
+def sensings(draw):
+    """Ideal sensing half the time, else every sensor option drawn (docs/sensing.md)."""
+    if draw(st.booleans()):
+        return Sensing()
+
+    def sensor(group):
+        return Sensor(
+            noise=draw(st.floats(0.0, 0.02)),
+            bias=draw(st.floats(-0.02, 0.02)),
+            bias_walk=draw(st.floats(0.0, 0.02)),
+            quantisation=draw(st.sampled_from([0.0, 1e-3, 1e-2])),
+            rate=draw(st.sampled_from([0.0, 400.0, 240.0, 50.0])),
+            latency=draw(st.sampled_from([0.0, 0.001, 0.0042, 0.02])),
+            name=group,
+        )
+
+    estimator = Estimator(
+        draw(st.sampled_from(ESTIMATORS)), tuple(draw(st.floats(0.0, 0.05)) for _ in range(4))
+    )
+    sensors = {g: sensor(g) for g in SENSOR_GROUPS}
+    return Sensing(**sensors, estimator=estimator, seed=draw(st.integers(0, 2**31)))
 
 
 @st.composite
@@ -335,6 +361,7 @@ def _both_rhs(scenario: Scenario, x: np.ndarray, t: float):
     _, ws = runner.initialise(x0, run.model)
     dx_c, sig_c = runner.rhs_and_signals(t, x.copy(), run.model, ws)
     loop = ClosedLoop(scenario)
+    loop.sense(0, initial_state(scenario))  # the estimate the controllers read (as initialise)
     loop.start_up(initial_state(scenario))
     dx_r, sample = loop.derivative(t, x.copy())
     return dx_c, sig_c, dx_r, signal_vector(sample)
@@ -433,6 +460,20 @@ SHORT_RUNS = {
             )
         ),
     ),
+    "mocap-rc": dict(controller=_rc(), sensing=mocap_sensing(seed=4)),
+    "imu-gnss-ismc": dict(controller=ISMC(), sensing=rotorsmc.sensing_preset("imu-gnss")),
+    "every-sensor-option-low-pass-pd": dict(
+        sensing=Sensing(
+            position=Sensor(
+                noise=0.002, bias=0.01, bias_walk=0.01, quantisation=1e-3, rate=100.0, latency=0.02
+            ),
+            velocity=Sensor(noise=0.01, rate=240.0, latency=0.0042),
+            attitude=Sensor(noise=(1e-3, 1e-3, 3e-3), bias=(0.0, 0.002, -0.001), rate=400.0),
+            rate=Sensor(noise=0.005, bias_walk=0.002, quantisation=1e-3),
+            estimator=Estimator("low-pass", (0.01, 0.02, 0.0, 0.005)),
+            seed=9,
+        ),
+    ),  # fmt: skip
     "tabulated-reference-pd": dict(
         reference=TabulatedReference(
             str(TABLE), {"x": "yaw", "y": "yaw_rate", "z": "yaw_acc", "vx": "vx"}

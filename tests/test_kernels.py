@@ -44,6 +44,7 @@ from rotorsmc.kernel_variants import (
 from rotorsmc.reference import Lissajous
 from rotorsmc.rotors.config import RotorConfig
 from rotorsmc.rotors.geometry import RotorFailure, hexa_x
+from rotorsmc.sensing import Estimator, sensing_preset
 from rotorsmc.vehicle import Vehicle
 
 ANCHORS = {  # scenarios/paper.toml, metrics only (docs/paper-notes.md)
@@ -103,6 +104,12 @@ MIXED = {  # one kernel for the other kinds of every role (a compile costs ~15-3
         ),
         rotors=RotorConfig(hexa_x(), failure=RotorFailure(2, 0.8, 0.5, True)),
     ),
+    "ismc-imu-gnss-sensing-low-pass": dict(
+        controller=ISMC(),
+        sensing=sensing_preset("imu-gnss", seed=5).replace(
+            estimator=Estimator("low-pass", (0.0, 0.02, 0.01, 0.005))
+        ),
+    ),
 }
 
 
@@ -132,6 +139,7 @@ def test_a_kernel_binds_only_the_parts_of_its_runs():
     assert k.reference_function is signals.table2_eval
     assert k.reference_stages is signals.table2_eval_stages
     assert loop["ROTORS"] is False
+    assert loop["SENSING"] is False and k.SENSING is False  # the paper's controllers see the truth
     terms = k.disturbance_eval_stages.py_func.__globals__
     present = {"COSINE_TERMS", "SAWTOOTH_TERMS", "RANDOM_HOLD_TERMS"}
     for flag in disturbances.TERM_FLAGS.values():

@@ -15,6 +15,7 @@ from .errors import ConfigError, DesignError, RotorsmcError, SimulationError  # 
 from .linear.linearize import Linearization, OperatingPoint, linearize  # noqa: E402
 from .plugins import FullStateController, SubsystemController  # noqa: E402
 from .scenario import Scenario, load_scenario, paper_scenario  # noqa: E402
+from .sensing import Sensing, Sensor, sensing_preset  # noqa: E402
 from .simulation import SimulationResult, simulate  # noqa: E402
 from .vehicle import Vehicle  # noqa: E402
 
@@ -32,6 +33,8 @@ __all__ = [
     "OperatingPoint",
     "RotorsmcError",
     "Scenario",
+    "Sensing",
+    "Sensor",
     "SimulationError",
     "SimulationResult",
     "SubsystemController",
@@ -39,5 +42,6 @@ __all__ = [
     "linearize",
     "load_scenario",
     "paper_scenario",
+    "sensing_preset",
     "simulate",
 ]

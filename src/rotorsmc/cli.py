@@ -21,6 +21,8 @@ from .compile_status import compile_kernels, notice_if_compiling
 from .errors import ConfigError, RotorsmcError
 
 EXIT_ERROR = 2
+SENSING_PRESET_NAMES = ("ideal", "mocap", "imu-gnss")
+"""rotorsmc.sensing.SENSING_PRESETS' names, written out: the parser does not import numpy."""
 EXIT_DIVERGED = 3
 EXIT_INTERRUPTED = 130
 """128 + SIGINT; SIGTERM gives 143 and SIGHUP 129 (128 + the signal, the shell's rule)."""
@@ -159,6 +161,11 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--seed", type=_positive_int, help="disturbance seed (overrides the file)")
     s.add_argument("--log-every", type=_positive_int, help="log every n-th step")
     s.add_argument("--duration", type=float, help="simulated time, s (overrides the file)")
+    s.add_argument(
+        "--sensing",
+        choices=SENSING_PRESET_NAMES,
+        help="what the controllers see: a sensing preset (overrides the file's [sensing])",
+    )
     s.add_argument(
         "--backend",
         choices=["compiled", "reference"],
@@ -323,6 +330,10 @@ def _simulate(args: argparse.Namespace) -> int:
     )
     if args.duration is not None:
         scenario = scenario.replace(duration=args.duration)
+    if args.sensing is not None:
+        from .sensing import sensing_preset
+
+        scenario = scenario.replace(sensing=sensing_preset(args.sensing, scenario.sensing.seed))
     label = scenario.controller.name
     if args.controller and args.no_plugins:
         _refuse_plugin_names("--controller", [args.controller])
