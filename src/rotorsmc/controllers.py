@@ -14,6 +14,7 @@ unstable; the minus sign is the only reading under which its gains stabilise the
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -105,14 +106,44 @@ def _switching(name: str, value: object) -> str:
 
 
 class Controller:
-    """Interface of a subsystem controller."""
+    """Interface of a subsystem controller.
+
+    ``sample_period`` (s, a field of every built-in controller): 0 runs the law in continuous
+    time, as in the paper; Ts > 0 runs it as a digital controller at t = 0, Ts, 2 Ts, ...:
+    everything the controller computes (its actions, its states' and the outer-loop filters'
+    rates, eq 41-48 included) is computed from the measurements at the sample and held
+    (zero-order hold) until the next. The controller's states therefore advance by forward
+    Euler over Ts (docs/sensing.md).
+    """
 
     kind: int
     name: str
+    sample_period: float = 0.0
+
+    def hold_steps(self, step: float) -> int:
+        """Integration steps between the controller's samples (0: continuous time); refuses a
+        period that is not a whole number (>= 1) of steps of ``step`` s."""
+        ts = self.sample_period
+        if ts == 0.0:
+            return 0
+        k = round(ts / step)
+        if k < 1 or abs(k * step - ts) > 1e-9 * ts:
+            raise ConfigError(
+                "controller.sample_period", ts,
+                f"must be a whole number (>= 1) of integration steps of {step:g} s",
+            )  # fmt: skip
+        return k
 
     def to_array(self, nominal: Vehicle) -> np.ndarray:
         """Parameter rows (4, N_CTRL_PARAMS), one per subsystem, for :func:`controller_law`."""
         raise NotImplementedError  # pragma: no cover
+
+
+def _sample_period(controller: Controller) -> None:
+    v = controller.sample_period
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
+        raise ConfigError("controller.sample_period", v, "must be a number of seconds >= 0")
+    object.__setattr__(controller, "sample_period", float(v))
 
 
 @dataclass(frozen=True)
@@ -124,10 +155,12 @@ class PD(Controller):
     """
 
     gains: dict = field(default_factory=lambda: dict(PAPER_PD_GAINS))
+    sample_period: float = 0.0
     kind = PD_KIND
     name = "pd"
 
     def __post_init__(self) -> None:
+        _sample_period(self)
         g = _per_subsystem("controller.gains", self.gains, 2)
         for s, (kp, kd) in g.items():
             if kp <= 0 or kd <= 0:
@@ -160,10 +193,12 @@ class ISMC(Controller):
     rho: dict = field(default_factory=lambda: dict(PAPER_ISMC_RHO))
     switching: str = "sign"
     boundary_layer: float = 0.01
+    sample_period: float = 0.0
     kind = ISMC_KIND
     name = "ismc"
 
     def __post_init__(self) -> None:
+        _sample_period(self)
         if not isinstance(self.pd, PD):
             raise ConfigError("controller.pd", self.pd, "must be a PD controller")
         object.__setattr__(self, "G", _per_subsystem("controller.G", self.G, 2))
@@ -254,10 +289,12 @@ class RobustController(Controller):
     switching: str = "sign"
     boundary_layer: float = 0.01
     preset: str = "custom"
+    sample_period: float = 0.0
     kind = RC_KIND
     name = "rc"
 
     def __post_init__(self) -> None:
+        _sample_period(self)
         if not isinstance(self.subsystems, dict) or set(self.subsystems) != set(SUBSYSTEMS):
             raise ConfigError(
                 "controller.subsystems", self.subsystems, f"must define each of {list(SUBSYSTEMS)}"

@@ -149,6 +149,8 @@ class Scenario:
         if not isinstance(self.sensing, Sensing):
             raise ConfigError("sensing", self.sensing, "must be a rotorsmc.sensing.Sensing")
         self.sensing.check(self.step)
+        if isinstance(self.controller, Controller):
+            self.controller.hold_steps(self.step)  # a sample period of whole steps
 
     @property
     def n_steps(self) -> int:

@@ -623,6 +623,16 @@ def _controller_sections() -> list[Section]:
     layer = Key(
         "boundary_layer", "number", "Width ε of the boundary layer.", "units of the surface", "> 0"
     )
+    sample_period = Key(
+        "sample_period",
+        "number",
+        "0: the law runs in continuous time (the paper). Ts > 0: a digital controller, its "
+        "actions and its states' rates computed from the measurements at t = 0, Ts, 2 Ts, ... "
+        "and held until the next sample.",
+        "s",
+        "0, or a whole number of steps",
+        default=0.0,
+    )
     ismc = ISMC()
     rc_keys = (
         Key(
@@ -650,6 +660,7 @@ def _controller_sections() -> list[Section]:
             shape="{<s> = {T, R, K1, K2, K3, rho}}",
             default_text="the preset's",
         ),
+        sample_period,
     )
     paper_rows = "; ".join(
         f"{s}: T = {_toml(p.T)}, R = {p.R!r}, K1 = {p.K1!r}, K2 = {p.K2!r}, K3 = {p.K3!r}, "
@@ -678,7 +689,7 @@ def _controller_sections() -> list[Section]:
         Section(
             "controller",
             "PD control of each subsystem (eq 54).",
-            _fields(PD, [gains]),
+            _fields(PD, [gains, sample_period]),
             '[controller]\nkind = "pd"\n'
             "gains = { z = [2.0, 1.0], phi = [3.0, 1.2], theta = [3.0, 1.2], psi = [2.5, 1.0] }\n",
             variant="pd",
@@ -711,6 +722,7 @@ def _controller_sections() -> list[Section]:
                 ),
                 dataclasses.replace(switching, default=ismc.switching),
                 dataclasses.replace(layer, default=ismc.boundary_layer, unit="units of σ"),
+                sample_period,
             ),
             '[controller]\nkind = "ismc"\nswitching = "saturation"\nboundary_layer = 0.05\n'
             "rho = { z = 50.0, phi = 50.0, theta = 50.0, psi = 50.0 }\n",

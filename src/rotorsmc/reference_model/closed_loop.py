@@ -23,6 +23,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ..controllers import Controller
 from ..conventions import (
     CONTROLLER_OFFSET,
     F_PHI_REF,
@@ -142,6 +143,14 @@ class ClosedLoop:
             if isinstance(controller, (SubsystemController, FullStateController))
             else 0
         )
+        # A built-in law run as a digital controller (Controller.sample_period): between its
+        # samples the runner sets ``holding`` and the right-hand side reuses what the last
+        # sample computed (actions, controller and filter state rates, references, outputs).
+        self.hold_steps = (
+            controller.hold_steps(sc.step) if isinstance(controller, Controller) else 0
+        )
+        self.holding = False
+        self.held: tuple | None = None
         self.sensors = None if sc.sensing.ideal else SensorChain(sc.sensing, sc.step, sc.duration)
         self.estimate: PlantState | None = None  # what the controllers read (sensing on)
         self.sensed: tuple[float, ...] = ()
@@ -314,6 +323,12 @@ class ClosedLoop:
                 diagnostics,
             )  # fmt: skip
 
+        if self.holding:  # between a digital controller's samples: what the last one computed
+            actions, rates, outputs, references = self.held
+            dx[CONTROLLER_OFFSET:ROTOR_OFFSET] = rates
+            return self.plant_stage(
+                t, state, x, p, ref, dist, dx, actions, outputs, references, ()
+            )  # fmt: skip
         z_law = self.law(0, self.altitude_error(m, ref), x, t)
         uz_bar = z_law.control
         uz_filtered, phi_ref_filtered, theta_ref_filtered = (
@@ -349,6 +364,8 @@ class ClosedLoop:
                 dx[c], dx[c + 1] = outputs[name].state_rates
         actions = (uz_bar, outputs["phi"].control, outputs["theta"].control, outputs["psi"].control)
         references = (phi_ref, theta_ref, phi_ref_rate, theta_ref_rate)
+        if self.hold_steps:
+            self.held = (actions, dx[CONTROLLER_OFFSET:ROTOR_OFFSET], outputs, references)
         return self.plant_stage(
             t, state, x, p, ref, dist, dx, actions, outputs, references, diagnostics
         )

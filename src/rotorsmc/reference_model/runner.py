@@ -157,6 +157,8 @@ def _simulate_reference(
             if loop.sample_steps and k > 0 and k % loop.sample_steps == 0:
                 x = loop.sample(t, x)  # a sampled plug-in's update (at k = 0: in the start-up)
             for s in range(stages):
+                # A digital controller (sample_period) computes at its samples' first stage.
+                loop.holding = loop.hold_steps > 0 and not (s == 0 and k % loop.hold_steps == 0)
                 y = x.copy()
                 if s > 0:
                     y[:nx] += h * (a[s, :s] @ slopes[:s, :nx])
