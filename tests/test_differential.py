@@ -461,6 +461,10 @@ SHORT_RUNS = {
         ),
     ),
     "mocap-rc": dict(controller=_rc(), sensing=mocap_sensing(seed=4)),
+    "digital-rc-5-steps-mocap": dict(
+        controller=dataclasses.replace(_rc(), sample_period=0.005), sensing=mocap_sensing()
+    ),
+    "digital-ismc-20-steps": dict(controller=ISMC(sample_period=0.02)),
     "imu-gnss-ismc": dict(controller=ISMC(), sensing=rotorsmc.sensing_preset("imu-gnss")),
     "every-sensor-option-low-pass-pd": dict(
         sensing=Sensing(

@@ -10,6 +10,7 @@ reference model under every option (tests/test_differential.py draws them).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import subprocess
 import sys
@@ -277,3 +278,42 @@ def test_the_cli_flies_a_sensing_preset_and_logs_truth_and_measurement(tmp_path)
         assert name in table.column_names
     assert table.schema.field("x_measured").metadata[b"unit"] == b"m"
     assert len(STATE_NAMES) == N_PLANT
+
+
+# ----------------------------------------------------------------------------- sampled control
+
+
+@pytest.mark.parametrize("controller", ["pd", "ismc", "rc-paper"])
+def test_a_digital_controller_holds_its_actions_and_steps_its_states_by_euler(backend, controller):
+    """GIVEN sample_period = 5 steps THEN the actions are constant over each period (zero-order
+    hold) and the controller's states move linearly within it (their held rates: forward Euler
+    over the period), on both backends."""
+    n, h = 5, 0.001
+    base = rotorsmc.paper_scenario(controller).replace(duration=0.6, log_every=1)
+    sc = base.replace(controller=dataclasses.replace(base.controller, sample_period=n * h))
+    r = rotorsmc.simulate(sc, backend=backend)
+    actions = r.signals[:, Sig.UZ_BAR : Sig.TAU_PSI_CMD + 1]
+    k = np.arange(actions.shape[0])
+    first = k - k % n  # the sample each step holds
+    assert np.array_equal(actions, actions[first])
+    assert np.any(actions[n] != actions[0])  # it does sample again
+    states = r.controller_states
+    if controller != "pd":  # PD has no states
+        # x(k) = x(first) + (k - first) h rate: second differences vanish inside a period
+        second = states[2:] - 2 * states[1:-1] + states[:-2]
+        inside = (k[1:-1] % n) != 0
+        scale = np.maximum(np.abs(states).max(axis=0), 1e-12)
+        assert np.all(np.abs(second[inside]) <= 1e-9 * scale)
+        assert np.any(np.abs(second[~inside]) > 1e-9 * scale)  # the rates change at samples
+    continuous = rotorsmc.simulate(base, backend=backend)
+    assert not np.array_equal(continuous.signals[:, Sig.UZ_BAR], r.signals[:, Sig.UZ_BAR])
+
+
+def test_a_sample_period_of_part_of_a_step_is_one_line():
+    with pytest.raises(ConfigError) as err:
+        scenario_from_dict({"controller": {"kind": "pd", "sample_period": 0.0025}})
+    assert err.value.field == "controller.sample_period"
+    assert "whole number" in str(err.value) and "\n" not in str(err.value)
+    with pytest.raises(ConfigError) as err:
+        scenario_from_dict({"controller": {"kind": "ismc", "sample_period": -0.01}})
+    assert err.value.field == "controller.sample_period"

@@ -135,6 +135,11 @@ class PluginController(Controller):
     def update_function(self):
         return class_attribute(type(self), "update")
 
+    def hold_steps(self, step: float) -> int:
+        """0: a plug-in is never held by the closed loop; a sampled plug-in holds its own
+        outputs between its updates (:meth:`sample_steps`)."""
+        return 0
+
     def sample_steps(self, step: float) -> int:
         """Integration steps between the samples of a sampled (discrete-time) plug-in: its
         ``update`` runs at t = 0, Ts, 2 Ts, ... (0: continuous time, no update)."""

@@ -24,6 +24,8 @@ from ..conventions import (
     F_THETA_REF,
     F_UZ_BAR,
     N_CHANNELS,
+    N_CONTROLLER,
+    N_FILTER,
     N_PLANT,
     N_SIGNALS,
     N_STATE,
@@ -74,6 +76,11 @@ from .run_model import (
     CH_TAU_THETA,
     CH_UZ_BAR,
     FULL_STATE_PLUGIN,
+    H_ACTIONS,
+    H_RATES,
+    H_REFERENCES,
+    H_SURFACES,
+    HOLD_STEPS,
     PLUGIN_DIAGNOSTICS,
     PLUGIN_STATES,
     PLUGIN_TOTAL_DIAGNOSTICS,
@@ -91,6 +98,8 @@ from .run_model import (
     W_E0,
     W_ERROR,
     W_ESTIMATE,
+    W_HELD,
+    W_HOLD,
     W_INIT,
     W_MEASURED,
     W_ROTOR,
@@ -268,6 +277,46 @@ def _full_state(t, x, xs, model, ws, rf, dx, row, sig):
     return action[0], action[1], action[2], action[3], 0.0, 0.0, 0.0, 0.0
 
 
+N_HELD_RATES = N_CONTROLLER + N_FILTER  # the controller's states, then the outer-loop filters
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _hold(ws, dx, sig, uz_bar, tau_phi, tau_theta, tau_psi, phi_ref, theta_ref, dphi_ref,
+          dtheta_ref):  # fmt: skip
+    """Keep what a digital controller's sample computed (the sample's first stage, row 0)."""
+    o = W_HELD
+    ws[o + H_ACTIONS] = uz_bar
+    ws[o + H_ACTIONS + 1] = tau_phi
+    ws[o + H_ACTIONS + 2] = tau_theta
+    ws[o + H_ACTIONS + 3] = tau_psi
+    ws[o + H_REFERENCES] = phi_ref
+    ws[o + H_REFERENCES + 1] = theta_ref
+    ws[o + H_REFERENCES + 2] = dphi_ref
+    ws[o + H_REFERENCES + 3] = dtheta_ref
+    for i in range(N_HELD_RATES):
+        ws[o + H_RATES + i] = dx[0, CONTROLLER_OFFSET + i]
+    for i in range(8):
+        ws[o + H_SURFACES + i] = sig[SIG_SURF0 + i]
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _held(ws, dx, row, sig):
+    """What the last sample computed, for a stage between samples: its rates into ``dx[row]``,
+    its sliding and adjoint variables into the sample's signals; returns the actions and the
+    virtual references."""
+    o = W_HELD
+    for i in range(N_HELD_RATES):
+        dx[row, CONTROLLER_OFFSET + i] = ws[o + H_RATES + i]
+    if row == 0:
+        for i in range(8):
+            sig[SIG_SURF0 + i] = ws[o + H_SURFACES + i]
+    return (
+        ws[o + H_ACTIONS], ws[o + H_ACTIONS + 1], ws[o + H_ACTIONS + 2], ws[o + H_ACTIONS + 3],
+        ws[o + H_REFERENCES], ws[o + H_REFERENCES + 1], ws[o + H_REFERENCES + 2],
+        ws[o + H_REFERENCES + 3],
+    )  # fmt: skip
+
+
 @njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False, inline="always")
 def closed_loop_rhs(t, x, model, ws, toff, dx, row, sig):
     """dx/dt of the closed loop at time t (s) into ``dx[row]``; also writes the signals ``sig``.
@@ -302,11 +351,18 @@ def closed_loop_rhs(t, x, model, ws, toff, dx, row, sig):
         uz_bar, tau_phi, tau_theta, tau_psi, phi_ref, theta_ref, dphi_ref, dtheta_ref = _full_state(
             t, x, xs, model, ws, rf, dx, row, sig
         )
+    elif ws[W_HOLD] != 0.0:  # between a digital controller's samples: the last one's output
+        uz_bar, tau_phi, tau_theta, tau_psi, phi_ref, theta_ref, dphi_ref, dtheta_ref = _held(
+            ws, dx, row, sig
+        )
     else:
         uz_bar, tau_phi, tau_theta, tau_psi, phi_ref, theta_ref, dphi_ref, dtheta_ref = _cascade(
             t, x, xs, model, ws, rf, dx, row, sig, g,
             cphi_s, sphi_s, cth_s, sth_s, cpsi_s, spsi_s,
         )  # fmt: skip
+        if row == 0 and model.plugin_sizes[HOLD_STEPS] > 0:  # a sample: hold what it computed
+            _hold(ws, dx, sig, uz_bar, tau_phi, tau_theta, tau_psi, phi_ref, theta_ref, dphi_ref,
+                  dtheta_ref)  # fmt: skip
 
     # Disturbances on the control signals enter before the feedback linearisation (eq 41, on
     # the attitude the controllers see).

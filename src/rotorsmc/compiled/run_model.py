@@ -27,7 +27,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from ..conventions import CHANNELS, N_CHANNELS, N_SIGNALS, N_STATE
+from ..conventions import CHANNELS, N_CHANNELS, N_CONTROLLER, N_FILTER, N_SIGNALS, N_STATE
 from .layout import MAX_STAGES, N_REF_OUT, SENSED_CHANNELS, W_ROTOR_SCRATCH
 
 
@@ -69,8 +69,9 @@ MODEL_FIELDS = RunModel._fields
 # a full-state law the totals), and their totals, which follow the built-in state and signals.
 # PLUGIN_SAMPLE_STEPS: steps between a sampled plug-in's updates (0: continuous time).
 # SENSED_SIGNALS: the measured and estimated plant states logged after them (0: ideal sensing).
+# HOLD_STEPS: steps between a built-in digital controller's samples (0: continuous time).
 (PLUGIN_STATES, PLUGIN_DIAGNOSTICS, PLUGIN_TOTAL_STATES, PLUGIN_TOTAL_DIAGNOSTICS,
- PLUGIN_SAMPLE_STEPS, SENSED_SIGNALS, N_PLUGIN_SIZES) = range(7)  # fmt: skip
+ PLUGIN_SAMPLE_STEPS, SENSED_SIGNALS, HOLD_STEPS, N_PLUGIN_SIZES) = range(8)  # fmt: skip
 NO_PLUGIN = np.zeros(N_PLUGIN_SIZES, dtype=np.int64)
 
 # Which laws the closed loop runs (closed_loop.CONTROLLER_HOOK): the built-in ones, a plug-in's
@@ -95,7 +96,15 @@ W_SAMPLE = W_ACTION + 4  # 1 during a sample pass: a sampled plug-in updates its
 W_TORQUE = W_SAMPLE + 1  # the three attitude laws' torques (τφ, τθ, τψ)
 W_MEASURED = W_TORQUE + 3  # the plant state as the sensors deliver it this step (sensing on)
 W_ESTIMATE = W_MEASURED + SENSED_CHANNELS  # as the controllers read it (after the estimator)
-N_WORK = W_ESTIMATE + SENSED_CHANNELS
+W_HOLD = W_ESTIMATE + SENSED_CHANNELS  # 1 between a digital controller's samples
+# What a digital controller's last sample computed: its actions (4), the virtual references
+# and their rates (4), the rates of the controller and filter states (N_CONTROLLER +
+# N_FILTER) and the sliding and adjoint variables (8).
+W_HELD = W_HOLD + 1
+H_ACTIONS, H_REFERENCES, H_RATES = 0, 4, 8
+H_SURFACES = H_RATES + N_CONTROLLER + N_FILTER
+N_HELD = H_SURFACES + 8
+N_WORK = W_HELD + N_HELD
 
 # Disturbance channels inside a time block (conventions.CHANNELS order).
 (CH_ACCEL_X, CH_ACCEL_Y, CH_ACCEL_Z, CH_ACCEL_PHI, CH_ACCEL_THETA, CH_ACCEL_PSI,
@@ -186,6 +195,8 @@ def run_model(scenario, seed=None, window_steps: int | None = None):
     sizes = plugin_sizes(scenario.controller, scenario.step)
     if not scenario.sensing.ideal:
         sizes[SENSED_SIGNALS] = 2 * SENSED_CHANNELS
+    if hasattr(scenario.controller, "hold_steps"):
+        sizes[HOLD_STEPS] = scenario.controller.hold_steps(scenario.step)
     model = RunModel(
         plant_kind=plant.kind,
         plant=np.array(plant.to_array()),

@@ -43,6 +43,7 @@ from .logging import envelope, log_sample
 from .metrics import sample_metrics, weighted_integrands
 from .run_model import (
     BUILTIN_LAWS,
+    HOLD_STEPS,
     N_COUNTERS,
     N_WORK,
     O_ENV_COUNT,
@@ -59,6 +60,7 @@ from .run_model import (
     T_REFERENCE,
     TIME_BLOCK,
     W_ESTIMATE,
+    W_HOLD,
     W_INIT,
     W_MEASURED,
     W_SAMPLE,
@@ -247,6 +249,7 @@ def run_one(x0, h, n, k_stop, tableau, model, log_every, hp_alpha, logs, acc, ou
     nx = x.size if n_rot > 0 or x.size > N_STATE else ROTOR_OFFSET
     pos_bound = model.outer_loop[A_POS_BOUND]
     sample_steps = model.plugin_sizes[PLUGIN_SAMPLE_STEPS]
+    hold_steps = model.plugin_sizes[HOLD_STEPS]  # a built-in digital controller's period
     base = out[O_LOG_BASE]
     j = base
     out[O_LOGGED] = 0
@@ -286,6 +289,8 @@ def run_one(x0, h, n, k_stop, tableau, model, log_every, hp_alpha, logs, acc, ou
             ws[W_SAMPLE] = 1.0
         for s in range(-1 if k == 0 or sampling else 0, ns):
             st = s if s > 0 else 0
+            if hold_steps > 0:  # it computes at its samples' first stage, else holds
+                ws[W_HOLD] = 0.0 if s <= 0 and k % hold_steps == 0 else 1.0
             stage_state(st, x, hta, kst, y, nx)
             closed_loop_rhs(
                 t + offsets[st],
