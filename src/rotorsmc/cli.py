@@ -207,6 +207,12 @@ def _parser() -> argparse.ArgumentParser:
         help="ideal wrench (paper), hexa-X rotors with limits and motor lag, or "
         "those rotors with rotor 1 lost at 50 s",
     )
+    st.add_argument(
+        "--sensing",
+        choices=SENSING_PRESET_NAMES,
+        help="what the controllers see (docs/sensing.md); not ideal: Table 3 and the claims "
+        "beside the same runs under ideal sensing",
+    )
     st.add_argument("--no-progress", action="store_true", help="no progress display")
     st.add_argument("--no-plugins", action="store_true", help=NO_PLUGINS_HELP)
     st.add_argument(
@@ -562,6 +568,7 @@ def _study(args: argparse.Namespace) -> int:
         disturbance_reading=args.disturbance_reading,
         seed=args.seed,
         actuators=getattr(args, "actuators", "ideal") or "ideal",
+        sensing=getattr(args, "sensing", None),
     )
     res = run_study(
         Path(args.out),
@@ -573,12 +580,13 @@ def _study(args: argparse.Namespace) -> int:
         actuators=getattr(args, "actuators", "ideal") or "ideal",
         progress=not args.no_progress,
         backend=getattr(args, "backend", "compiled"),
+        sensing=getattr(args, "sensing", None),
     )
     sc = res.scenario
     print(
         f"paper study: {sc.duration:g} s, random torque "
         f"'{random_torque_reading(sc.disturbances)}', seed {sc.disturbances.seed}, "
-        f"actuators {actuator_text(sc)}"
+        f"actuators {actuator_text(sc)}, sensing {sc.sensing.label}"
     )
     for label, r in res.results.items():
         m = r.metrics

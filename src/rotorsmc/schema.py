@@ -1743,6 +1743,16 @@ _AXIS_DOC = {
     "pd": "PD gain (absolute), flown by the runs of PD controllers.",
     "ismc": "ISMC gain (absolute), flown by the runs of ISMC controllers.",
     "rc": "RC gain (absolute), any RC preset.",
+    "sensing": "A sensing preset (docs/sensing.md) instead of the base's `[sensing]`.",
+    "sensing_seed": (
+        "Explicit sensor seeds (else each replicate and sample draws its own, independent of "
+        "its disturbance seed)."
+    ),
+    "sensing_noise_scale": "Multiplies every sensor's white noise (after `sensing`).",
+    "sensing_latency": "Every sensor's latency, s (after `sensing`).",
+    "sample_period": (
+        "The built-in controllers' `sample_period`, s (a whole number of steps; 0: continuous)."
+    ),
 }
 _AXIS_VALUES = {
     "controller": None,  # the registry, at build time
@@ -1752,6 +1762,11 @@ _AXIS_VALUES = {
     "disturbance_scale": "numbers >= 0",
     "mass_error": "numbers > -1",
     "inertia_error": "numbers > -1",
+    "sensing": None,
+    "sensing_seed": "list of integers >= 0",
+    "sensing_noise_scale": "numbers >= 0",
+    "sensing_latency": "numbers >= 0",
+    "sample_period": "numbers >= 0 (whole steps)",
 }
 
 
@@ -1780,6 +1795,9 @@ def _axes(sweep_module, scenario_module) -> tuple[Axis, ...]:
         "register_controller_preset)"
     )
     values["disturbance_reading"] = f"list of {_codes(RANDOM_READINGS)}"
+    from .sensing import SENSING_PRESETS
+
+    values["sensing"] = f"list of {_codes(tuple(SENSING_PRESETS))}"
     rng = "[low, high]"
     axes = [Axis(a, (a,), values.get(a, ""), "–", _AXIS_DOC.get(a, "")) for a in GRID_ONLY_AXES]
     axes += [Axis(a, (a,), values.get(a, ""), rng, _AXIS_DOC.get(a, "")) for a in NUMERIC_AXES]

@@ -39,6 +39,7 @@ from .compiled.layout import (
     SC_DELAY,
     SC_NOISE,
     SC_NOISE_AT,
+    SC_PERIOD,
     SC_QUANT,
     SC_RATE,
     SC_WALK,
@@ -72,6 +73,20 @@ SENSING_SIGNAL_UNITS = STATE_UNITS + STATE_UNITS
 N_SENSING_SIGNALS = len(SENSING_SIGNAL_NAMES)
 
 _TIME_TOLERANCE = 1e-9  # relative: a latency or rate "whole" within rounding of a decimal
+
+
+def sample_count(n_steps: int, samples_per_step: float) -> int:
+    """Samples a sensor takes in a run of ``n_steps`` steps (sample j at the first step k with
+    ⌊k · samples_per_step⌋ >= j, j = 0, 1, ...)."""
+    return math.floor(n_steps * samples_per_step + _TIME_TOLERANCE) + 1
+
+
+def channel_draws(seed: np.random.SeedSequence, count: int) -> np.ndarray:
+    """A channel's ``count`` standard normal draws from its own generator, as float64.
+
+    They are drawn in single precision (its ziggurat is a quarter faster; a sensor's noise
+    needs no more than 24 bits), one generator per channel and kind of draw."""
+    return np.random.default_rng(seed).standard_normal(count, dtype=np.float32).astype(np.float64)
 
 
 def _axes(field_name: str, value: object, *, nonneg: bool) -> tuple[float, float, float]:
@@ -243,6 +258,22 @@ class Sensing:
     def replace(self, **changes) -> Sensing:
         return replace(self, **changes)
 
+    def with_noise_scaled(self, factor: float) -> Sensing:
+        """Every sensor's white noise multiplied by ``factor`` (>= 0)."""
+        factor = number("sensing_noise_scale", factor, nonneg=True)
+        changes = {
+            g: replace(s, noise=tuple(factor * v for v in s.noise))
+            for g, s in zip(SENSOR_GROUPS, self.sensors, strict=True)
+        }
+        return self.replace(**changes, label=f"{self.label}, noise x{factor:g}")
+
+    def with_latency(self, latency: float) -> Sensing:
+        """Every sensor's latency set to ``latency`` s."""
+        changes = {
+            g: replace(s, latency=latency) for g, s in zip(SENSOR_GROUPS, self.sensors, strict=True)
+        }
+        return self.replace(**changes, label=f"{self.label}, latency {latency:g} s")
+
     def channels(self):
         """(state index, group, axis, sensor) of each measured plant state, in state order."""
         out = []
@@ -274,17 +305,19 @@ class Sensing:
         children = ss.spawn(2 * len(STATE_NAMES))
         n_steps = round(duration / step)
         params[SE_ENABLED] = 1.0
-        draws, at, ring = [], 0, 1
+        ring, layout = 1, []  # (table start, generator child, count) of each draw block
+        at = 0
         for c, group, axis, sensor in self.channels():
             o = SE_CHANNELS + c * N_SC
             per = sensor.steps_per_sample(step)
             rate = 1.0 / per
-            n_samples = math.floor(n_steps * rate + _TIME_TOLERANCE) + 1
+            n_samples = sample_count(n_steps, rate)
             params[o + SC_NOISE] = sensor.noise[axis]
             params[o + SC_BIAS] = sensor.bias[axis]
             params[o + SC_WALK] = sensor.bias_walk[axis] * math.sqrt(per * step)
             params[o + SC_QUANT] = sensor.quantisation[axis]
             params[o + SC_RATE] = rate
+            params[o + SC_PERIOD] = per
             delay = sensor.delay_steps(step)
             params[o + SC_DELAY] = delay
             ring = max(ring, delay + 1)
@@ -292,15 +325,17 @@ class Sensing:
             params[o + SC_NOISE_AT] = params[o + SC_WALK_AT] = -1.0
             if sensor.noise[axis] > 0.0:
                 params[o + SC_NOISE_AT] = at
-                draws.append(np.random.default_rng(children[2 * c]).standard_normal(n_samples))
+                layout.append((at, 2 * c, n_samples))
                 at += n_samples
             if sensor.bias_walk[axis] > 0.0:
                 params[o + SC_WALK_AT] = at
-                walk = np.random.default_rng(children[2 * c + 1]).standard_normal(n_samples - 1)
-                draws.append(walk)
-                at += walk.size
+                layout.append((at, 2 * c + 1, n_samples - 1))
+                at += n_samples - 1
         params[SE_RING] = ring
-        return params, (np.concatenate(draws) if draws else np.zeros(1))
+        draws = np.zeros(max(at, 1))
+        for start, child, count in layout:
+            draws[start : start + count] = channel_draws(children[child], count)
+        return params, draws
 
     def describe(self) -> dict:
         """The sensing in words (reports, the run's manifest)."""

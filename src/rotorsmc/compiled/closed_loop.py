@@ -98,6 +98,7 @@ from .run_model import (
     W_E0,
     W_ERROR,
     W_ESTIMATE,
+    W_ESTIMATE_TRIG,
     W_HELD,
     W_HOLD,
     W_INIT,
@@ -157,6 +158,11 @@ full_state_update = _no_full_state_update
 # <<< hooks
 
 SIG_SURF0 = int(Sig.SURF0)
+# The plant state's indices as ints: the laws read the seen state from a tuple (below).
+I_X, I_VX, I_Y, I_VY, I_Z, I_VZ = (int(S.X), int(S.VX), int(S.Y), int(S.VY), int(S.Z), int(S.VZ))
+I_PHI, I_P, I_THETA, I_Q, I_PSI, I_R = (
+    int(S.PHI), int(S.P), int(S.THETA), int(S.Q), int(S.PSI), int(S.R)
+)  # fmt: skip
 SIG_ADJ0 = int(Sig.ADJ0)
 
 
@@ -200,13 +206,13 @@ def _cascade(t, x, xs, model, ws, rf, dx, row, sig, g, cphi, sphi, cth, sth, cps
     of its angles). Returns the four actions, the virtual references and the rates the angle
     errors use."""
     arch = model.outer_loop
-    phi, theta, psi = xs[S.PHI], xs[S.THETA], xs[S.PSI]
+    phi, theta, psi = xs[I_PHI], xs[I_THETA], xs[I_PSI]
     # Altitude first: ū_z feeds the virtual x/y loops (eq 47-48).
     uz_bar = _subsystem(
-        t, model, 0, xs[S.Z] - ws[rf + R_Z], xs[S.VZ] - ws[rf + R_VZ], x, ws, dx, row, sig
+        t, model, 0, xs[I_Z] - ws[rf + R_Z], xs[I_VZ] - ws[rf + R_VZ], x, ws, dx, row, sig
     )
-    ex, evx = xs[S.X] - ws[rf + R_X], xs[S.VX] - ws[rf + R_VX]
-    ey, evy = xs[S.Y] - ws[rf + R_Y], xs[S.VY] - ws[rf + R_VY]
+    ex, evx = xs[I_X] - ws[rf + R_X], xs[I_VX] - ws[rf + R_VX]
+    ey, evy = xs[I_Y] - ws[rf + R_Y], xs[I_VY] - ws[rf + R_VY]
     if ws[W_INIT] != 0.0:
         x[F_UZ_BAR] = uz_bar
     uz_virtual = x[F_UZ_BAR] if arch[A_THRUST_FILTERED] != 0.0 else uz_bar
@@ -242,7 +248,7 @@ def _cascade(t, x, xs, model, ws, rf, dx, row, sig, g, cphi, sphi, cth, sth, cps
         dtheta_ref = 0.0
     # The three attitude laws through one inlined copy of the law (a loop, not three copies).
     e1s = (phi - phi_ref, theta - theta_ref, psi - ws[rf + R_PSI])
-    e2s = (xs[S.P] - dphi_ref, xs[S.Q] - dtheta_ref, xs[S.R] - ws[rf + R_DPSI])
+    e2s = (xs[I_P] - dphi_ref, xs[I_Q] - dtheta_ref, xs[I_R] - ws[rf + R_DPSI])
     for k in range(3):
         ws[W_TORQUE + k] = _subsystem(t, model, k + 1, e1s[k], e2s[k], x, ws, dx, row, sig)
     tau_phi, tau_theta, tau_psi = ws[W_TORQUE], ws[W_TORQUE + 1], ws[W_TORQUE + 2]
@@ -251,22 +257,23 @@ def _cascade(t, x, xs, model, ws, rf, dx, row, sig, g, cphi, sphi, cth, sth, cps
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False, inline="always")
-def _full_state(t, x, xs, model, ws, rf, dx, row, sig):
-    """A plug-in's full-state law: plant state as seen (``xs``) and reference in, (ū_z, τφ,
-    τθ, τψ) out; the outer-loop filters stay where they are and the virtual references read 0."""
+def _full_state(t, x, seen, model, ws, rf, dx, row, sig):
+    """A plug-in's full-state law: the plant state as seen (``seen``: x[:12] or the estimate)
+    and the reference in, (ū_z, τφ, τθ, τψ) out; the outer-loop filters stay where they are
+    and the virtual references read 0."""
     sizes = model.plugin_sizes
     n, nd = sizes[PLUGIN_TOTAL_STATES], sizes[PLUGIN_TOTAL_DIAGNOSTICS]
     params = model.controller[0]
     reference = ws[rf : rf + N_REF_OUT]
     state = x[N_STATE : N_STATE + n]
     if ws[W_INIT] != 0.0:
-        full_state_start(xs[:N_PLANT], reference, params, state)
+        full_state_start(seen, reference, params, state)
     if ws[W_SAMPLE] != 0.0:
-        full_state_update(t, xs[:N_PLANT], reference, params, state)
+        full_state_update(t, seen, reference, params, state)
     action = ws[W_ACTION : W_ACTION + 4]
     full_state_law(
         t,
-        xs[:N_PLANT],
+        seen,
         reference,
         params,
         state,
@@ -336,20 +343,28 @@ def closed_loop_rhs(t, x, model, ws, toff, dx, row, sig):
     rf = toff + T_REFERENCE
     ds = toff + T_DISTURBANCE
     # What the controllers see: the true state, or (sensing on) the estimate of this step.
-    xs = x
+    # (A tuple of values rather than a view of ws: a view would alias ws, which the laws
+    # write, and every read would go back to memory.)
+    xs = (x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7], x[8], x[9], x[10], x[11])
     cphi_s, sphi_s, cth_s, sth_s, cpsi_s, spsi_s = cphi, sphi, cth, sth, cpsi, spsi
     sensing = False
     if SENSING:
         if model.sensing[SE_ENABLED] != 0.0:
             sensing = True
-            xs = ws[W_ESTIMATE : W_ESTIMATE + N_PLANT]
-            sphi_s, cphi_s = sincos(xs[S.PHI])
-            sth_s, cth_s = sincos(xs[S.THETA])
-            spsi_s, cpsi_s = sincos(xs[S.PSI])
+            e = W_ESTIMATE
+            xs = (
+                ws[e], ws[e + 1], ws[e + 2], ws[e + 3], ws[e + 4], ws[e + 5], ws[e + 6],
+                ws[e + 7], ws[e + 8], ws[e + 9], ws[e + 10], ws[e + 11],
+            )  # fmt: skip
+            et = W_ESTIMATE_TRIG  # computed once per step (runner.sensed_trig)
+            sphi_s, cphi_s = ws[et], ws[et + 1]
+            sth_s, cth_s = ws[et + 2], ws[et + 3]
+            spsi_s, cpsi_s = ws[et + 4], ws[et + 5]
 
     if CONTROLLER_HOOK == FULL_STATE_PLUGIN:
+        seen = ws[W_ESTIMATE : W_ESTIMATE + N_PLANT] if sensing else x[:N_PLANT]
         uz_bar, tau_phi, tau_theta, tau_psi, phi_ref, theta_ref, dphi_ref, dtheta_ref = _full_state(
-            t, x, xs, model, ws, rf, dx, row, sig
+            t, x, seen, model, ws, rf, dx, row, sig
         )
     elif ws[W_HOLD] != 0.0:  # between a digital controller's samples: the last one's output
         uz_bar, tau_phi, tau_theta, tau_psi, phi_ref, theta_ref, dphi_ref, dtheta_ref = _held(

@@ -134,8 +134,9 @@ SE_ENABLED, SE_RING, SE_CHANNELS = 0, 1, 2  # SE_RING: the latency ring's length
     SC_NOISE_AT,  # start of the channel's noise draws in the draw table (-1: no noise)
     SC_WALK_AT,  # start of its bias-walk draws (-1: no walk)
     SC_ALPHA,  # the estimator's low-pass factor per step (1: the measurement as it is)
-) = range(9)
-N_SC = 9
+    SC_PERIOD,  # steps per sample, 1 / SC_RATE (a multiplication in the kernel, not a division)
+) = range(10)
+N_SC = 10
 SENSED_CHANNELS = 12  # the plant state (conventions.STATE_NAMES)
 N_SENSING_PARAMS = SE_CHANNELS + SENSED_CHANNELS * N_SC
 

@@ -96,7 +96,8 @@ W_SAMPLE = W_ACTION + 4  # 1 during a sample pass: a sampled plug-in updates its
 W_TORQUE = W_SAMPLE + 1  # the three attitude laws' torques (τφ, τθ, τψ)
 W_MEASURED = W_TORQUE + 3  # the plant state as the sensors deliver it this step (sensing on)
 W_ESTIMATE = W_MEASURED + SENSED_CHANNELS  # as the controllers read it (after the estimator)
-W_HOLD = W_ESTIMATE + SENSED_CHANNELS  # 1 between a digital controller's samples
+W_ESTIMATE_TRIG = W_ESTIMATE + SENSED_CHANNELS  # sin, cos of the estimated φ, θ, ψ
+W_HOLD = W_ESTIMATE_TRIG + 6  # 1 between a digital controller's samples
 # What a digital controller's last sample computed: its actions (4), the virtual references
 # and their rates (4), the rates of the controller and filter states (N_CONTROLLER +
 # N_FILTER) and the sliding and adjoint variables (8).

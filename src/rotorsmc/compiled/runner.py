@@ -60,6 +60,7 @@ from .run_model import (
     T_REFERENCE,
     TIME_BLOCK,
     W_ESTIMATE,
+    W_ESTIMATE_TRIG,
     W_HOLD,
     W_INIT,
     W_MEASURED,
@@ -72,6 +73,7 @@ from .run_model import (
 from .sensing import memory_size, sense
 from .signals import reference_eval, reference_eval_stages, stage_rotation
 from .stepper import stage_state, step_state
+from .trig import sincos
 
 HALF_PI = 0.5 * math.pi
 OPTIONS = {"cache": True, "error_model": "numpy", "fastmath": {"contract"}, "_nrt": False}
@@ -124,6 +126,15 @@ def diverged(x, nx, pos_bound):
     if abs(x[S.X]) > pos_bound or abs(x[S.Y]) > pos_bound or abs(x[S.Z]) > pos_bound:
         return STATUS_POSITION
     return STATUS_COMPLETED
+
+
+@njit(**OPTIONS, inline="always")
+def sensed_trig(ws):
+    """sin and cos of the estimated angles, once per step (the controllers' trigonometry)."""
+    for i, a in enumerate((S.PHI, S.THETA, S.PSI)):
+        s, c = sincos(ws[W_ESTIMATE + a])
+        ws[W_ESTIMATE_TRIG + 2 * i] = s
+        ws[W_ESTIMATE_TRIG + 2 * i + 1] = c
 
 
 @njit(**OPTIONS)
@@ -278,7 +289,9 @@ def run_one(x0, h, n, k_stop, tableau, model, log_every, hp_alpha, logs, acc, ou
         step_signals(model, t, offsets, ns, ref_trig, dist_trig, phase, anchor, ws)
         if SENSING:
             if model.sensing[SE_ENABLED] != 0.0:  # what the controllers read over this step
-                sense(k, x, model.sensing, model.sensing_draws, sensed, ws, W_MEASURED, W_ESTIMATE)
+                if sense(k, x, model.sensing, model.sensing_draws, sensed, ws, W_MEASURED,
+                         W_ESTIMATE):  # fmt: skip
+                    sensed_trig(ws)  # the estimated angles changed
         # One call site for the right-hand side (it is inlined): stage 0 is the sample at t_k.
         # At k = 0 a start-up pass (s = -1) comes first: with ws[W_INIT] set, the right-hand
         # side records the initial errors and sets the filter states (in y, then in x). Going

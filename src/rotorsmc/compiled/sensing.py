@@ -24,6 +24,7 @@ from .layout import (
     SC_DELAY,
     SC_NOISE,
     SC_NOISE_AT,
+    SC_PERIOD,
     SC_QUANT,
     SC_RATE,
     SC_WALK,
@@ -36,13 +37,18 @@ from .layout import (
 TIME_TOLERANCE = 1e-9
 """A sample whose instant falls within this fraction of a step of a step counts as at it."""
 
-# The sensing memory: per channel its held sample, current bias, estimate and sample index,
-# then the ring of held values (SE_RING rows of SENSED_CHANNELS).
-M_HELD = 0
-M_BIAS = M_HELD + SENSED_CHANNELS
-M_ESTIMATE = M_BIAS + SENSED_CHANNELS
-M_SAMPLE = M_ESTIMATE + SENSED_CHANNELS
-M_RING = M_SAMPLE + SENSED_CHANNELS
+# The sensing memory: per channel its current bias; per sensor the index of its newest sample,
+# the step of its next one, the index of the sample the controllers have and the step the next
+# arrives; then the ring of the last SE_RING samples (rows of SENSED_CHANNELS, sample j in row
+# j % SE_RING).
+M_BIAS = 0
+M_SAMPLE = M_BIAS + SENSED_CHANNELS
+M_NEXT_SAMPLE = M_SAMPLE + 4
+M_ARRIVED = M_NEXT_SAMPLE + 4
+M_NEXT_ARRIVAL = M_ARRIVED + 4
+M_SAMPLE_ROW = M_NEXT_ARRIVAL + 4  # the ring rows of the newest and of the arrived sample
+M_ARRIVED_ROW = M_SAMPLE_ROW + 4
+M_RING = M_ARRIVED_ROW + 4
 
 
 @njit(cache=True, error_model="numpy", _nrt=False, inline="always")
@@ -51,44 +57,107 @@ def memory_size(params):
     return M_RING + SENSED_CHANNELS * max(int(params[SE_RING]), 1)
 
 
+N_GROUPS = 4
+ATTITUDE_GROUP = 2
+"""The sensors (position, velocity, attitude, rate: sensing.GROUP_STATES); sensor g's channels
+(plant states) are g % 2 + 6 (g // 2) + 2 a for its axes a = 0, 1, 2, and share its sample
+instants and latency."""
+
+
+@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
+def _sample(c, j, first, x, params, draws, mem):
+    """Channel c's sample j from the true state: bias walk, noise, quantisation."""
+    o = SE_CHANNELS + c * N_SC
+    bias = params[o + SC_BIAS] if first else mem[M_BIAS + c]
+    walk_at = int(params[o + SC_WALK_AT])
+    if j > 0 and walk_at >= 0:
+        bias = bias + params[o + SC_WALK] * draws[walk_at + j - 1]
+    mem[M_BIAS + c] = bias
+    value = x[c] + bias
+    noise_at = int(params[o + SC_NOISE_AT])
+    if noise_at >= 0:
+        value = value + params[o + SC_NOISE] * draws[noise_at + j]
+    q = params[o + SC_QUANT]
+    if q > 0.0:
+        value = q * math.floor(value / q + 0.5)
+    return value
+
+
+@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
+def _first_step(j, rate, period):
+    """The first step k with ⌊k · rate + tol⌋ >= j: where sample j is taken (``period``:
+    1 / rate, the estimate that the two loops correct to the rule's exact step)."""
+    if rate == 1.0:
+        return j
+    if j <= 0:
+        return 0
+    k = int(math.ceil((j - TIME_TOLERANCE) * period))
+    while math.floor(k * rate + TIME_TOLERANCE) < j:
+        k += 1
+    while k > 0 and math.floor((k - 1) * rate + TIME_TOLERANCE) >= j:
+        k -= 1
+    return k
+
+
 @njit(cache=True, error_model="numpy", _nrt=False)
 def sense(k, x, params, draws, mem, ws, measured, estimated):
     """Step k's sensing from the true state ``x``: the measurement each channel delivers now
-    into ``ws[measured + c]``, the estimate the controllers read into ``ws[estimated + c]``."""
+    into ``ws[measured + c]``, the estimate the controllers read into ``ws[estimated + c]``
+    (both kept there between the steps that change them).
+
+    The measurement at step k is sample J(max(k - d, 0)), J(k) = ⌊k · rate · h⌋: a sensor's
+    three channels share its sample instants and latency d, so a sensor keeps the steps of its
+    next sample and of its next arrival (a sample d steps after it is taken) and works only at
+    those steps (and every step for a low-pass estimate). Samples in flight wait in a ring.
+    Returns whether the estimated angles changed (their trigonometry is then recomputed)."""
     ring = max(int(params[SE_RING]), 1)
-    slot = k % ring
-    for c in range(SENSED_CHANNELS):
-        o = SE_CHANNELS + c * N_SC
-        j = math.floor(k * params[o + SC_RATE] + TIME_TOLERANCE)
-        if k == 0 or j != mem[M_SAMPLE + c]:
-            mem[M_SAMPLE + c] = j
-            bias = params[o + SC_BIAS] if k == 0 else mem[M_BIAS + c]
-            walk_at = int(params[o + SC_WALK_AT])
-            if j > 0 and walk_at >= 0:
-                bias = bias + params[o + SC_WALK] * draws[walk_at + j - 1]
-            mem[M_BIAS + c] = bias
-            value = x[c] + bias
-            noise_at = int(params[o + SC_NOISE_AT])
-            if noise_at >= 0:
-                value = value + params[o + SC_NOISE] * draws[noise_at + j]
-            q = params[o + SC_QUANT]
-            if q > 0.0:
-                value = q * math.floor(value / q + 0.5)
-            mem[M_HELD + c] = value
-        held = mem[M_HELD + c]
-        if k == 0:
-            for r in range(ring):  # until the first sample arrives, the controllers read it
-                mem[M_RING + r * SENSED_CHANNELS + c] = held
+    angles_changed = k == 0
+    for g in range(N_GROUPS):
+        first_channel = g % 2 + 6 * (g // 2)
+        head = SE_CHANNELS + first_channel * N_SC
+        rate, period = params[head + SC_RATE], params[head + SC_PERIOD]
+        delay = int(params[head + SC_DELAY])
+        taken = k == 0 or k >= mem[M_NEXT_SAMPLE + g]
+        if taken:
+            j = 0 if k == 0 else int(mem[M_SAMPLE + g]) + 1
+            mem[M_SAMPLE + g] = j
+            mem[M_NEXT_SAMPLE + g] = _first_step(j + 1, rate, period)
+            # sample j's row, j % ring, advanced by one row per sample (no integer division)
+            slot = 0 if k == 0 else int(mem[M_SAMPLE_ROW + g]) + 1
+            if slot == ring:
+                slot = 0
+            mem[M_SAMPLE_ROW + g] = slot
+            row = M_RING + slot * SENSED_CHANNELS
+            for a in range(3):
+                c = first_channel + 2 * a
+                mem[row + c] = _sample(c, j, k == 0, x, params, draws, mem)
+        arrived = k == 0 or k >= mem[M_NEXT_ARRIVAL + g]
+        if arrived:
+            j = 0 if k == 0 else int(mem[M_ARRIVED + g]) + 1
+            mem[M_ARRIVED + g] = j
+            mem[M_NEXT_ARRIVAL + g] = _first_step(j + 1, rate, period) + delay
+            slot = 0 if k == 0 else int(mem[M_ARRIVED_ROW + g]) + 1
+            if slot == ring:
+                slot = 0
+            mem[M_ARRIVED_ROW + g] = slot
+            row = M_RING + slot * SENSED_CHANNELS
+            for a in range(3):
+                c = first_channel + 2 * a
+                ws[measured + c] = mem[row + c]
+        alpha = params[head + SC_ALPHA]
+        if g == ATTITUDE_GROUP and (arrived or alpha != 1.0):
+            angles_changed = True
+        if alpha == 1.0:
+            if arrived:
+                for a in range(3):
+                    c = first_channel + 2 * a
+                    ws[estimated + c] = ws[measured + c]
         else:
-            mem[M_RING + slot * SENSED_CHANNELS + c] = held
-        delay = int(params[o + SC_DELAY])
-        back = (k - delay) % ring if k >= delay else 0
-        m = mem[M_RING + back * SENSED_CHANNELS + c]
-        ws[measured + c] = m
-        alpha = params[o + SC_ALPHA]
-        if k == 0 or alpha == 1.0:
-            e = m
-        else:
-            e = mem[M_ESTIMATE + c] + alpha * (m - mem[M_ESTIMATE + c])
-        mem[M_ESTIMATE + c] = e
-        ws[estimated + c] = e
+            for a in range(3):
+                c = first_channel + 2 * a
+                if k == 0:
+                    ws[estimated + c] = ws[measured + c]
+                else:
+                    e = ws[estimated + c]
+                    ws[estimated + c] = e + alpha * (ws[measured + c] - e)
+    return angles_changed

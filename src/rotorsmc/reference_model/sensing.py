@@ -13,7 +13,7 @@ from collections import deque
 import numpy as np
 
 from ..conventions import N_PLANT
-from ..sensing import Sensing
+from ..sensing import Sensing, channel_draws, sample_count
 
 _TIME_TOLERANCE = 1e-9
 
@@ -22,7 +22,7 @@ class _Channel:
     """One measured plant state: its sampling, bias, noise, quantisation, latency, estimate."""
 
     def __init__(self, sensing: Sensing, state: int, group: str, axis: int, step: float,
-                 n_steps: int, noise_rng, walk_rng) -> None:  # fmt: skip
+                 n_steps: int, noise_seed, walk_seed) -> None:  # fmt: skip
         sensor = getattr(sensing, group)
         self.state = state
         self.noise = sensor.noise[axis]
@@ -33,9 +33,9 @@ class _Channel:
         self.quantisation = sensor.quantisation[axis]
         self.delay = sensor.delay_steps(step)
         self.alpha = sensing.estimator.alpha(group, step)
-        n_samples = math.floor(n_steps * self.rate + _TIME_TOLERANCE) + 1
-        self.noise_draws = noise_rng.standard_normal(n_samples) if self.noise > 0.0 else None
-        self.walk_draws = walk_rng.standard_normal(n_samples - 1) if self.walk > 0.0 else None
+        n_samples = sample_count(n_steps, self.rate)
+        self.noise_draws = channel_draws(noise_seed, n_samples) if self.noise > 0.0 else None
+        self.walk_draws = channel_draws(walk_seed, n_samples - 1) if self.walk > 0.0 else None
         self.sample_index = -1
         self.held = 0.0
         self.history: deque[float] = deque(maxlen=self.delay + 1)  # held values, newest last

@@ -127,6 +127,53 @@ def table3_blocks(
     )
 
 
+def sensing_blocks(scenario, results, ideal_results, claims, ideal_claims) -> list[tuple]:
+    """Table 3 under the scenario's sensing beside the same runs under ideal sensing and the
+    paper, and each claim's verdict under both (``rotorsmc study paper --sensing PRESET``)."""
+    label = scenario.sensing.label
+    header = ["Controller", "Criterion", f"Sensing `{label}`", "Ideal sensing", "Paper"]
+    rows = []
+    for name, r in results.items():
+        ideal = ideal_results.get(name)
+        row = PAPER_ROW.get(name)
+        paper = PAPER_TABLE3[row] if row else None
+        rows.append([name, "status", status_text(r), status_text(ideal) if ideal else "—", ""])
+        for c in (*TABLE3_METRICS, "energy_inputs"):
+            theirs = (
+                "—" if paper is None else f"{paper['energy' if c == 'energy_inputs' else c]:.4f}"
+            )
+            name_c = "E_T, applied inputs" if c == "energy_inputs" else CRITERION_NAMES[c]
+            rows.append([
+                name, name_c, _num(r.metrics[c]), _num(ideal.metrics[c]) if ideal else "—", theirs
+            ])  # fmt: skip
+        chatter = "chattering (total variation of the actions per s)"
+        rows.append([
+            name, chatter, _num(r.metrics["chattering"]),
+            _num(ideal.metrics["chattering"]) if ideal else "—", "",
+        ])  # fmt: skip
+    ideal_by_key = {c.key: c for c in ideal_claims}
+    claim_rows = [
+        [c.statement, c.verdict, ideal_by_key[c.key].verdict if c.key in ideal_by_key else "—"]
+        for c in claims
+    ]
+    return [
+        ("h", 0, f"Under sensing `{label}`: beside ideal sensing and the paper"),
+        (
+            "p",
+            f"Every controller flown twice on the same disturbances: the controllers reading the "
+            f"`{label}` sensors (seed {scenario.sensing.seed}), and reading the true state "
+            "(ideal sensing, the paper's setting). Metrics are of the true state in both.",
+        ),
+        ("table", header, rows),
+        ("table", ["Claim", f"Sensing `{label}`", "Ideal sensing"], claim_rows),
+    ]
+
+
+def sensing_blocks_at(blocks: list[tuple], level: int) -> list[tuple]:
+    """``blocks`` with their headings (level 0: the caller's) at ``level``."""
+    return [("h", level, b[2]) if b[0] == "h" and b[1] == 0 else b for b in blocks]
+
+
 def _term_text(t) -> str:
     if isinstance(t, Cosine):
         return f"{t.amplitude:g} cos({t.angular_frequency:g} t)"
@@ -407,6 +454,7 @@ def report_blocks(
     scenario_file=None,
     audit=None,
     certificates=None,
+    sensing=None,
 ) -> list[tuple]:
     """The blocks of ``report.md`` and ``report.html``.
 
@@ -414,7 +462,8 @@ def report_blocks(
     ``(path, audit.json content)`` of a reproduction audit found in the same folder tree
     (:func:`rotorsmc.studies.audit.report.find_audit`), cited in the report;
     ``certificates`` maps an RC's label to its certificate check
-    (:func:`rotorsmc.studies.paper.run.certificate_checks`), reported after the claims.
+    (:func:`rotorsmc.studies.paper.run.certificate_checks`), reported after the claims;
+    ``sensing``: the blocks of :func:`sensing_blocks` (a study under realistic sensing).
     """
     reading = random_torque_reading(scenario.disturbances)
     blocks: list[tuple] = [("h", 1, "rotorsmc: the paper's study (Section V) rerun")]
@@ -453,6 +502,13 @@ def report_blocks(
                 f"Controllers: {', '.join(f'`{k}`' for k in labels)}.",
                 f"Random torque reading `{reading}`, seed {scenario.disturbances.seed}, actuators "
                 f"{actuator_text(scenario)}.",
+                f"Sensing `{scenario.sensing.label}`"
+                + (
+                    " (the controllers read the true state, continuously: the paper)."
+                    if scenario.sensing.ideal
+                    else f", sensor seed {scenario.sensing.seed} (docs/sensing.md): the "
+                    "controllers read the sensors; every metric is of the true state."
+                ),
             ],
         )
     )
@@ -480,6 +536,8 @@ def report_blocks(
         )
     )
     blocks.append(("list", [c.line() for c in claims]))
+    if sensing:
+        blocks += sensing_blocks_at(sensing, 2)
     if abs(scenario.duration - PAPER_DURATION) > 1e-9:
         blocks.append(
             (

@@ -50,6 +50,7 @@ from ...disturbance import RANDOM_READINGS
 from ...kernel_variants import shared_kernel
 from ...results import SimulationResult
 from ...scenario import Scenario
+from ...sensing import Sensing
 from ...simulation import simulate
 from ..audit.report import find_audit
 from ..document import render_html, render_markdown
@@ -61,6 +62,8 @@ from .report import (
     rc_parameters,
     report_blocks,
     scenario_dict,
+    sensing_blocks,
+    sensing_blocks_at,
     table3_blocks,
 )
 from .sensitivity import SensitivityRow, run_sensitivity
@@ -174,6 +177,7 @@ def run_study(
     actuators: str = "ideal",
     progress: bool = True,
     backend: str = "compiled",
+    sensing: str | None = None,
 ) -> StudyResult:
     """Rerun the paper's Section V study and write its files under ``out`` (module docstring).
 
@@ -185,8 +189,10 @@ def run_study(
         leaves it as it was.
     controllers
         Labels among :data:`DEFAULT_CONTROLLERS` (``rc`` is an alias of ``rc-paper``).
-    scenario_path, duration, disturbance_reading, seed, actuators
-        See :func:`study_scenario`.
+    scenario_path, duration, disturbance_reading, seed, actuators, sensing
+        See :func:`study_scenario`. Under a sensing other than ideal every controller is also
+        flown with ideal sensing, and the report sets Table 3 and the claims under that
+        sensing beside the ideal run's and the paper's.
     progress
         Show a progress bar on stderr (only when it is a terminal).
     backend
@@ -212,8 +218,10 @@ def run_study(
         disturbance_reading=disturbance_reading,
         seed=seed,
         actuators=actuators,
+        sensing=sensing,
     )
     reading = random_torque_reading(scenario.disturbances)
+    sensed = not scenario.sensing.ideal
     out = Path(out)
     files: dict[str, Path] = {}
     bar = _progress(len(labels) + 5, progress)
@@ -229,9 +237,12 @@ def run_study(
         runs = {label: study_controller(scenario, label) for label in labels}
         # One kernel for every run of the study, the sensitivity batch's readings included:
         # one compile rather than one per controller and reading.
-        variants = list(runs.values()) + [
-            with_disturbance_reading(sc, r) for sc in runs.values() for r in readings
-        ]
+        ideal_runs = {k: sc.replace(sensing=Sensing()) for k, sc in runs.items()} if sensed else {}
+        variants = (
+            list(runs.values())
+            + list(ideal_runs.values())
+            + [with_disturbance_reading(sc, r) for sc in runs.values() for r in readings]
+        )
         stack.enter_context(shared_kernel(variants))
         # The kernels first, as a step of their own: a cold first run compiles them
         bar.set_description("loading the kernels")
@@ -250,6 +261,12 @@ def run_study(
             if results[label].status == "interrupted":  # Ctrl-C stops the study, not a run
                 raise KeyboardInterrupt
             bar.update()
+        ideal_results: dict[str, SimulationResult] = {}
+        for label, sc in ideal_runs.items():
+            bar.set_description(f"simulating {label}, ideal sensing")
+            ideal_results[label] = simulate(sc, backend=backend)
+            if ideal_results[label].status == "interrupted":
+                raise KeyboardInterrupt
 
         bar.set_description("sensitivity (batch)")
         known = {(label, reading): r.scenario.controller for label, r in results.items()}
@@ -293,6 +310,8 @@ def run_study(
             "step_s": scenario.step,
             "log_every": scenario.log_every,
             "backend": backend,
+            "sensing": scenario.sensing.label,
+            "sensing_seed": scenario.sensing.seed,
         }
         for label, r in results.items():
             files[f"run_{label}"] = write_timeseries(
@@ -301,10 +320,19 @@ def run_study(
         files["metrics_csv"] = atomic_write_bytes(
             work / "metrics.csv", metrics_csv_text(results).encode()
         )
-        files["table3_md"] = atomic_write_bytes(
-            work / "table3.md", render_markdown(table3_blocks(results, scenario)).encode()
-        )
         claims = evaluate_claims({k: Outcome.of(r) for k, r in results.items()})
+        ideal_claims = (
+            evaluate_claims({k: Outcome.of(r) for k, r in ideal_results.items()}) if sensed else []
+        )
+        comparison = (
+            sensing_blocks(scenario, results, ideal_results, claims, ideal_claims) if sensed else []
+        )
+        files["table3_md"] = atomic_write_bytes(
+            work / "table3.md",
+            render_markdown(
+                table3_blocks(results, scenario) + sensing_blocks_at(comparison, 1)
+            ).encode(),
+        )
         wall = time.perf_counter() - t0
         files["study_json"] = work / "study.json"
         files["report_md"] = work / "report.md"
@@ -321,6 +349,7 @@ def run_study(
             scenario_file=None if scenario_path is None else Path(scenario_path).name,
             audit=audit,
             certificates=checks,
+            sensing=comparison,
         )
         write_json(
             files["study_json"],
@@ -341,6 +370,14 @@ def run_study(
                     for c in claims
                 ],
                 "sensitivity": [dataclasses.asdict(s) for s in sensitivity],
+                "sensing": scenario.sensing.describe(),
+                "ideal_sensing_runs": {
+                    k: {**r.summary(), "controller": k} for k, r in ideal_results.items()
+                },
+                "ideal_sensing_claims": [
+                    {"key": c.key, "verdict": c.verdict, "evidence": c.evidence}
+                    for c in ideal_claims
+                ],
                 "certificates": {
                     label: {s: d.as_dict() for s, d in v.verdicts.items()}
                     for label, v in checks.items()

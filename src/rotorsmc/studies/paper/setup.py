@@ -223,6 +223,7 @@ def study_scenario(
     disturbance_reading: str | None = None,
     seed: int | None = None,
     actuators: str = "ideal",
+    sensing: str | None = None,
 ) -> Scenario:
     """The paper scenario (``scenarios/paper.toml``) with the study's options applied.
 
@@ -242,6 +243,9 @@ def study_scenario(
         ``"ideal"`` (the paper: the wrench is applied directly), ``"realistic"`` (hexa-X rotors
         with thrust limits and motor lag) or ``"rotor-failure"`` (realistic, and rotor 1 stops
         at 50 s; the allocator is told).
+    sensing
+        A sensing preset (``ideal``, ``mocap``, ``imu-gnss``: docs/sensing.md) the controllers
+        fly under, its seed the file's ``sensing.seed`` (default: the file's sensing).
     """
     scenario = load_scenario(paper_scenario_path() if scenario_path is None else scenario_path)
     if duration is not None:
@@ -262,4 +266,8 @@ def study_scenario(
         scenario = scenario.replace(
             disturbances=dataclasses.replace(scenario.disturbances, seed=int(seed))
         )
+    if sensing is not None:
+        from ...sensing import sensing_preset
+
+        scenario = scenario.replace(sensing=sensing_preset(sensing, scenario.sensing.seed))
     return _with_actuators(scenario, actuators)

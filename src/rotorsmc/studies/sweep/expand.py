@@ -78,6 +78,10 @@ def _sample_values(spec: SweepSpec, j: int) -> dict[str, float]:
 
 def _applies(axis: str, controller_kind: int) -> bool:
     head = axis.partition(".")[0]
+    if axis == "sample_period":  # a plug-in samples itself (its own sample_period)
+        from ...plugins import PLUGIN_KIND
+
+        return controller_kind != PLUGIN_KIND
     return head not in _GAIN_KIND or _GAIN_KIND[head] == controller_kind
 
 
@@ -230,6 +234,30 @@ def build_scenario(spec: SweepSpec, run: SweepRun, controllers: dict[str, Contro
         dist = _with_reading(dist, p["disturbance_reading"])
     if "disturbance_scale" in p:
         dist = dataclasses.replace(dist, scale=base.disturbances.scale * p["disturbance_scale"])
+    if p.get("sample_period") is not None:  # None for a plug-in (it samples itself)
+        ctrl = dataclasses.replace(ctrl, sample_period=p["sample_period"])
     return base.replace(
-        controller=ctrl, uncertainty=unc, initial_state=tuple(x0), disturbances=dist, log_every=0
-    )
+        controller=ctrl, uncertainty=unc, initial_state=tuple(x0), disturbances=dist, log_every=0,
+        sensing=run_sensing(spec, run),
+    )  # fmt: skip
+
+
+def run_sensing(spec: SweepSpec, run: SweepRun):
+    """The sensing of ``run``: the base's, or the ``sensing`` axis's preset; the noise scaled
+    by ``sensing_noise_scale``, every sensor's latency set by ``sensing_latency``; its seed the
+    ``sensing_seed`` axis's, else ``SeedSequence(spec.seed, spawn_key=(2, replicate, sample))``
+    (independent of the run's disturbance seed)."""
+    from ...sensing import sensing_preset
+
+    p = run.params
+    sensing = spec.base.sensing
+    if p.get("sensing") is not None:
+        sensing = sensing_preset(p["sensing"], sensing.seed)
+    if p.get("sensing_noise_scale") is not None:
+        sensing = sensing.with_noise_scaled(p["sensing_noise_scale"])
+    if p.get("sensing_latency") is not None:
+        sensing = sensing.with_latency(p["sensing_latency"])
+    if p.get("sensing_seed") is not None:
+        return sensing.replace(seed=int(p["sensing_seed"]))
+    ss = np.random.SeedSequence(spec.seed, spawn_key=(2, run.replicate, run.sample))
+    return sensing.replace(seed=int(ss.generate_state(1)[0]))

@@ -52,10 +52,24 @@ GAIN_PARAMETERS = {
 SUBSYSTEM_GROUPS = {**{s: (s,) for s in SUBSYSTEMS}, "angles": ("phi", "theta", "psi")}
 """The ``<subsystems>`` suffix of a gain axis: one subsystem, or ``angles`` for φ, θ, ψ."""
 
-GRID_ONLY_AXES = ("controller", "disturbance_reading", "disturbance_seed", "replicate")
+GRID_ONLY_AXES = (
+    "controller",
+    "disturbance_reading",
+    "disturbance_seed",
+    "replicate",
+    "sensing",
+    "sensing_seed",
+)
 """Axes that take a list (or, for ``replicate``, a count) and cannot be sampled at random."""
 
-NUMERIC_AXES = ("disturbance_scale", "mass_error", "inertia_error")
+NUMERIC_AXES = (
+    "disturbance_scale",
+    "mass_error",
+    "inertia_error",
+    "sensing_noise_scale",
+    "sensing_latency",
+    "sample_period",
+)
 """Numeric axes besides ``initial_offset.<state>`` and the gain axes."""
 
 DEFAULT_SUMMARY_METRICS = ("iae", "itae", "ise", "itse", "energy_inputs", "energy_actions")
@@ -156,8 +170,10 @@ def axis_kind(name: str) -> str:
         return "controller"
     if name == "disturbance_reading":
         return "reading"
-    if name == "disturbance_seed":
+    if name in ("disturbance_seed", "sensing_seed"):
         return "seed"
+    if name == "sensing":
+        return "sensing"
     if name == "replicate":
         return "count"
     if name in NUMERIC_AXES:
@@ -224,6 +240,8 @@ def _check_number(field: str, name: str, v: object) -> float:
         raise ConfigError(field, v, "must be >= 0 (a multiple of the base disturbances)")
     if name in ("mass_error", "inertia_error") and v <= -1.0:
         raise ConfigError(field, v, "must be > -1 (a relative error)")
+    if name in ("sensing_noise_scale", "sensing_latency", "sample_period") and v < 0:
+        raise ConfigError(field, v, "must be >= 0")
     head, _, tail = name.partition(".")
     if head in GAIN_PARAMETERS:
         param = tail.rpartition("_")[0]
@@ -266,6 +284,11 @@ def _grid_axis(name: str, value: object, base: Scenario, folder: Path | None = N
         elif kind == "seed":
             if not is_int(v) or v < 0:
                 raise ConfigError(f, v, "must be an integer >= 0")
+        elif kind == "sensing":
+            from ...sensing import SENSING_PRESETS
+
+            if not isinstance(v, str) or v not in SENSING_PRESETS:
+                raise ConfigError(f, v, f"must be one of {list(SENSING_PRESETS)}")
         else:
             v = _check_number(f, name, v)
         if v in out:
