@@ -317,3 +317,30 @@ def test_a_sample_period_of_part_of_a_step_is_one_line():
     with pytest.raises(ConfigError) as err:
         scenario_from_dict({"controller": {"kind": "ismc", "sample_period": -0.01}})
     assert err.value.field == "controller.sample_period"
+
+
+def test_the_paper_study_under_a_sensing_preset_sets_it_beside_ideal_sensing(tmp_path):
+    out = tmp_path / "study"
+    proc = subprocess.run(
+        [sys.executable, "-m", "rotorsmc", "study", "paper", "--sensing", "mocap",
+         "--duration", "2", "--controllers", "pd,ismc", "--no-progress", "--out", str(out)],
+        capture_output=True, text=True,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert "sensing mocap" in proc.stdout
+    import json
+
+    study = json.loads((out / "study.json").read_text())
+    assert study["settings"]["sensing"] == "mocap"
+    assert set(study["ideal_sensing_runs"]) == {"pd", "ismc"}
+    assert [c["key"] for c in study["ideal_sensing_claims"]] == [c["key"] for c in study["claims"]]
+    sensed, ideal = study["runs"]["pd"]["metrics"], study["ideal_sensing_runs"]["pd"]["metrics"]
+    assert sensed["iae"] != ideal["iae"]  # the same disturbances, another view of the state
+    ideal_pd = rotorsmc.simulate(
+        rotorsmc.paper_scenario("pd").replace(duration=2.0), log_every=0
+    ).metrics
+    assert math.isclose(
+        ideal["iae"], ideal_pd["iae"], rel_tol=1e-12
+    )  # the ideal run is the paper's
+    for name in ("report.md", "table3.md"):
+        assert "Under sensing `mocap`" in (out / name).read_text()

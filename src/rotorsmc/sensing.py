@@ -265,14 +265,17 @@ class Sensing:
             g: replace(s, noise=tuple(factor * v for v in s.noise))
             for g, s in zip(SENSOR_GROUPS, self.sensors, strict=True)
         }
-        return self.replace(**changes, label=f"{self.label}, noise x{factor:g}")
+        return self.replace(**changes, label=f"{self._base_label()}noise x{factor:g}")
 
     def with_latency(self, latency: float) -> Sensing:
         """Every sensor's latency set to ``latency`` s."""
         changes = {
             g: replace(s, latency=latency) for g, s in zip(SENSOR_GROUPS, self.sensors, strict=True)
         }
-        return self.replace(**changes, label=f"{self.label}, latency {latency:g} s")
+        return self.replace(**changes, label=f"{self._base_label()}latency {latency:g} s")
+
+    def _base_label(self) -> str:
+        return "" if self.label == "ideal" else f"{self.label}, "
 
     def channels(self):
         """(state index, group, axis, sensor) of each measured plant state, in state order."""
