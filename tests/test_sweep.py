@@ -22,6 +22,7 @@ from rotorsmc import simulate
 from rotorsmc.cli import main
 from rotorsmc.controllers import ISMC, PD, RobustController
 from rotorsmc.errors import ConfigError
+from rotorsmc.sensing import sensing_preset
 from rotorsmc.studies.sweep.expand import base_controllers, build_scenario, expand, run_seed
 from rotorsmc.studies.sweep.run import PARTS_DIR, RESULTS_FILE, run_sweep
 from rotorsmc.studies.sweep.spec import load_sweep, sweep_from_dict
@@ -150,6 +151,40 @@ rc.K1_z = [0.05]
     assert sc.controller.subsystems["phi"] == RobustController.paper().subsystems["phi"]
 
 
+def test_build_scenario_applies_the_sensing_axes(tmp_path):
+    body = """
+base = "paper"
+seed = 5
+[grid]
+controller = ["ismc", "rc-paper"]
+sensing = ["mocap"]
+sensing_noise_scale = [3.0]
+sensing_latency = [0.01]
+sample_period = [0.005]
+replicate = 2
+"""
+    spec = load_sweep(write(tmp_path, body))
+    runs = expand(spec)
+    controllers = base_controllers(spec)
+    scenarios = [build_scenario(spec, r, controllers) for r in runs]
+    mocap = sensing_preset("mocap")
+    for sc in scenarios:
+        assert sc.controller.sample_period == 0.005
+        assert sc.sensing.position.noise == tuple(3.0 * v for v in mocap.position.noise)
+        assert all(s.latency == 0.01 for s in sc.sensing.sensors)
+        assert sc.sensing.position.rate == mocap.position.rate
+    # the sensor seed: per replicate, shared by the controllers, not the disturbance seed's
+    seeds = {
+        (r.params["controller"], r.replicate): sc.sensing.seed
+        for r, sc in zip(runs, scenarios, strict=True)
+    }
+    assert seeds[("ismc", 0)] == seeds[("rc-paper", 0)] != seeds[("ismc", 1)]
+    assert seeds[("ismc", 0)] != int(run_seed(spec, runs[0]).generate_state(1)[0])
+    explicit = load_sweep(write(tmp_path, body.replace("replicate = 2", "sensing_seed = [7]")))
+    (first, *_) = expand(explicit)
+    assert build_scenario(explicit, first, base_controllers(explicit)).sensing.seed == 7
+
+
 @settings(max_examples=15, deadline=None)
 @given(
     n_scales=st.integers(1, 4),
@@ -199,6 +234,12 @@ MALFORMED = [
     ("[simulation]\nduration = -1.0", "simulation.duration", "> 0"),
     ('[summary]\nmetrics = ["iae", "nope"]', "summary.metrics[1]", "unknown metric"),
     ("[grid\n", "sweep", "not valid TOML"),
+    ('[grid]\nsensing = ["lab"]', "grid.sensing[0]", "must be one of"),
+    ("[grid]\nsensing_latency = [-0.01]", "grid.sensing_latency[0]", ">= 0"),
+    ("[grid]\nsensing_noise_scale = [-1.0]", "grid.sensing_noise_scale[0]", ">= 0"),
+    ("[grid]\nsample_period = [0.0025]", "grid.sample_period[0]", "whole number"),
+    ("[random]\nsamples = 2\nsample_period = [0.0, 0.01]", "random.sample_period", "[grid]"),
+    ("[grid]\nsensing_seed = [-1]", "grid.sensing_seed[0]", ">= 0"),
 ]
 
 

@@ -117,7 +117,10 @@ def run_chunk(
 def _column_type(name: str, kind: str):
     import pyarrow as pa
 
-    if name in ("run_id", "controller", "seed", "status", "message") or kind == "reading":
+    if name in ("run_id", "controller", "seed", "status", "message") or kind in (
+        "reading",
+        "sensing",
+    ):
         return pa.string()
     if name in ("replicate", "sample", "status_code") or kind == "seed":
         return pa.int64()

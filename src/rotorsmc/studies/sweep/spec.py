@@ -291,6 +291,8 @@ def _grid_axis(name: str, value: object, base: Scenario, folder: Path | None = N
                 raise ConfigError(f, v, f"must be one of {list(SENSING_PRESETS)}")
         else:
             v = _check_number(f, name, v)
+            if name == "sample_period":
+                _check_sample_period(f, v, base.step)
         if v in out:
             raise ConfigError(f, v, "repeats an earlier value; values must be distinct")
         out.append(v)
@@ -303,11 +305,23 @@ def _grid_axis(name: str, value: object, base: Scenario, folder: Path | None = N
     return GridAxis(name, tuple(out))
 
 
+def _check_sample_period(field: str, value: float, step: float) -> None:
+    """A controller sample period must be a whole number of the base's steps."""
+    from ...controllers import PD
+
+    try:
+        PD(sample_period=value).hold_steps(step)
+    except ConfigError as exc:
+        raise ConfigError(field, value, exc.reason) from None
+
+
 def _random_axis(name: str, value: object) -> RandomAxis:
     field = f"random.{name}"
     kind = axis_kind(name)
     if not kind:
         raise _unknown_axis(field, value)
+    if name == "sample_period":
+        raise ConfigError(field, value, "takes whole numbers of steps: put it in [grid]")
     if kind != "number":
         raise ConfigError(field, value, "cannot be sampled at random; put it in [grid]")
     if not isinstance(value, list) or len(value) != 2:

@@ -129,7 +129,7 @@ def summary_axes(spec: SweepSpec, cols: dict[str, np.ndarray]) -> list[str]:
     controller and the seed axes (the Monte Carlo dimension)."""
     out = []
     for a in spec.axis_names:
-        if a in ("controller", "disturbance_seed") or a not in cols:
+        if a in ("controller", "disturbance_seed", "sensing_seed") or a not in cols:
             continue
         if len({v for v in cols[a] if v is not None}) > 1:
             out.append(a)
