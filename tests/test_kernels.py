@@ -140,6 +140,7 @@ def test_a_kernel_binds_only_the_parts_of_its_runs():
     assert k.reference_stages is signals.table2_eval_stages
     assert loop["ROTORS"] is False
     assert loop["SENSING"] is False and k.SENSING is False  # the paper's controllers see the truth
+    assert loop["HOLD"] is False and k.HOLD is False  # and run in continuous time
     terms = k.disturbance_eval_stages.py_func.__globals__
     present = {"COSINE_TERMS", "SAWTOOTH_TERMS", "RANDOM_HOLD_TERMS"}
     for flag in disturbances.TERM_FLAGS.values():

@@ -344,3 +344,20 @@ def test_the_paper_study_under_a_sensing_preset_sets_it_beside_ideal_sensing(tmp
     )  # the ideal run is the paper's
     for name in ("report.md", "table3.md"):
         assert "Under sensing `mocap`" in (out / name).read_text()
+
+
+def test_the_shipped_mocap_scenario_flies_a_digital_pd_under_mocap_sensing(tmp_path):
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "scenarios" / "mocap.toml"
+    sc = rotorsmc.load_scenario(path)
+    assert sc.sensing.label == "mocap+custom" and sc.controller.hold_steps(sc.step) == 2
+    assert sc.sensing.estimator.kind == "low-pass"
+    assert sc.sensing.attitude == sensing_preset("mocap").attitude
+    out = tmp_path / "out"
+    proc = subprocess.run(
+        [sys.executable, "-m", "rotorsmc", "simulate", str(path), "--duration", "0.5",
+         "--out", str(out)],
+        capture_output=True, text=True,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr

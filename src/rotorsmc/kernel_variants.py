@@ -121,6 +121,7 @@ class Composition:
     rotors: bool = True  # the rotor stage compiled in
     plugins: PluginParts = PluginParts()
     sensing: bool = True  # the sensors and the estimator compiled in
+    held: bool = True  # a digital controller's hold between its samples compiled in
 
     @property
     def general(self) -> bool:
@@ -132,6 +133,7 @@ class Composition:
             and self.terms is None
             and self.rotors
             and self.sensing
+            and self.held
             and self.plugins.empty
         )
 
@@ -151,6 +153,7 @@ class Composition:
             rotors=self.rotors or other.rotors,
             plugins=self.plugins,
             sensing=self.sensing or other.sensing,
+            held=self.held or other.held,
         )
 
     def covers(self, other: Composition) -> bool:
@@ -167,6 +170,7 @@ class Composition:
             and holds(self.terms, other.terms)
             and (self.rotors or not other.rotors)
             and (self.sensing or not other.sensing)
+            and (self.held or not other.held)
         )
 
     def describe(self) -> dict:
@@ -190,6 +194,7 @@ class Composition:
             "disturbance_plugins": [_class_name(c) for c in p.terms],
             "rotors": self.rotors,
             "sensing": self.sensing,
+            "digital_controller": self.held,
         }
 
 
@@ -241,6 +246,7 @@ def composition_of(scenario, kernel_policy: str | None = None) -> Composition:
         rotors=scenario.rotors is not None,
         plugins=parts,
         sensing=not scenario.sensing.ideal,
+        held=scenario.controller.hold_steps(scenario.step) > 0,
     )
 
 
@@ -348,6 +354,7 @@ def _hooks(comp: Composition) -> dict[ModuleType, dict]:
     hooks.update(_reference_hooks(comp))
     hooks["ROTORS"] = comp.rotors
     hooks["SENSING"] = comp.sensing
+    hooks["HOLD"] = comp.held
     term_flags = {}
     if comp.terms is not None:
         for kind, flag in compiled_disturbances.TERM_FLAGS.items():

@@ -148,6 +148,7 @@ builtin_law = controller_law  # a built-in law (laws.pd_law, ...) or the dispatc
 plant_accelerations = plant_accel  # plant.paper_plant_accel, ... or the dispatcher
 ROTORS = True  # the rotor stage is compiled in (it runs when model.rotor[R_ENABLED] != 0)
 SENSING = True  # the controllers may read the sensors' estimate (model.sensing[SE_ENABLED])
+HOLD = True  # a built-in digital controller may hold its outputs (plugin_sizes[HOLD_STEPS])
 CONTROLLER_HOOK = BUILTIN_LAWS
 subsystem_law = _no_subsystem_law
 subsystem_start = _no_subsystem_start
@@ -342,20 +343,15 @@ def closed_loop_rhs(t, x, model, ws, toff, dx, row, sig):
     spsi, cpsi = sincos(psi)
     rf = toff + T_REFERENCE
     ds = toff + T_DISTURBANCE
-    # What the controllers see: the true state, or (sensing on) the estimate of this step.
-    # (A tuple of values rather than a view of ws: a view would alias ws, which the laws
-    # write, and every read would go back to memory.)
-    xs = (x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7], x[8], x[9], x[10], x[11])
+    # What the controllers see: the true state, or (sensing on) the estimate of this step, read
+    # as a tuple of values (a view of ws would alias ws, which the laws write: every read would
+    # go back to memory). A kernel without the sensing stage has only the first copy of the
+    # cascade (the paper's runs: the code they always had).
     cphi_s, sphi_s, cth_s, sth_s, cpsi_s, spsi_s = cphi, sphi, cth, sth, cpsi, spsi
     sensing = False
     if SENSING:
         if model.sensing[SE_ENABLED] != 0.0:
             sensing = True
-            e = W_ESTIMATE
-            xs = (
-                ws[e], ws[e + 1], ws[e + 2], ws[e + 3], ws[e + 4], ws[e + 5], ws[e + 6],
-                ws[e + 7], ws[e + 8], ws[e + 9], ws[e + 10], ws[e + 11],
-            )  # fmt: skip
             et = W_ESTIMATE_TRIG  # computed once per step (runner.sensed_trig)
             sphi_s, cphi_s = ws[et], ws[et + 1]
             sth_s, cth_s = ws[et + 2], ws[et + 3]
@@ -366,18 +362,67 @@ def closed_loop_rhs(t, x, model, ws, toff, dx, row, sig):
         uz_bar, tau_phi, tau_theta, tau_psi, phi_ref, theta_ref, dphi_ref, dtheta_ref = _full_state(
             t, x, seen, model, ws, rf, dx, row, sig
         )
-    elif ws[W_HOLD] != 0.0:  # between a digital controller's samples: the last one's output
+    elif HOLD and ws[W_HOLD] != 0.0:
+        # between a digital controller's samples: what its last sample computed
         uz_bar, tau_phi, tau_theta, tau_psi, phi_ref, theta_ref, dphi_ref, dtheta_ref = _held(
             ws, dx, row, sig
         )
     else:
-        uz_bar, tau_phi, tau_theta, tau_psi, phi_ref, theta_ref, dphi_ref, dtheta_ref = _cascade(
-            t, x, xs, model, ws, rf, dx, row, sig, g,
-            cphi_s, sphi_s, cth_s, sth_s, cpsi_s, spsi_s,
-        )  # fmt: skip
-        if row == 0 and model.plugin_sizes[HOLD_STEPS] > 0:  # a sample: hold what it computed
-            _hold(ws, dx, sig, uz_bar, tau_phi, tau_theta, tau_psi, phi_ref, theta_ref, dphi_ref,
-                  dtheta_ref)  # fmt: skip
+        if sensing:
+            e = W_ESTIMATE
+            xs = (
+                ws[e],
+                ws[e + 1],
+                ws[e + 2],
+                ws[e + 3],
+                ws[e + 4],
+                ws[e + 5],
+                ws[e + 6],
+                ws[e + 7],
+                ws[e + 8],
+                ws[e + 9],
+                ws[e + 10],
+                ws[e + 11],
+            )
+            uz_bar, tau_phi, tau_theta, tau_psi, phi_ref, theta_ref, dphi_ref, dtheta_ref = (
+                _cascade(
+                    t,
+                    x,
+                    xs,
+                    model,
+                    ws,
+                    rf,
+                    dx,
+                    row,
+                    sig,
+                    g,
+                    cphi_s,
+                    sphi_s,
+                    cth_s,
+                    sth_s,
+                    cpsi_s,
+                    spsi_s,
+                )
+            )
+        else:
+            uz_bar, tau_phi, tau_theta, tau_psi, phi_ref, theta_ref, dphi_ref, dtheta_ref = (
+                _cascade(t, x, x, model, ws, rf, dx, row, sig, g, cphi, sphi, cth, sth, cpsi, spsi)
+            )
+        if HOLD and row == 0 and model.plugin_sizes[HOLD_STEPS] > 0:  # a sample: hold it
+            _hold(
+                ws,
+                dx,
+                sig,
+                uz_bar,
+                tau_phi,
+                tau_theta,
+                tau_psi,
+                phi_ref,
+                theta_ref,
+                dphi_ref,
+                dtheta_ref,
+            )
+    # fmt: skip
 
     # Disturbances on the control signals enter before the feedback linearisation (eq 41, on
     # the attitude the controllers see).

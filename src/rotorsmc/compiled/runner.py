@@ -24,7 +24,7 @@ import numpy as np
 from numba import njit, prange
 
 from ..conventions import N_STATE, ROTOR_OFFSET, S
-from .closed_loop import CONTROLLER_HOOK, SENSING, closed_loop_rhs, closed_loop_rhs_call
+from .closed_loop import CONTROLLER_HOOK, HOLD, SENSING, closed_loop_rhs, closed_loop_rhs_call
 from .disturbances import carried_slots, disturbance_eval, disturbance_eval_stages, stage_rotations
 from .layout import (
     A_POS_BOUND,
@@ -302,7 +302,7 @@ def run_one(x0, h, n, k_stop, tableau, model, log_every, hp_alpha, logs, acc, ou
             ws[W_SAMPLE] = 1.0
         for s in range(-1 if k == 0 or sampling else 0, ns):
             st = s if s > 0 else 0
-            if hold_steps > 0:  # it computes at its samples' first stage, else holds
+            if HOLD and hold_steps > 0:  # it computes at its samples' first stage, else holds
                 ws[W_HOLD] = 0.0 if s <= 0 and k % hold_steps == 0 else 1.0
             stage_state(st, x, hta, kst, y, nx)
             closed_loop_rhs(
