@@ -642,3 +642,32 @@ def test_a_sweep_goes_on_past_a_compiled_law_that_raises(tmp_path):
     assert [r["status"] for r in by["CompiledRunsOut"]] == ["failed"] * 2
     assert all(r["t_end"] == pytest.approx(0.499) for r in by["CompiledRunsOut"])
     assert all("gain table ran out" in r["message"] for r in by["CompiledRunsOut"])
+
+
+def test_the_summary_checks_the_papers_claims_at_each_axis_value(tmp_path, small_reference):
+    """GIVEN the small sweep's results THEN summary.md checks the paper's claims per
+    disturbance scale on each controller's medians, as evaluate_claims does on them."""
+    from rotorsmc.studies.paper.claims import Outcome, evaluate_claims
+    from rotorsmc.studies.sweep.summary import CLAIM_METRICS, write_summary
+
+    spec = load_sweep(write(tmp_path, SMALL))
+    table = pq.read_table(small_reference)
+    path = write_summary(spec, table, tmp_path / "summary.md")
+    text = path.read_text()
+    assert "## The paper's claims by `disturbance_scale`" in text
+    cols = table.to_pydict()
+    for scale in (0.0, 1.0):
+        outcomes = {}
+        for c in ("pd", "ismc"):
+            rows = [
+                i for i, (cc, s, st) in enumerate(
+                    zip(cols["controller"], cols["disturbance_scale"], cols["status"], strict=True)
+                )
+                if cc == c and s == scale and st == "completed"
+            ]  # fmt: skip
+            metrics = {m: float(np.median([cols[m][i] for i in rows])) for m in CLAIM_METRICS}
+            outcomes[c] = Outcome("completed", 2.0, metrics)
+        for claim in evaluate_claims(outcomes):
+            line = next(ln for ln in text.splitlines() if ln.startswith(f"| {claim.statement} |"))
+            cells = [x.strip() for x in line.strip("|").split("|")][1:]
+            assert cells[[0.0, 1.0].index(scale)] == claim.verdict, claim.statement

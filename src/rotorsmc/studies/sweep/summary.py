@@ -2,9 +2,11 @@
 
 Per controller, and per controller and value of each swept axis (numeric axes with many values
 in equal-width bins): the number of runs, the divergences, and the median, quartiles and worst
-case of each summary metric over the completed runs. Rankings (:func:`ranked`) order by the
-divergence rate first and by the median of the completed runs only within equal rates: the
-completed runs of a controller that often diverges are its easy cases, and would flatter it.
+case of each summary metric over the completed runs; with PD and ISMC among the controllers,
+the paper's claims checked at each value (:func:`claims_by_value`). Rankings (:func:`ranked`)
+order by the divergence rate first and by the median of the completed runs only within equal
+rates: the completed runs of a controller that often diverges are its easy cases, and would
+flatter it.
 """
 
 from __future__ import annotations
@@ -278,7 +280,80 @@ def write_summary(spec: SweepSpec, table, path: Path) -> Path:
                     f"{format_stat(r['q3'])} | {format_stat(r['worst'])} |"
                 )
             lines.append("")
+    lines += claims_lines(spec, table)
     return atomic_write_bytes(path, ("\n".join(lines).rstrip() + "\n").encode())
+
+
+CLAIM_METRICS = ("iae", "itae", "ise", "itse", "energy_inputs", "energy_actions")
+"""What the paper's claims read of a controller (studies.paper.claims.evaluate_claims)."""
+
+
+def cell_outcome(cols: dict[str, np.ndarray], mask: np.ndarray):
+    """A controller's outcome in one cell of a sweep, for the paper's claims: the median of each
+    claim metric over its completed runs; diverged when more than half its runs diverged."""
+    from ..paper.claims import Outcome
+
+    completed = mask & (cols["status"] == "completed")
+    diverged = int(mask.sum() - completed.sum())
+    t_end = float(np.median(cols["t_end"][mask].astype(float)))
+    if diverged * 2 > int(mask.sum()) or not completed.any():
+        return Outcome("diverged", t_end, {m: math.nan for m in CLAIM_METRICS})
+    metrics = {m: float(np.median(cols[m][completed].astype(float))) for m in CLAIM_METRICS}
+    return Outcome("completed", t_end, metrics)
+
+
+def claims_by_value(spec: SweepSpec, table, axis: str | None) -> list[tuple[str, list]]:
+    """The paper's claims (``studies.paper.claims``) at each value of ``axis`` (or over the
+    whole sweep): ``[(value label, claims)]``, each controller's outcome from
+    :func:`cell_outcome`. Empty unless the sweep flies ``pd`` and ``ismc``."""
+    from ..paper.claims import evaluate_claims
+
+    cols = result_columns(table)
+    if not all(m in cols for m in CLAIM_METRICS):
+        return []
+    controllers = list(dict.fromkeys(cols["controller"]))
+    if "pd" not in controllers or "ismc" not in controllers:
+        return []
+    groups = axis_groups(spec, cols, axis) if axis else [("all", None)]
+    out = []
+    for label, g in groups:
+        in_g = group_mask(cols[axis], g) if axis else np.ones(table.num_rows, dtype=bool)
+        outcomes = {
+            c: cell_outcome(cols, in_g & (cols["controller"] == c))
+            for c in controllers
+            if (in_g & (cols["controller"] == c)).any()
+        }
+        out.append((label, list(evaluate_claims(outcomes))))
+    return out
+
+
+def claims_lines(spec: SweepSpec, table) -> list[str]:
+    """``summary.md``'s section on the paper's claims, per value of each summary axis."""
+    cols = result_columns(table)
+    axes = summary_axes(spec, cols) or [None]
+    lines: list[str] = []
+    for axis in axes:
+        per_value = claims_by_value(spec, table, axis)
+        if not per_value:
+            return []
+        title = f"## The paper's claims by `{axis}`" if axis else "## The paper's claims"
+        labels = [label for label, _ in per_value]
+        lines += [
+            title,
+            "",
+            "Each controller's outcome in a cell: the median of each metric over its completed "
+            "runs, or *diverged* when more than half its runs diverged; then the rules of "
+            "`rotorsmc study paper` (docs/paper-notes.md): errors on all of IAE, ITAE, ISE and "
+            "ITSE, energies on the applied inputs.",
+            "",
+            "| claim | " + " | ".join(labels) + " |",
+            "|---|" + "---|" * len(labels),
+        ]
+        for k, first in enumerate(per_value[0][1]):
+            cells = [claims[k].verdict for _, claims in per_value]
+            lines.append(f"| {first.statement} | " + " | ".join(cells) + " |")
+        lines.append("")
+    return lines
 
 
 def _rate(row: dict) -> str:
