@@ -117,6 +117,35 @@ def best_of(fn: Callable[[], object], repeats: int, warmup: int = 1) -> tuple[Ti
     return Timing(tuple(times)), result
 
 
+def interleaved(cases: dict[str, Callable[[], object]], repeats: int):
+    """Each case once untimed, then ``repeats`` rounds of every case in turn (a shared machine's
+    slow minutes fall on all of them alike): ({case: wall times}, {case: CPU times}), s."""
+    for fn in cases.values():
+        fn()
+    wall = {k: [] for k in cases}
+    cpu = {k: [] for k in cases}
+    for _ in range(max(repeats, 1)):
+        for name, fn in cases.items():
+            t0, c0 = time.perf_counter(), time.process_time()
+            fn()
+            wall[name].append(time.perf_counter() - t0)
+            cpu[name].append(time.process_time() - c0)
+    return wall, cpu
+
+
+def add_mean_times(report, table: dict[str, list[float]], what: str) -> None:
+    """One figure per case of ``table`` (its times, s): the mean, with median and minimum."""
+    import statistics
+
+    for name, v in table.items():
+        report.add(
+            f"{name}: {what} time per run (mean)",
+            statistics.mean(v) * 1e3,
+            "ms",
+            f"{len(v)} runs, median {statistics.median(v) * 1e3:.1f} ms, min {min(v) * 1e3:.1f} ms",
+        )
+
+
 @dataclass(frozen=True)
 class Figure:
     """One measured figure: ``value`` in ``unit``, with how it was measured in ``note``."""

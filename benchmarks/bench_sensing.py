@@ -18,10 +18,10 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import statistics
-import time
+from functools import partial
 from pathlib import Path
 
-from _machine import common_arguments, start
+from _machine import add_mean_times, common_arguments, interleaved, start
 
 import rotorsmc
 from rotorsmc.scenario import load_scenario
@@ -47,25 +47,11 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     report = start("bench_sensing", "the 100 s paper PD run under sensing presets")
     cases = scenarios()
-    for sc in cases.values():
-        rotorsmc.simulate(sc)
-    wall = {k: [] for k in cases}
-    cpu = {k: [] for k in cases}
-    for _ in range(args.repeats):
-        for name, sc in cases.items():
-            t0, c0 = time.perf_counter(), time.process_time()
-            rotorsmc.simulate(sc)
-            wall[name].append(time.perf_counter() - t0)
-            cpu[name].append(time.process_time() - c0)
+    wall, cpu = interleaved(
+        {k: partial(rotorsmc.simulate, sc) for k, sc in cases.items()}, args.repeats
+    )
     for what, table in (("wall", wall), ("CPU", cpu)):
-        for name, v in table.items():
-            report.add(
-                f"{name}: {what} time per run (mean)",
-                statistics.mean(v) * 1e3,
-                "ms",
-                f"{len(v)} runs, median {statistics.median(v) * 1e3:.1f} ms, "
-                f"min {min(v) * 1e3:.1f} ms",
-            )
+        add_mean_times(report, table, what)
         for name in list(cases)[1:]:
             ratio = statistics.mean(table[name]) / statistics.mean(table["ideal"])
             report.add(f"{name} / ideal: {what} time, ratio of means", ratio, "x")

@@ -34,6 +34,7 @@ import numpy as np
 from .compiled.layout import (
     N_SC,
     N_SENSING_PARAMS,
+    SAMPLE_TOLERANCE,
     SC_ALPHA,
     SC_BIAS,
     SC_DELAY,
@@ -72,13 +73,11 @@ SENSING_SIGNAL_NAMES = SENSED_SIGNAL_NAMES
 SENSING_SIGNAL_UNITS = STATE_UNITS + STATE_UNITS
 N_SENSING_SIGNALS = len(SENSING_SIGNAL_NAMES)
 
-_TIME_TOLERANCE = 1e-9  # relative: a latency or rate "whole" within rounding of a decimal
-
 
 def sample_count(n_steps: int, samples_per_step: float) -> int:
     """Samples a sensor takes in a run of ``n_steps`` steps (sample j at the first step k with
     ⌊k · samples_per_step⌋ >= j, j = 0, 1, ...)."""
-    return math.floor(n_steps * samples_per_step + _TIME_TOLERANCE) + 1
+    return math.floor(n_steps * samples_per_step + SAMPLE_TOLERANCE) + 1
 
 
 def channel_draws(seed: np.random.SeedSequence, count: int) -> np.ndarray:
@@ -158,7 +157,7 @@ class Sensor:
         if self.rate == 0.0:
             return 1.0
         per = 1.0 / (self.rate * step)
-        if per < 1.0 - _TIME_TOLERANCE:
+        if per < 1.0 - SAMPLE_TOLERANCE:
             raise ConfigError(
                 f"sensing.{self.name}.rate",
                 self.rate,
@@ -171,7 +170,7 @@ class Sensor:
         of steps within rounding counts as that number)."""
         ratio = self.latency / step
         nearest = round(ratio)
-        if abs(ratio - nearest) <= _TIME_TOLERANCE * max(1.0, ratio):
+        if abs(ratio - nearest) <= SAMPLE_TOLERANCE * max(1.0, ratio):
             return int(nearest)
         return int(math.ceil(ratio))
 

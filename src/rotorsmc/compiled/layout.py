@@ -138,6 +138,9 @@ SE_ENABLED, SE_RING, SE_CHANNELS = 0, 1, 2  # SE_RING: the latency ring's length
 ) = range(10)
 N_SC = 10
 SENSED_CHANNELS = 12  # the plant state (conventions.STATE_NAMES)
+SAMPLE_TOLERANCE = 1e-9
+"""A sample instant or latency within this fraction of a step of a whole step counts as at it
+(decimal rates and latencies that are whole steps within rounding)."""
 N_SENSING_PARAMS = SE_CHANNELS + SENSED_CHANNELS * N_SC
 
 # ----------------------------------------------------------------------------- the integrator

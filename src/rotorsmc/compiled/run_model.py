@@ -196,8 +196,7 @@ def run_model(scenario, seed=None, window_steps: int | None = None):
     sizes = plugin_sizes(scenario.controller, scenario.step)
     if not scenario.sensing.ideal:
         sizes[SENSED_SIGNALS] = 2 * SENSED_CHANNELS
-    if hasattr(scenario.controller, "hold_steps"):
-        sizes[HOLD_STEPS] = scenario.controller.hold_steps(scenario.step)
+    sizes[HOLD_STEPS] = scenario.controller.hold_steps(scenario.step)  # 0 for a plug-in
     model = RunModel(
         plant_kind=plant.kind,
         plant=np.array(plant.to_array()),

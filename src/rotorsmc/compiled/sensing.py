@@ -19,6 +19,7 @@ from numba import njit
 
 from .layout import (
     N_SC,
+    SAMPLE_TOLERANCE,
     SC_ALPHA,
     SC_BIAS,
     SC_DELAY,
@@ -33,9 +34,6 @@ from .layout import (
     SE_RING,
     SENSED_CHANNELS,
 )
-
-TIME_TOLERANCE = 1e-9
-"""A sample whose instant falls within this fraction of a step of a step counts as at it."""
 
 # The sensing memory: per channel its current bias; per sensor the index of its newest sample,
 # the step of its next one, the index of the sample the controllers have and the step the next
@@ -91,10 +89,10 @@ def _first_step(j, rate, period):
         return j
     if j <= 0:
         return 0
-    k = int(math.ceil((j - TIME_TOLERANCE) * period))
-    while math.floor(k * rate + TIME_TOLERANCE) < j:
+    k = int(math.ceil((j - SAMPLE_TOLERANCE) * period))
+    while math.floor(k * rate + SAMPLE_TOLERANCE) < j:
         k += 1
-    while k > 0 and math.floor((k - 1) * rate + TIME_TOLERANCE) >= j:
+    while k > 0 and math.floor((k - 1) * rate + SAMPLE_TOLERANCE) >= j:
         k -= 1
     return k
 

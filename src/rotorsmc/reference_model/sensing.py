@@ -12,10 +12,9 @@ from collections import deque
 
 import numpy as np
 
+from ..compiled.layout import SAMPLE_TOLERANCE
 from ..conventions import N_PLANT
 from ..sensing import Sensing, channel_draws, sample_count
-
-_TIME_TOLERANCE = 1e-9
 
 
 class _Channel:
@@ -55,7 +54,7 @@ class _Channel:
 
     def read(self, k: int, true_value: float) -> tuple[float, float]:
         """(the measurement the controllers get at step k, the estimate they read)."""
-        j = math.floor(k * self.rate + _TIME_TOLERANCE)
+        j = math.floor(k * self.rate + SAMPLE_TOLERANCE)
         if j != self.sample_index:
             self.sample_index = j
             self.held = self.sample(true_value, j)

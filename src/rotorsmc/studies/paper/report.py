@@ -127,7 +127,9 @@ def table3_blocks(
     )
 
 
-def sensing_blocks(scenario, results, ideal_results, claims, ideal_claims) -> list[tuple]:
+def sensing_blocks(
+    scenario, results, ideal_results, claims, ideal_claims, level: int = 1
+) -> list[tuple]:
     """Table 3 under the scenario's sensing beside the same runs under ideal sensing and the
     paper, and each claim's verdict under both (``rotorsmc study paper --sensing PRESET``)."""
     label = scenario.sensing.label
@@ -157,7 +159,7 @@ def sensing_blocks(scenario, results, ideal_results, claims, ideal_claims) -> li
         for c in claims
     ]
     return [
-        ("h", 0, f"Under sensing `{label}`: beside ideal sensing and the paper"),
+        ("h", level, f"Under sensing `{label}`: beside ideal sensing and the paper"),
         (
             "p",
             f"Every controller flown twice on the same disturbances: the controllers reading the "
@@ -167,11 +169,6 @@ def sensing_blocks(scenario, results, ideal_results, claims, ideal_claims) -> li
         ("table", header, rows),
         ("table", ["Claim", f"Sensing `{label}`", "Ideal sensing"], claim_rows),
     ]
-
-
-def sensing_blocks_at(blocks: list[tuple], level: int) -> list[tuple]:
-    """``blocks`` with their headings (level 0: the caller's) at ``level``."""
-    return [("h", level, b[2]) if b[0] == "h" and b[1] == 0 else b for b in blocks]
 
 
 def _term_text(t) -> str:
@@ -463,7 +460,8 @@ def report_blocks(
     (:func:`rotorsmc.studies.audit.report.find_audit`), cited in the report;
     ``certificates`` maps an RC's label to its certificate check
     (:func:`rotorsmc.studies.paper.run.certificate_checks`), reported after the claims;
-    ``sensing``: the blocks of :func:`sensing_blocks` (a study under realistic sensing).
+    ``sensing``: the blocks of :func:`sensing_blocks` at level 2 (a study under realistic
+    sensing).
     """
     reading = random_torque_reading(scenario.disturbances)
     blocks: list[tuple] = [("h", 1, "rotorsmc: the paper's study (Section V) rerun")]
@@ -537,7 +535,7 @@ def report_blocks(
     )
     blocks.append(("list", [c.line() for c in claims]))
     if sensing:
-        blocks += sensing_blocks_at(sensing, 2)
+        blocks += sensing
     if abs(scenario.duration - PAPER_DURATION) > 1e-9:
         blocks.append(
             (

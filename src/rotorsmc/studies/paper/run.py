@@ -63,7 +63,6 @@ from .report import (
     report_blocks,
     scenario_dict,
     sensing_blocks,
-    sensing_blocks_at,
     table3_blocks,
 )
 from .sensitivity import SensitivityRow, run_sensitivity
@@ -324,14 +323,15 @@ def run_study(
         ideal_claims = (
             evaluate_claims({k: Outcome.of(r) for k, r in ideal_results.items()}) if sensed else []
         )
-        comparison = (
-            sensing_blocks(scenario, results, ideal_results, claims, ideal_claims) if sensed else []
-        )
+
+        def comparison(level: int) -> list[tuple]:
+            if not sensed:
+                return []
+            return sensing_blocks(scenario, results, ideal_results, claims, ideal_claims, level)
+
         files["table3_md"] = atomic_write_bytes(
             work / "table3.md",
-            render_markdown(
-                table3_blocks(results, scenario) + sensing_blocks_at(comparison, 1)
-            ).encode(),
+            render_markdown(table3_blocks(results, scenario) + comparison(1)).encode(),
         )
         wall = time.perf_counter() - t0
         files["study_json"] = work / "study.json"
@@ -349,7 +349,7 @@ def run_study(
             scenario_file=None if scenario_path is None else Path(scenario_path).name,
             audit=audit,
             certificates=checks,
-            sensing=comparison,
+            sensing=comparison(2),
         )
         write_json(
             files["study_json"],
