@@ -369,9 +369,16 @@ def test_study_with_a_user_super_twisting_controller(tmp_path):
 def test_sweep_with_a_compiled_plugin_on_a_two_worker_dask_cluster(tmp_path):
     import pyarrow.parquet as pq
 
+    # The base scenario names a user's estimator: its file reaches the workers too.
+    base = tmp_path / "observed.toml"
+    base.write_text(
+        (ROOT / "scenarios" / "paper.toml").read_text()
+        + '\n[sensing]\npreset = "mocap"\n\n[sensing.estimator]\nkind = "plugin"\n'
+        f'path = "{EXAMPLES.as_posix()}/estimators.py"\nname = "AltitudeObserver"\n'
+    )
     sweep = tmp_path / "sweep.toml"
     sweep.write_text(
-        'name = "plugin"\nbase = "paper"\nchunk_size = 2\n[simulation]\nduration = 3.0\n'
+        'name = "plugin"\nbase = "observed.toml"\nchunk_size = 2\n[simulation]\nduration = 3.0\n'
         f'[grid]\ncontroller = ["pd", "{EXAMPLES.as_posix()}/super_twisting.py:SuperTwisting"]\n'
         "mass_error = [-0.1, 0.0, 0.1]\n"
     )

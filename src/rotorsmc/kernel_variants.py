@@ -194,6 +194,7 @@ class Composition:
             "disturbance_plugins": [_class_name(c) for c in p.terms],
             "rotors": self.rotors,
             "sensing": self.sensing,
+            "estimator": [_class_name(p.estimator)] if p.estimator else [],
             "digital_controller": self.held,
         }
 
@@ -261,7 +262,8 @@ def kernel_key(parts) -> str:
         digest.update(closure_stamp(module.__file__).encode())
     digest.update(json.dumps(comp.describe(), sort_keys=True).encode())
     p = comp.plugins
-    for role, cls in (("controller", p.controller), ("reference", p.reference)):
+    roles = (("controller", p.controller), ("reference", p.reference), ("estimator", p.estimator))
+    for role, cls in roles:
         digest.update(role.encode())
         if cls is not None:
             digest.update(_class_name(cls).encode())
@@ -324,6 +326,18 @@ def _reference_hooks(comp: Composition) -> dict:
     }
 
 
+def _estimator_hooks(comp: Composition) -> dict:
+    cls = comp.plugins.estimator
+    if cls is None:
+        return {}
+    start = class_attribute(cls, "start")
+    return {
+        "ESTIMATOR_HOOK": 1,
+        "plugin_estimate": class_attribute(cls, "estimate"),
+        "plugin_estimator_start": start if start is not None else runner._no_plugin_estimator_start,
+    }
+
+
 def _plugin_disturbances(terms: tuple[type, ...]):
     """The plug-in terms' hook: row r (slot, channel, gain, params) adds gain x its signal.
     Written for up to a few classes as a chain of calls by slot (each a bound global)."""
@@ -352,6 +366,7 @@ def _hooks(comp: Composition) -> dict[ModuleType, dict]:
     if comp.plants is not None and len(comp.plants) == 1:
         hooks["plant_accelerations"] = plant.PLANT_FUNCTIONS[next(iter(comp.plants))]
     hooks.update(_reference_hooks(comp))
+    hooks.update(_estimator_hooks(comp))
     hooks["ROTORS"] = comp.rotors
     hooks["SENSING"] = comp.sensing
     hooks["HOLD"] = comp.held
@@ -515,6 +530,12 @@ def _check_plugins(part, parts: PluginParts) -> None:
         _refuse_python("reference", parts.reference.__name__, part.reference.signal_function())
     for cls in parts.terms:
         _refuse_python("disturbance", cls.__name__, class_attribute(cls, "signal"))
+    if parts.estimator is not None:
+        for what in ("estimate", "start"):
+            fn = class_attribute(parts.estimator, what)
+            if fn is not None:
+                _refuse_python(f"sensing.estimator {parts.estimator.__name__}.{what}",
+                               parts.estimator.__name__, fn)  # fmt: skip
 
 
 def build_kernel(comp: Composition) -> ModuleType:

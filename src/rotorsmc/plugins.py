@@ -724,6 +724,98 @@ class ReferenceSignal(_SignalPlugin, Reference):
                               "is not finite at t = 0")  # fmt: skip
 
 
+ESTIMATE_ARGS = ("t", "measured", "applied", "params", "state", "estimate")
+ESTIMATOR_START_ARGS = ("measured", "params", "state")
+
+
+class StateEstimator(_SignalPlugin):
+    """Base of a user's estimator (docs/sensing.md): the stage between the sensors and the
+    controllers, in place of the built-in ``none`` / ``low-pass``. A frozen dataclass of its
+    parameters (numbers or sequences, flattened in field order into ``params``) with::
+
+        estimate(t, measured, applied, params, state, estimate) -> None
+        start(measured, params, state) -> None        (optional)
+
+    ``estimate`` is called once per integration step at its sample ``t = k h`` s, after the
+    sensors and before the step's stages (what it writes is held over them, as a measurement
+    is): ``measured`` (12,) the plant state as the sensors deliver it now (held and delayed,
+    in the order of docs/conventions.md: x, ẋ, y, ẏ, z, ż, φ, φ̇, θ, θ̇, ψ, ψ̇; m, m/s, rad,
+    rad/s); ``applied`` (4,) the wrench the plant received at the previous step's sample
+    (u_z N, τφ, τθ, τψ N m; zero at t = 0), for a model-based predictor; ``state``
+    (:attr:`state_count`,) its own memory, kept between steps (zero, then what ``start``
+    writes at t = 0); ``estimate`` (12,) holds the previous step's estimate (at t = 0 the
+    first measurement) and is overwritten with what the controllers and the outer loop (eq
+    41, 47-48) read over this step. Plain Python runs on the reference backend only;
+    ``numba.njit`` functions on both. ``[sensing.estimator] kind = "plugin"``.
+    """
+
+    ROLE = "estimator"
+    estimate: ClassVar[Any] = None
+    start: ClassVar[Any] = None
+    state_count: ClassVar[int] = 0
+
+    def estimate_function(self):
+        return class_attribute(type(self), "estimate")
+
+    def start_function(self):
+        return class_attribute(type(self), "start")
+
+    def states(self) -> int:
+        """Length of the estimator's memory (:attr:`state_count`, >= 0)."""
+        n = class_attribute(type(self), "state_count")
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
+            raise ConfigError(f"sensing.estimator {type(self).__name__}.state_count", n,
+                              "must be an integer >= 0")  # fmt: skip
+        return int(n)
+
+    @property
+    def label(self) -> str:
+        return type(self).__name__
+
+    def check(self, field: str = "sensing.estimator") -> None:
+        """Its functions' signatures, then one probe at t = 0 with zero measurements."""
+        name = f"{field} {type(self).__name__}"
+        est, start = self.estimate_function(), self.start_function()
+        if est is None or not callable(est):
+            args = ", ".join(ESTIMATE_ARGS)
+            missing = f"is missing: define estimate({args})"
+            raise ConfigError(f"{name}.estimate", self.plugin, missing)
+        for what, fn, expected in (("estimate", est, ESTIMATE_ARGS),
+                                   ("start", start, ESTIMATOR_START_ARGS)):  # fmt: skip
+            if fn is None:
+                continue
+            if not callable(fn):
+                raise ConfigError(f"{name}.{what}", self.plugin, "must be a function")
+            positional = positional_names(fn)
+            if positional is not None and len(positional) != len(expected):
+                raise ConfigError(f"{name}.{what}", self.plugin,
+                                  f"takes ({', '.join(positional)}); an estimator's {what} "
+                                  f"takes ({', '.join(expected)})")  # fmt: skip
+        params, state = self.parameters(), np.zeros(self.states())
+        measured, estimate = np.zeros(12), np.zeros(12)
+        for what, fn, args in (
+            ("start", start, (measured, params.copy(), state)),
+            ("estimate", est, (0.0, measured, np.zeros(4), params.copy(), state, estimate)),
+        ):
+            if fn is None:
+                continue
+            try:
+                result = _python_function(fn)(*args)
+            except Exception as exc:  # noqa: BLE001 - the user's code, one line
+                detail = str(exc).splitlines()[0] if str(exc) else ""
+                if isinstance(exc, IndexError) and state.size == 0:
+                    detail += " (state_count = 0: set it to the length of the state it keeps)"
+                raise ConfigError(f"{name}.{what}", self.plugin,
+                                  f"failed at t = 0: {type(exc).__name__}: {detail}".rstrip(": ")
+                                  ) from None  # fmt: skip
+            if result is not None:
+                raise ConfigError(f"{name}.{what}", self.plugin,
+                                  "must write its outputs in place and return None")  # fmt: skip
+        if not np.all(np.isfinite(estimate)):
+            raise ConfigError(f"{name}.estimate", self.plugin,
+                              "is not finite at t = 0 with zero measurements")  # fmt: skip
+
+
 def _check_args(field: str, obj, fn, expected: tuple[str, ...]) -> None:
     positional = positional_names(fn)
     if positional is not None and len(positional) != len(expected):
@@ -793,19 +885,27 @@ class PluginTerm(Term):
 
 @dataclass(frozen=True)
 class PluginParts:
-    """The plug-in classes a run needs in its kernel: a controller, a reference and the
-    disturbance signals (each at most once; the terms' slot is their index here)."""
+    """The plug-in classes a run needs in its kernel: a controller, a reference, the
+    disturbance signals (each at most once; the terms' slot is their index here) and an
+    estimator."""
 
     controller: type | None = None
     reference: type | None = None
     terms: tuple[type, ...] = ()
+    estimator: type | None = None
 
     @property
     def empty(self) -> bool:
-        return self.controller is None and self.reference is None and not self.terms
+        return (
+            self.controller is None
+            and self.reference is None
+            and not self.terms
+            and self.estimator is None
+        )
 
     def classes(self) -> tuple[type, ...]:
-        return tuple(c for c in (self.controller, self.reference, *self.terms) if c is not None)
+        parts = (self.controller, self.reference, *self.terms, self.estimator)
+        return tuple(c for c in parts if c is not None)
 
 
 def plugin_parts(scenario) -> PluginParts:
@@ -820,4 +920,6 @@ def plugin_parts(scenario) -> PluginParts:
         {type(t.signal) for t in scenario.disturbances.terms if isinstance(t, PluginTerm)},
         key=lambda c: (c.__module__, c.__qualname__),
     )
-    return PluginParts(controller, reference, tuple(terms))
+    estimator = scenario.sensing.estimator
+    estimator_class = type(estimator) if isinstance(estimator, StateEstimator) else None
+    return PluginParts(controller, reference, tuple(terms), estimator_class)

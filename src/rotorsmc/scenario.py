@@ -366,6 +366,15 @@ def _disturbances(table: dict, base_dir: Path | None = None) -> Disturbances:
     return Disturbances(tuple(terms), scale=scale, seed=seed, label=label, preset_terms=n_preset)
 
 
+def _plugin_estimator(table: dict, base_dir: Path | None):
+    """A ``[sensing.estimator] kind = "plugin"`` table's StateEstimator."""
+    from .plugins import StateEstimator, load_attribute, make_signal
+
+    field = "sensing.estimator"
+    cls = load_attribute(f"{table['path']}:{table['name']}", base_dir, field=f"{field}.path")
+    return make_signal(cls, table.get("params"), StateEstimator, field)
+
+
 def _rc_subsystems(base: RobustController, subs: dict | None) -> dict:
     new_subs = dict(base.subsystems)
     for s, v in (subs or {}).items():
@@ -442,9 +451,13 @@ def scenario_from_dict(data: dict, *, source: str = "<dict>") -> Scenario:
         for g in SENSOR_GROUPS:
             if g in table:
                 _checked("sensing.<sensor>", table[g], at=f"sensing.{g}")
+        estimator = None
         if "estimator" in table:
-            _checked("sensing.estimator", table["estimator"])
-        kw["sensing"] = sensing_from_dict(table)
+            kind = _schema().variant("sensing.estimator", table["estimator"])
+            est = _checked("sensing.estimator", table["estimator"], kind)
+            if kind == "plugin":
+                estimator = _plugin_estimator(est, base_dir)
+        kw["sensing"] = sensing_from_dict(table, estimator)
     if "design" in data:
         from .design.options import DesignOptions
 
@@ -457,8 +470,8 @@ def scenario_from_dict(data: dict, *, source: str = "<dict>") -> Scenario:
 
 def plugin_fields(document: dict) -> list[tuple[str, str]]:
     """``(field, "path:name")`` of every plug-in a parsed scenario document names (its
-    controller, reference and disturbance terms of kind/type ``plugin``): the files whose code
-    runs when the scenario loads."""
+    controller, reference, disturbance terms and estimator of kind/type ``plugin``): the files
+    whose code runs when the scenario loads."""
     found = []
 
     def named(table: object, key: str, field: str) -> None:
@@ -467,6 +480,9 @@ def plugin_fields(document: dict) -> list[tuple[str, str]]:
 
     named(document.get("controller"), "kind", "controller")
     named(document.get("reference"), "kind", "reference")
+    sensing = document.get("sensing")
+    if isinstance(sensing, dict):
+        named(sensing.get("estimator"), "kind", "sensing.estimator")
     dist = document.get("disturbances")
     terms = dist.get("terms", []) if isinstance(dist, dict) else []
     for i, term in enumerate(terms if isinstance(terms, list) else []):

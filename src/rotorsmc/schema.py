@@ -1309,29 +1309,52 @@ def _sensing_sections() -> list[Section]:
         ),
         Section(
             "sensing.estimator",
-            "The stage between the sensors and the controllers: a first-order low-pass per "
-            "channel, x̂_k = x̂_{k-1} + α (ỹ_k - x̂_{k-1}), α = 1 - exp(-h/τ), per group.",
+            "The stage between the sensors and the controllers (docs/sensing.md). The other "
+            "keys depend on `kind`, below.",
             (
                 Key(
                     "kind",
                     "string",
-                    "`none`: the measurements as they are; `low-pass`.",
-                    choices=ESTIMATORS,
+                    "`none`: the measurements as they are; `low-pass`; `plugin`: a user's.",
+                    choices=(*ESTIMATORS, "plugin"),
                     default="low-pass",
                 ),
-                *(
-                    Key(
-                        g,
-                        "number",
-                        f"τ of the {g} channels (0: as measured).",
-                        "s",
-                        ">= 0",
-                        default=0.0,
-                    )
-                    for g in SENSOR_GROUPS
-                ),
+            ),
+            '[sensing.estimator]\nkind = "low-pass"\nvelocity = 0.01\n',
+            dispatch="kind",
+            unknown="unknown estimator",
+        ),
+        Section(
+            "sensing.estimator",
+            "A first-order low-pass per channel, x̂_k = x̂_{k-1} + α (ỹ_k - x̂_{k-1}), "
+            "α = 1 - exp(-h/τ), per group (`none` ignores the time constants).",
+            tuple(
+                Key(
+                    g,
+                    "number",
+                    f"τ of the {g} channels (0: as measured).",
+                    "s",
+                    ">= 0",
+                    default=0.0,
+                )
+                for g in SENSOR_GROUPS
             ),  # fmt: skip
             '[sensing.estimator]\nkind = "low-pass"\nvelocity = 0.01\nrate = 0.005\n',
+            variant="low-pass",
+            aliases=("none",),
+            dispatch="kind",
+        ),
+        Section(
+            "sensing.estimator",
+            "A user's estimator (docs/sensing.md): a subclass of "
+            "`rotorsmc.plugins.StateEstimator` in a Python file or module, its `estimate(t, "
+            "measured, applied, params, state, estimate)` called once per step after the "
+            "sensors, writing what the controllers read." + PLUGIN_CODE_RUNS,
+            (_PLUGIN_PATH, _PLUGIN_NAME, _PLUGIN_PARAMS),
+            '[sensing.estimator]\nkind = "plugin"\npath = "examples/estimators.py"\n'
+            'name = "AltitudeObserver"\nparams = { bandwidth = 20.0 }\n',
+            variant="plugin",
+            dispatch="kind",
         ),
     ]
 

@@ -47,6 +47,8 @@ from .compiled.layout import (
     SC_WALK_AT,
     SE_CHANNELS,
     SE_ENABLED,
+    SE_ESTIMATOR_PARAMS,
+    SE_ESTIMATOR_STATES,
     SE_RING,
 )
 from .conventions import SENSED_SIGNAL_NAMES, STATE_NAMES, STATE_UNITS, S
@@ -67,6 +69,16 @@ GROUP_STATES = {
 GROUP_UNITS = {"position": "m", "velocity": "m/s", "attitude": "rad", "rate": "rad/s"}
 
 ESTIMATORS = ("none", "low-pass")
+"""The built-in estimators; ``plugin`` in a scenario file names a user's
+(:class:`rotorsmc.plugins.StateEstimator`)."""
+
+
+def plugin_estimator(estimator: object):
+    """``estimator`` if it is a user's :class:`~rotorsmc.plugins.StateEstimator`, else None."""
+    from .plugins import StateEstimator  # plugins imports this module
+
+    return estimator if isinstance(estimator, StateEstimator) else None
+
 
 SENSING_SIGNAL_NAMES = SENSED_SIGNAL_NAMES
 """The signals a run with sensing logs (conventions.SENSED_SIGNAL_NAMES)."""
@@ -238,8 +250,12 @@ class Sensing:
                 raise ConfigError(f"sensing.{g}", s, "must be a Sensor")
             if s.name != g:
                 object.__setattr__(self, g, replace(s, name=g))
-        if not isinstance(self.estimator, Estimator):
-            raise ConfigError("sensing.estimator", self.estimator, "must be an Estimator")
+        if not isinstance(self.estimator, Estimator) and plugin_estimator(self.estimator) is None:
+            raise ConfigError(
+                "sensing.estimator",
+                self.estimator,
+                "must be an Estimator or a rotorsmc.plugins.StateEstimator",
+            )
         if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)):
             raise ConfigError("sensing.seed", self.seed, "must be an integer")
         if self.seed < 0:
@@ -252,7 +268,20 @@ class Sensing:
     @property
     def ideal(self) -> bool:
         """The paper's sensing: the controllers read the true state continuously."""
-        return all(s.ideal for s in self.sensors) and self.estimator.kind == "none"
+        return all(s.ideal for s in self.sensors) and self.estimator_kind == "none"
+
+    @property
+    def estimator_kind(self) -> str:
+        """``none``, ``low-pass`` or ``plugin`` (a user's estimator)."""
+        return "plugin" if plugin_estimator(self.estimator) is not None else self.estimator.kind
+
+    def alpha(self, group: str, step: float) -> float:
+        """The per-step low-pass factor of ``group``'s channels in the sensing stage: the
+        built-in estimator's; 0 under a user's estimator (the stage then keeps the previous
+        estimate, which the user's ``estimate`` receives and overwrites)."""
+        if plugin_estimator(self.estimator) is not None:
+            return 0.0
+        return self.estimator.alpha(group, step)
 
     def replace(self, **changes) -> Sensing:
         return replace(self, **changes)
@@ -323,7 +352,7 @@ class Sensing:
             delay = sensor.delay_steps(step)
             params[o + SC_DELAY] = delay
             ring = max(ring, delay + 1)
-            params[o + SC_ALPHA] = self.estimator.alpha(group, step)
+            params[o + SC_ALPHA] = self.alpha(group, step)
             params[o + SC_NOISE_AT] = params[o + SC_WALK_AT] = -1.0
             if sensor.noise[axis] > 0.0:
                 params[o + SC_NOISE_AT] = at
@@ -334,6 +363,12 @@ class Sensing:
                 layout.append((at, 2 * c + 1, n_samples - 1))
                 at += n_samples - 1
         params[SE_RING] = ring
+        user = plugin_estimator(self.estimator)
+        if user is not None:
+            values = user.parameters()
+            params[SE_ESTIMATOR_STATES] = user.states()
+            params[SE_ESTIMATOR_PARAMS] = values.size
+            params = np.concatenate([params, values])
         draws = np.zeros(max(at, 1))
         for start, child, count in layout:
             draws[start : start + count] = channel_draws(children[child], count)
@@ -341,11 +376,15 @@ class Sensing:
 
     def describe(self) -> dict:
         """The sensing in words (reports, the run's manifest)."""
-        out: dict = {"label": self.label, "seed": self.seed, "estimator": self.estimator.kind}
+        out: dict = {"label": self.label, "seed": self.seed, "estimator": self.estimator_kind}
         for g in SENSOR_GROUPS:
             s = getattr(self, g)
             out[g] = {f.name: getattr(s, f.name) for f in fields(Sensor) if f.name != "name"}
-        if self.estimator.kind != "none":
+        user = plugin_estimator(self.estimator)
+        if user is not None:
+            out["estimator_plugin"] = user.plugin
+            out["estimator_params"] = user.parameters().tolist()
+        elif self.estimator.kind != "none":
             out["estimator_time_constants"] = dict(
                 zip(SENSOR_GROUPS, self.estimator.time_constants, strict=True)
             )
@@ -479,9 +518,11 @@ def sensing_preset(name: str, seed: int = 0) -> Sensing:
     return SENSING_PRESETS[name](seed)
 
 
-def sensing_from_dict(table: dict) -> Sensing:
+def sensing_from_dict(table: dict, estimator=None) -> Sensing:
     """A ``[sensing]`` table (checked against the schema by the loader): a preset, then each
-    group's keys on top of the preset's sensor, the estimator and the seed."""
+    group's keys on top of the preset's sensor, the estimator and the seed; ``estimator``: a
+    user's (:class:`rotorsmc.plugins.StateEstimator`, loaded by the caller from
+    ``[sensing.estimator] kind = "plugin"``)."""
     seed = table.get("seed", 0)
     base = sensing_preset(table.get("preset", "ideal"), seed if isinstance(seed, int) else 0)
     changes: dict = {"seed": seed}
@@ -490,7 +531,10 @@ def sensing_from_dict(table: dict) -> Sensing:
         if g in table:
             changes[g] = replace(getattr(base, g), **table[g])
             custom = True
-    if "estimator" in table:
+    if estimator is not None:
+        changes["estimator"] = estimator
+        custom = True
+    elif "estimator" in table:
         est = table["estimator"]
         kind = est.get("kind", "low-pass")
         tau = tuple(est.get(g, 0.0) for g in SENSOR_GROUPS)

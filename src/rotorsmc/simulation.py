@@ -43,7 +43,12 @@ from .kernel_variants import kernel_for
 from .metrics import N_ACC, high_pass_alpha, summarize
 from .plugins import PluginTerm, ReferenceSignal, is_plugin, plugin_parts
 from .reference import REFERENCES
-from .reference_model.runner import initial_state, plugin_failure, simulate_reference
+from .reference_model.runner import (
+    failed_at_start,
+    initial_state,
+    plugin_failure,
+    simulate_reference,
+)
 from .results import (
     STATUS_FAILED,
     STATUS_INTERRUPTED,
@@ -412,9 +417,7 @@ class _CompiledRunner:
                     _restore((self.scratch, self.acc, self.counters), saved)
             k0 = int(self.counters[O_STEP])
             if k0 == 0:  # nothing flown: as on the reference backend, a bad part
-                raise ConfigError(
-                    "controller", self.scenario.controller.name, f"{failure} at t = 0 s"
-                ) from None
+                raise failed_at_start(self.scenario, failure) from None
             # End at the chunk's start, as it was; its last sample keeps a whole step's weight
             # in the metrics.
             self.counters[O_STEP] = k0 - 1

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 from numba import njit
 
 from rotorsmc import FullStateController, SubsystemController
+from rotorsmc.plugins import StateEstimator
 
 
 @njit(cache=True)
@@ -137,3 +138,12 @@ class TableWithRoll(SubsystemController):
     def __post_init__(self):
         if self.kp is None:
             object.__setattr__(self, "kp", {"z": 2.0, "roll": 2.0, "theta": 2.0, "psi": 2.0})
+
+
+def _estimator_wrong_args(t, measured, estimate):
+    return None
+
+
+@dataclass(frozen=True)
+class EstimatorWrongArgs(StateEstimator):
+    estimate = _estimator_wrong_args

@@ -122,8 +122,11 @@ W_ROTOR_SCRATCH = 8 + 8 + ALLOCATION_WORK_SIZE  # command thrusts, actual thrust
 
 # ----------------------------------------------------------------------------- sensing
 # Layout of the flat sensing parameter array (rotorsmc.sensing.Sensing.compile; kernel side:
-# compiled/sensing.py): a header, then one block of N_SC per measured plant state (state order).
-SE_ENABLED, SE_RING, SE_CHANNELS = 0, 1, 2  # SE_RING: the latency ring's length (steps)
+# compiled/sensing.py): a header, then one block of N_SC per measured plant state (state order),
+# then a user's estimator's parameters (SE_ESTIMATOR_PARAMS of them).
+SE_ENABLED, SE_RING = 0, 1  # SE_RING: the latency ring's length (steps)
+SE_ESTIMATOR_STATES, SE_ESTIMATOR_PARAMS = 2, 3  # a user's estimator's sizes (0 without one)
+SE_CHANNELS = 4
 (
     SC_NOISE,  # white-noise standard deviation (the quantity's unit)
     SC_BIAS,  # the bias at t = 0

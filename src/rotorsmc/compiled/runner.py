@@ -23,7 +23,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ..conventions import N_STATE, ROTOR_OFFSET, S
+from ..conventions import N_STATE, ROTOR_OFFSET, S, Sig
 from .closed_loop import CONTROLLER_HOOK, HOLD, SENSING, closed_loop_rhs, closed_loop_rhs_call
 from .disturbances import carried_slots, disturbance_eval, disturbance_eval_stages, stage_rotations
 from .layout import (
@@ -34,6 +34,8 @@ from .layout import (
     R_ENABLED,
     R_N,
     SE_ENABLED,
+    SE_ESTIMATOR_STATES,
+    SENSED_CHANNELS,
     STATUS_ATTITUDE,
     STATUS_COMPLETED,
     STATUS_NONFINITE,
@@ -70,7 +72,7 @@ from .run_model import (
     signal_size,
     state_size,
 )
-from .sensing import memory_size, sense
+from .sensing import estimator_params, estimator_state_at, memory_size, sense
 from .signals import reference_eval, reference_eval_stages, stage_rotation
 from .stepper import stage_state, step_state
 from .trig import sincos
@@ -91,6 +93,16 @@ def _no_plugin_disturbances(t, rows, out, o):
     return None
 
 
+@njit(cache=True)
+def _no_plugin_estimate(t, measured, applied, params, state, estimate):
+    return None
+
+
+@njit(cache=True)
+def _no_plugin_estimator_start(measured, params, state):
+    return None
+
+
 # >>> hooks: the time-only parts a kernel binds (the general kernel's here: every reference
 # kind by the run's kind code, no plug-in). CONTROLLER_HOOK (imported) is bound here too.
 reference_function = reference_eval  # the reference at one time: signals.*_eval
@@ -101,6 +113,9 @@ REFERENCE_HOOK = 0  # 1: a plug-in reference writes the reference
 plugin_reference = _no_plugin_reference
 DISTURBANCE_HOOK = 0  # 1: plug-in disturbance terms add to the channels
 plugin_disturbances = _no_plugin_disturbances
+ESTIMATOR_HOOK = 0  # 1: a user's estimator (plugins.StateEstimator) follows the sensors
+plugin_estimate = _no_plugin_estimate
+plugin_estimator_start = _no_plugin_estimator_start
 # <<< hooks
 
 
@@ -135,6 +150,21 @@ def sensed_trig(ws):
         s, c = sincos(ws[W_ESTIMATE + a])
         ws[W_ESTIMATE_TRIG + 2 * i] = s
         ws[W_ESTIMATE_TRIG + 2 * i + 1] = c
+
+
+@njit(**OPTIONS, inline="always")
+def user_estimate(k, t, params, mem, ws, sig):
+    """A user's estimator at step k (time ``t``): from the measurements and the previous
+    sample's applied wrench it overwrites the estimate (the sensing stage left the previous
+    one there); its state lives at the end of the sensing memory ``mem``."""
+    at = estimator_state_at(params)
+    state = mem[at : at + int(params[SE_ESTIMATOR_STATES])]
+    user = estimator_params(params)
+    measured = ws[W_MEASURED : W_MEASURED + SENSED_CHANNELS]
+    if k == 0:
+        plugin_estimator_start(measured, user, state)
+    plugin_estimate(t, measured, sig[Sig.UZ : Sig.UZ + 4], user, state,
+                    ws[W_ESTIMATE : W_ESTIMATE + SENSED_CHANNELS])  # fmt: skip
 
 
 @njit(**OPTIONS)
@@ -279,7 +309,12 @@ def run_one(x0, h, n, k_stop, tableau, model, log_every, hp_alpha, logs, acc, ou
         if k == k_stop and k < n:
             finished = False
             break
-        if CONTROLLER_HOOK != BUILTIN_LAWS or REFERENCE_HOOK != 0 or DISTURBANCE_HOOK != 0:
+        if (
+            CONTROLLER_HOOK != BUILTIN_LAWS
+            or REFERENCE_HOOK != 0
+            or DISTURBANCE_HOOK != 0
+            or ESTIMATOR_HOOK != 0
+        ):
             # A user's compiled part may raise: the step it raised in is then known
             # (simulation._CompiledRunner replays the chunk up to the step before it).
             out[O_STEP] = k
@@ -289,8 +324,12 @@ def run_one(x0, h, n, k_stop, tableau, model, log_every, hp_alpha, logs, acc, ou
         step_signals(model, t, offsets, ns, ref_trig, dist_trig, phase, anchor, ws)
         if SENSING:
             if model.sensing[SE_ENABLED] != 0.0:  # what the controllers read over this step
-                if sense(k, x, model.sensing, model.sensing_draws, sensed, ws, W_MEASURED,
-                         W_ESTIMATE):  # fmt: skip
+                changed = sense(k, x, model.sensing, model.sensing_draws, sensed, ws,
+                                W_MEASURED, W_ESTIMATE)  # fmt: skip
+                if ESTIMATOR_HOOK != 0:
+                    user_estimate(k, t, model.sensing, sensed, ws, sig)
+                    changed = True
+                if changed:
                     sensed_trig(ws)  # the estimated angles changed
         # One call site for the right-hand side (it is inlined): stage 0 is the sample at t_k.
         # At k = 0 a start-up pass (s = -1) comes first: with ws[W_INIT] set, the right-hand

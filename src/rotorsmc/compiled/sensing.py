@@ -19,6 +19,7 @@ from numba import njit
 
 from .layout import (
     N_SC,
+    N_SENSING_PARAMS,
     SAMPLE_TOLERANCE,
     SC_ALPHA,
     SC_BIAS,
@@ -31,6 +32,8 @@ from .layout import (
     SC_WALK,
     SC_WALK_AT,
     SE_CHANNELS,
+    SE_ESTIMATOR_PARAMS,
+    SE_ESTIMATOR_STATES,
     SE_RING,
     SENSED_CHANNELS,
 )
@@ -38,7 +41,7 @@ from .layout import (
 # The sensing memory: per channel its current bias; per sensor the index of its newest sample,
 # the step of its next one, the index of the sample the controllers have and the step the next
 # arrives; then the ring of the last SE_RING samples (rows of SENSED_CHANNELS, sample j in row
-# j % SE_RING).
+# j % SE_RING); then a user's estimator's state (SE_ESTIMATOR_STATES).
 M_BIAS = 0
 M_SAMPLE = M_BIAS + SENSED_CHANNELS
 M_NEXT_SAMPLE = M_SAMPLE + 4
@@ -50,9 +53,21 @@ M_RING = M_ARRIVED_ROW + 4
 
 
 @njit(cache=True, error_model="numpy", _nrt=False, inline="always")
+def estimator_state_at(params):
+    """Where a user's estimator's state starts in the sensing memory."""
+    return M_RING + SENSED_CHANNELS * max(int(params[SE_RING]), 1)
+
+
+@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
 def memory_size(params):
     """Length of a run's sensing memory."""
-    return M_RING + SENSED_CHANNELS * max(int(params[SE_RING]), 1)
+    return estimator_state_at(params) + int(params[SE_ESTIMATOR_STATES])
+
+
+@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
+def estimator_params(params):
+    """A user's estimator's parameters: what follows the channels in the sensing array."""
+    return params[N_SENSING_PARAMS : N_SENSING_PARAMS + int(params[SE_ESTIMATOR_PARAMS])]
 
 
 N_GROUPS = 4

@@ -157,11 +157,13 @@ class ClosedLoop:
 
     # ------------------------------------------------------------------------------ sensing
 
-    def sense(self, k: int, state) -> None:
+    def sense(self, k: int, state, applied=(0.0, 0.0, 0.0, 0.0)) -> None:
         """Read the sensors at step k's sample (true plant state ``state[:12]``): the
-        estimate the controllers read during the step's stages (nothing with ideal sensing)."""
+        estimate the controllers read during the step's stages (nothing with ideal sensing);
+        ``applied``: the previous sample's wrench (a user's estimator reads it)."""
         if self.sensors is not None:
-            measured, estimated = self.sensors.read(k, state[:N_PLANT])
+            t = k * self.scenario.step
+            measured, estimated = self.sensors.read(k, state[:N_PLANT], applied, t)
             self.estimate = PlantState._make(estimated)
             self.sensed = measured + estimated
 

@@ -97,6 +97,31 @@ def plugin_failure(exc: BaseException) -> str | None:
     return f"{type(exc).__name__} in {where}: {detail}".rstrip(": ")
 
 
+def failed_at_start(scenario: Scenario, failure: str) -> ConfigError:
+    """The one line for a user's part that raised at t = 0 (``failure``: :func:`plugin_failure`'s
+    text), naming the part whose function raised: the estimator, the reference, a disturbance
+    signal, else the controller."""
+    from ..plugins import PluginTerm, ReferenceSignal, StateEstimator
+
+    def raised_in(*functions) -> bool:
+        names = {getattr(f, "py_func", f).__name__ for f in functions if f is not None}
+        return any(f"({name})" in failure for name in names)
+
+    estimator, reference = scenario.sensing.estimator, scenario.reference
+    if isinstance(estimator, StateEstimator) and raised_in(
+        estimator.estimate_function(), estimator.start_function()
+    ):
+        field, label = "sensing.estimator", estimator.label
+    elif isinstance(reference, ReferenceSignal) and raised_in(reference.signal_function()):
+        field, label = "reference", type(reference).__name__
+    else:
+        field, label = "controller", scenario.controller.name
+        for term in scenario.disturbances.terms:
+            if isinstance(term, PluginTerm) and raised_in(term.signal.signal_function()):
+                field, label = "disturbance", type(term.signal).__name__
+    return ConfigError(field, label, f"{failure} at t = 0 s")
+
+
 def simulate_reference(
     scenario: Scenario,
     *,
@@ -125,7 +150,13 @@ def _simulate_reference(
     h, n = scenario.step, scenario.n_steps
     loop = ClosedLoop(scenario, seed)
     x0 = initial_state(scenario)
-    loop.sense(0, x0)
+    try:
+        loop.sense(0, x0)
+    except Exception as exc:  # noqa: BLE001 - a user's estimator that raised at t = 0
+        failure = plugin_failure(exc)
+        if failure is None:
+            raise
+        raise failed_at_start(scenario, failure) from None
     x = loop.start_up(x0)
     nx = loop.integrated_states()
 
@@ -151,9 +182,9 @@ def _simulate_reference(
     sample = x_prev = None
     while True:
         t = k * h
-        if k > 0:
-            loop.sense(k, x)  # step k's measurements, held over its stages
         try:
+            if k > 0:  # step k's measurements, held over its stages
+                loop.sense(k, x, sample.applied)
             if loop.sample_steps and k > 0 and k % loop.sample_steps == 0:
                 x = loop.sample(t, x)  # a sampled plug-in's update (at k = 0: in the start-up)
             for s in range(stages):
@@ -170,9 +201,7 @@ def _simulate_reference(
             if failure is None:
                 raise  # rotorsmc's own error: not a run's outcome
             if sample is None:  # at t = 0: no step to keep
-                raise ConfigError(
-                    "controller", scenario.controller.name, f"{failure} at t = 0 s"
-                ) from None
+                raise failed_at_start(scenario, failure) from None
             status = "failed"
             k -= 1  # the last whole step, whose sample is logged below if it was not
             if le > 0 and k % le != 0:

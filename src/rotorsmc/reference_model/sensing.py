@@ -14,7 +14,7 @@ import numpy as np
 
 from ..compiled.layout import SAMPLE_TOLERANCE
 from ..conventions import N_PLANT
-from ..sensing import Sensing, channel_draws, sample_count
+from ..sensing import Sensing, channel_draws, plugin_estimator, sample_count
 
 
 class _Channel:
@@ -31,7 +31,7 @@ class _Channel:
         self.walk = sensor.bias_walk[axis] * math.sqrt(per * step)  # per sample
         self.quantisation = sensor.quantisation[axis]
         self.delay = sensor.delay_steps(step)
-        self.alpha = sensing.estimator.alpha(group, step)
+        self.alpha = sensing.alpha(group, step)
         n_samples = sample_count(n_steps, self.rate)
         self.noise_draws = channel_draws(noise_seed, n_samples) if self.noise > 0.0 else None
         self.walk_draws = channel_draws(walk_seed, n_samples - 1) if self.walk > 0.0 else None
@@ -71,7 +71,8 @@ class _Channel:
 
 
 class SensorChain:
-    """The sensing of one run (``seed`` overrides the sensing's own seed)."""
+    """The sensing of one run (``seed`` overrides the sensing's own seed): the channels,
+    then a user's estimator where there is one (:class:`rotorsmc.plugins.StateEstimator`)."""
 
     def __init__(self, sensing: Sensing, step: float, duration: float,
                  seed: int | np.random.SeedSequence | None = None) -> None:  # fmt: skip
@@ -95,8 +96,37 @@ class SensorChain:
             )  # fmt: skip
             for c, group, axis, _ in sensing.channels()
         ]
+        user = plugin_estimator(sensing.estimator)
+        if user is None:
+            self.user = None
+        else:
+            self.user = user
+            self.user_estimate = user.estimate_function()
+            self.user_start = user.start_function()
+            self.user_params = user.parameters()
+            self.user_state = np.zeros(user.states())
+            self.user_output = np.zeros(N_PLANT)
 
-    def read(self, k: int, plant_state) -> tuple[tuple[float, ...], tuple[float, ...]]:
-        """(measured, estimated) plant states at step k from the true plant state x_k."""
+    def read(
+        self, k: int, plant_state, applied=(0.0, 0.0, 0.0, 0.0), t: float = 0.0
+    ) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """(measured, estimated) plant states at step k (time ``t`` s) from the true plant
+        state x_k; ``applied``: the wrench of the previous step's sample (a user's estimator
+        reads it)."""
         pairs = [ch.read(k, float(plant_state[ch.state])) for ch in self.channels]
-        return tuple(p[0] for p in pairs), tuple(p[1] for p in pairs)
+        measured = tuple(p[0] for p in pairs)
+        if self.user is None:
+            return measured, tuple(p[1] for p in pairs)
+        # The channels kept the previous estimate (alpha 0; the first measurement at k = 0):
+        # the user's estimate starts from it and overwrites it.
+        out = self.user_output
+        out[:] = [p[1] for p in pairs]
+        y = np.array(measured)
+        if k == 0 and self.user_start is not None:
+            self.user_start(y, self.user_params, self.user_state)
+        # params itself (not a copy), as the kernel passes its row: the same in both
+        self.user_estimate(t, y, np.array(applied, dtype=float), self.user_params,
+                           self.user_state, out)  # fmt: skip
+        for ch, e in zip(self.channels, out, strict=True):
+            ch.estimate = float(e)  # what the next step starts from
+        return measured, tuple(float(e) for e in out)

@@ -103,19 +103,25 @@ def plugin_spec(label: str) -> str | None:
     return _plugin_labels.get(label)
 
 
-def plugin_files(controllers) -> list[str]:
-    """The files defining the plug-in controllers among ``controllers`` (what a Dask worker
-    must import to unpickle them)."""
+def plugin_files(parts) -> list[str]:
+    """The files defining the plug-ins among ``parts`` (controllers, and scenarios: their
+    controller, reference, disturbance signals and estimator): what a Dask worker must import
+    to unpickle them."""
     import sys
 
-    from ...plugins import is_plugin
+    from ...plugins import is_plugin, plugin_parts
 
+    classes: list[type] = []
+    for p in parts:
+        if hasattr(p, "disturbances"):  # a scenario
+            classes.extend(plugin_parts(p).classes())
+        elif is_plugin(p):
+            classes.append(type(p))
     files = []
-    for c in controllers:
-        if is_plugin(c):
-            path = getattr(sys.modules.get(type(c).__module__), "__file__", None)
-            if path and path not in files and not type(c).__module__.startswith("rotorsmc."):
-                files.append(path)
+    for cls in classes:
+        path = getattr(sys.modules.get(cls.__module__), "__file__", None)
+        if path and path not in files and not cls.__module__.startswith("rotorsmc."):
+            files.append(path)
     return files
 
 

@@ -496,7 +496,8 @@ def run_sweep(
             if use_dask and chunks:
                 client, backend = stack.enter_context(dask_client(workers, scheduler, len(chunks)))
                 # The users' plug-in files reach the workers by Dask's own mechanism.
-                upload_plugins(client, plugin_files(controllers.values()))
+                scenarios = {id(sc): sc for _, sc, _ in items}.values()
+                upload_plugins(client, plugin_files([*controllers.values(), *scenarios]))
                 results = chunks_on_dask(client, payloads, keys)
             else:
                 results = chunks_in_process(payloads)
