@@ -217,7 +217,7 @@ def take_sample(
     logged = False
     if log_every > 0:
         if log_every > 1:
-            envelope(env, sig, count == 0)
+            envelope(env, sig, count)
         count += 1
         if until_log == 0 or k == n:
             log_sample(logs, j, t, x, sig, env, count if log_every > 1 else 0)
@@ -354,8 +354,9 @@ def run_one(x0, h, n, k_stop, tableau, model, log_every, hp_alpha, logs, acc, ou
 @njit(cache=True)
 def make_scratch(stages, rows, plugin_sizes, sensing):
     """What :func:`run_one` carries between calls: stage slopes, state, signals, workspace,
-    stage offsets and rotations, carried phases, the signal envelope (min, max, sum) and the
-    sensing memory (``sensing``: the run's sensing parameters)."""
+    stage offsets and rotations, carried phases, the signal envelope (min and max rows, sum:
+    :func:`.logging.envelope`) and the sensing memory (``sensing``: the run's sensing
+    parameters)."""
     # Carried phases: the disturbances' slots (disturbances.carried_slots), then the reference's.
     slots = carried_slots(rows)
     nx, nsig = state_size(plugin_sizes), signal_size(plugin_sizes)
@@ -371,7 +372,7 @@ def make_scratch(stages, rows, plugin_sizes, sensing):
         np.zeros((slots, stages + 1, 2)),
         np.zeros((stages, stages)),
         np.zeros((slots + 1, 2)),
-        (np.zeros(nsig), np.zeros(nsig), np.zeros(nsig)),
+        (np.zeros((2, nsig)), np.zeros((2, nsig)), np.zeros(nsig)),
         np.zeros(memory_size(sensing)),
     )
 
