@@ -106,7 +106,8 @@ def sense(k, x, params, draws, mem, ws, measured, estimated):
     The measurement at step k is sample J(max(k - d, 0)), J(k) = ⌊k · rate · h⌋: a sensor's
     three channels share its sample instants and latency d, so a sensor keeps the steps of its
     next sample and of its next arrival (a sample d steps after it is taken) and works only at
-    those steps (and every step for a low-pass estimate). Samples in flight wait in a ring.
+    those steps (and every step for a low-pass estimate). Samples in flight wait in a ring; a
+    sensor without latency delivers its sample as it takes it.
     Returns whether the estimated angles changed (their trigonometry is then recomputed)."""
     ring = max(int(params[SE_RING]), 1)
     angles_changed = k == 0
@@ -120,28 +121,35 @@ def sense(k, x, params, draws, mem, ws, measured, estimated):
             j = 0 if k == 0 else int(mem[M_SAMPLE + g]) + 1
             mem[M_SAMPLE + g] = j
             mem[M_NEXT_SAMPLE + g] = _first_step(j + 1, rate, period)
-            # sample j's row, j % ring, advanced by one row per sample (no integer division)
-            slot = 0 if k == 0 else int(mem[M_SAMPLE_ROW + g]) + 1
-            if slot == ring:
-                slot = 0
-            mem[M_SAMPLE_ROW + g] = slot
-            row = M_RING + slot * SENSED_CHANNELS
-            for a in range(3):
-                c = first_channel + 2 * a
-                mem[row + c] = _sample(c, j, k == 0, x, params, draws, mem)
-        arrived = k == 0 or k >= mem[M_NEXT_ARRIVAL + g]
-        if arrived:
-            j = 0 if k == 0 else int(mem[M_ARRIVED + g]) + 1
-            mem[M_ARRIVED + g] = j
-            mem[M_NEXT_ARRIVAL + g] = _first_step(j + 1, rate, period) + delay
-            slot = 0 if k == 0 else int(mem[M_ARRIVED_ROW + g]) + 1
-            if slot == ring:
-                slot = 0
-            mem[M_ARRIVED_ROW + g] = slot
-            row = M_RING + slot * SENSED_CHANNELS
-            for a in range(3):
-                c = first_channel + 2 * a
-                ws[measured + c] = mem[row + c]
+            if delay == 0:  # it arrives now: no ring (a gyroscope's every step)
+                for a in range(3):
+                    c = first_channel + 2 * a
+                    ws[measured + c] = _sample(c, j, k == 0, x, params, draws, mem)
+            else:
+                # sample j's row, j % ring, advanced by one row per sample (no integer division)
+                slot = 0 if k == 0 else int(mem[M_SAMPLE_ROW + g]) + 1
+                if slot == ring:
+                    slot = 0
+                mem[M_SAMPLE_ROW + g] = slot
+                row = M_RING + slot * SENSED_CHANNELS
+                for a in range(3):
+                    c = first_channel + 2 * a
+                    mem[row + c] = _sample(c, j, k == 0, x, params, draws, mem)
+        arrived = taken
+        if delay > 0:
+            arrived = k == 0 or k >= mem[M_NEXT_ARRIVAL + g]
+            if arrived:
+                j = 0 if k == 0 else int(mem[M_ARRIVED + g]) + 1
+                mem[M_ARRIVED + g] = j
+                mem[M_NEXT_ARRIVAL + g] = _first_step(j + 1, rate, period) + delay
+                slot = 0 if k == 0 else int(mem[M_ARRIVED_ROW + g]) + 1
+                if slot == ring:
+                    slot = 0
+                mem[M_ARRIVED_ROW + g] = slot
+                row = M_RING + slot * SENSED_CHANNELS
+                for a in range(3):
+                    c = first_channel + 2 * a
+                    ws[measured + c] = mem[row + c]
         alpha = params[head + SC_ALPHA]
         if g == ATTITUDE_GROUP and (arrived or alpha != 1.0):
             angles_changed = True
