@@ -80,12 +80,19 @@ def sample_count(n_steps: int, samples_per_step: float) -> int:
     return math.floor(n_steps * samples_per_step + SAMPLE_TOLERANCE) + 1
 
 
-def channel_draws(seed: np.random.SeedSequence, count: int) -> np.ndarray:
-    """A channel's ``count`` standard normal draws from its own generator, as float64.
+def channel_draws(
+    seed: np.random.SeedSequence, count: int, out: np.ndarray | None = None
+) -> np.ndarray:
+    """A channel's ``count`` standard normal draws from its own generator, as float64 (into
+    ``out``, of length ``count``, where given: no float64 copy made on the way).
 
     They are drawn in single precision (its ziggurat is a quarter faster; a sensor's noise
     needs no more than 24 bits), one generator per channel and kind of draw."""
-    return np.random.default_rng(seed).standard_normal(count, dtype=np.float32).astype(np.float64)
+    single = np.random.default_rng(seed).standard_normal(count, dtype=np.float32)
+    if out is None:
+        return single.astype(np.float64)
+    out[...] = single  # float32 to float64 is exact
+    return out
 
 
 def _axes(field_name: str, value: object, *, nonneg: bool) -> tuple[float, float, float]:
@@ -336,7 +343,7 @@ class Sensing:
         params[SE_RING] = ring
         draws = np.zeros(max(at, 1))
         for start, child, count in layout:
-            draws[start : start + count] = channel_draws(children[child], count)
+            channel_draws(children[child], count, draws[start : start + count])
         return params, draws
 
     def describe(self) -> dict:
