@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
+import math
 import os
 import signal
 import subprocess
@@ -180,6 +182,69 @@ def test_a_sliding_dryden_window_reads_the_values_of_the_whole_draw(spans):
                     assert _term_value(DRYDEN, rows, axis, table, t) == _term_value(
                         DRYDEN, rows_full, axis, table_full, t
                     )
+        k = stop
+
+
+def _noisy_sensing():
+    """Every sensor option that draws (noise and bias walk at 1 kHz, 240 Hz, 37.3 Hz) with
+    latencies: windows of several rates, lags and offsets."""
+    from rotorsmc.sensing import sensing_preset
+
+    mocap = sensing_preset("mocap", seed=5)
+    walk = dataclasses.replace(mocap.velocity, bias_walk=0.01, rate=37.3, latency=0.003)
+    gyro = dataclasses.replace(mocap.rate, bias_walk=1e-4)
+    return mocap.replace(velocity=walk, rate=gyro)
+
+
+def test_sensor_draws_laid_out_window_by_window_give_the_numbers_of_one_table():
+    # GIVEN a run whose sensors draw more than a chunk of steps reads (so they slide)
+    sc = rotorsmc.paper_scenario("pd").replace(duration=3.0, log_every=1, sensing=_noisy_sensing())
+    whole = rotorsmc.simulate(sc, chunk_steps=10**9)
+    assert rotorsmc.simulation.compile_run(sc).draw_windows is None
+    for chunk in (1, 250, 999):
+        run = rotorsmc.simulation.compile_run(sc, window_steps=chunk)
+        assert run.draw_windows is not None and run.model.sensing_draws.size < 20 * (chunk + 9)
+        part = rotorsmc.simulate(sc, chunk_steps=chunk)
+        # THEN the same numbers, bit for bit
+        assert part.metrics == whole.metrics
+        np.testing.assert_array_equal(part.states, whole.states)
+        np.testing.assert_array_equal(part.signals, whole.signals)
+
+
+def test_sensor_draws_take_memory_bounded_by_the_chunk_not_the_duration():
+    from rotorsmc.simulation import compile_run
+
+    sc = rotorsmc.paper_scenario("pd").replace(sensing=_noisy_sensing())
+    sizes = {
+        d: compile_run(sc.replace(duration=d), window_steps=10_000).model.sensing_draws.size
+        for d in (20.0, 2000.0, 2e5)
+    }
+    # per draw block (18: noise on 12 channels, a walk on 6) one chunk's samples and a few
+    # spare, whatever the duration: what a whole 10 000-step run holds, and 8 per block
+    one_chunk = compile_run(sc.replace(duration=10.0)).model.sensing_draws.size
+    assert len(set(sizes.values())) == 1 and sizes[2e5] <= one_chunk + 18 * 8
+    assert compile_run(sc.replace(duration=20.0)).model.sensing_draws.size > 1.9 * one_chunk
+
+
+@settings(max_examples=40, deadline=None)
+@given(spans=st.lists(st.integers(0, 700), min_size=1, max_size=12))
+def test_a_sliding_sensor_window_reads_the_draws_of_the_whole_table(spans):
+    # GIVEN the sensors' parameters and draws for a whole 3 s run and as windows of 700 steps
+    h, duration = 1e-3, 3.0
+    sensing = _noisy_sensing()
+    params_full, draws_full = sensing.compile(duration, h)
+    params, draws, windows = sensing.compile_windowed(duration, h, window_steps=700)
+    assert windows is not None
+    k = 0
+    for span in spans:
+        stop = min(k + span, 3000)
+        windows.cover(k * h, (stop + 1) * h)
+        # THEN every draw a sample of the span reads (offset + index) is the whole table's
+        for w in windows.windows:
+            lo = max(0, math.floor(k * w.rate + 1e-9) - w.lag)
+            hi = min(w.total, math.floor(stop * w.rate + 1e-9) + 1)
+            for j in range(lo, hi):
+                assert draws[int(params[w.at]) + j] == draws_full[int(params_full[w.at]) + j]
         k = stop
 
 

@@ -107,6 +107,76 @@ def channel_draws(
     return out
 
 
+WINDOW_MARGIN = 8
+"""Samples a sliding window holds beyond those of its span of steps (sample instants rounded
+either way, and a walk's draw one sample behind its noise's)."""
+
+
+@dataclass
+class ChannelWindow:
+    """One channel's noise or bias-walk draws as a window of the run's (see
+    :class:`SensorWindows`): ``at`` the index of its ``SC_NOISE_AT`` / ``SC_WALK_AT`` in the
+    sensing parameters, which the kernel adds to the draw index it reads (the window's start in
+    the table minus its first draw index ``base``); ``size`` its length, ``total`` the draws of
+    the whole run, ``rate`` samples per step, ``lag`` 1 for a walk (sample j reads draw
+    j - 1), else 0; ``generator`` positioned after the ``drawn`` draws made so far."""
+
+    at: int
+    start: int
+    size: int
+    total: int
+    rate: float
+    lag: int
+    generator: np.random.Generator = field(repr=False)
+    base: int = 0
+    drawn: int = 0
+
+    def draw(self, count: int) -> np.ndarray:
+        self.drawn += count
+        return self.generator.standard_normal(count, dtype=np.float32)
+
+    def cover(self, params: np.ndarray, draws: np.ndarray, k_first: int, k_last: int) -> None:
+        """Slide forward to hold the draws of the samples taken in steps ``k_first`` to
+        ``k_last``; the values are those of one whole-run call (a generator's normals do not
+        depend on how many are asked for at a time)."""
+        lo = max(0, math.floor(k_first * self.rate) - self.lag - 1)
+        hi = min(self.total, math.floor(k_last * self.rate) + 2)
+        if self.base <= lo and hi <= self.drawn:
+            return
+        if lo < self.base or hi - lo > self.size:
+            raise ValueError(  # a caller's bug, never the user's
+                f"a window of {self.size} sensor draws cannot cover {lo}..{hi} from {self.base}"
+            )
+        window = draws[self.start : self.start + self.size]
+        kept = max(0, self.drawn - lo)
+        window[:kept] = window[self.drawn - kept - self.base : self.drawn - self.base]
+        while self.drawn < lo:  # draws skipped over are made and dropped, in order
+            self.draw(min(self.size, lo - self.drawn))
+        end = min(self.total, lo + self.size)
+        window[kept : end - lo] = self.draw(end - lo - kept)
+        self.base = lo
+        params[self.at] = self.start - lo
+
+
+@dataclass
+class SensorWindows:
+    """The sliding windows of a run's sensor draws (:meth:`Sensing.compile_windowed`): the
+    runner calls :meth:`cover` before each span of steps; it draws what the span reads into
+    the run's draw table and moves each channel's offset in the sensing parameters, so a
+    run's sensor memory is bounded whatever its duration."""
+
+    params: np.ndarray = field(repr=False)
+    draws: np.ndarray = field(repr=False)
+    step: float
+    windows: tuple[ChannelWindow, ...]
+
+    def cover(self, t_first: float, t_last: float) -> None:
+        """Make every window hold the draws of the samples from ``t_first`` to ``t_last`` (s)."""
+        k_first, k_last = round(t_first / self.step), round(t_last / self.step)
+        for w in self.windows:
+            w.cover(self.params, self.draws, k_first, k_last)
+
+
 def _axes(field_name: str, value: object, *, nonneg: bool) -> tuple[float, float, float]:
     """A per-axis value: one number for the three axes, or three."""
     if isinstance(value, (list, tuple, np.ndarray)):
@@ -332,9 +402,23 @@ class Sensing:
         ``duration`` s at ``step`` s; ``seed`` overrides :attr:`seed`. Channel c's noise draws
         come from child 2c of the seed sequence, its bias-walk draws from child 2c + 1, one
         per sample (so one channel's draws do not depend on another's settings)."""
+        params, draws, _ = self.compile_windowed(duration, step, seed)
+        return params, draws
+
+    def compile_windowed(
+        self,
+        duration: float,
+        step: float,
+        seed: int | np.random.SeedSequence | None = None,
+        window_steps: int | None = None,
+    ) -> tuple[np.ndarray, np.ndarray, SensorWindows | None]:
+        """:meth:`compile` for a run advanced at most ``window_steps`` steps at a time: a
+        channel with more draws than such a span reads gets a window of them, and the returned
+        :class:`SensorWindows` (None if no channel needs one) slides them as the run advances;
+        the values are the same, bit for bit."""
         params = np.zeros(N_SENSING_PARAMS)
         if self.ideal:
-            return params, np.zeros(1)
+            return params, np.zeros(1), None
         ss = (
             seed
             if isinstance(seed, np.random.SeedSequence)
@@ -343,7 +427,7 @@ class Sensing:
         children = ss.spawn(2 * len(STATE_NAMES))
         n_steps = round(duration / step)
         params[SE_ENABLED] = 1.0
-        ring, layout = 1, []  # (table start, generator child, count) of each draw block
+        ring, layout = 1, []  # (parameter, table start, child, count, rate, lag) per draw block
         at = 0
         for c, group, axis, sensor in self.channels():
             o = SE_CHANNELS + c * N_SC
@@ -361,14 +445,18 @@ class Sensing:
             ring = max(ring, delay + 1)
             params[o + SC_ALPHA] = self.alpha(group, step)
             params[o + SC_NOISE_AT] = params[o + SC_WALK_AT] = -1.0
+            blocks = []
             if sensor.noise[axis] > 0.0:
-                params[o + SC_NOISE_AT] = at
-                layout.append((at, 2 * c, n_samples))
-                at += n_samples
+                blocks.append((o + SC_NOISE_AT, 2 * c, n_samples, 0))
             if sensor.bias_walk[axis] > 0.0:
-                params[o + SC_WALK_AT] = at
-                layout.append((at, 2 * c + 1, n_samples - 1))
-                at += n_samples - 1
+                blocks.append((o + SC_WALK_AT, 2 * c + 1, n_samples - 1, 1))
+            for where, child, count, lag in blocks:
+                size = count
+                if window_steps is not None:
+                    size = min(count, math.floor(window_steps * rate) + WINDOW_MARGIN)
+                params[where] = at
+                layout.append((where, at, child, count, size, rate, lag))
+                at += size
         params[SE_RING] = ring
         user = plugin_estimator(self.estimator)
         if user is not None:
@@ -377,9 +465,18 @@ class Sensing:
             params[SE_ESTIMATOR_PARAMS] = values.size
             params = np.concatenate([params, values])
         draws = np.zeros(max(at, 1))
-        for start, child, count in layout:
-            channel_draws(children[child], count, draws[start : start + count])
-        return params, draws
+        windows = []
+        for where, start, child, count, size, rate, lag in layout:
+            if size == count:
+                channel_draws(children[child], count, draws[start : start + count])
+                continue
+            window = ChannelWindow(where, start, size, count, rate, lag,
+                                   np.random.default_rng(children[child]))  # fmt: skip
+            window.cover(params, draws, 0, 0)
+            windows.append(window)
+        if not windows:
+            return params, draws, None
+        return params, draws, SensorWindows(params, draws, step, tuple(windows))
 
     def describe(self) -> dict:
         """The sensing in words (reports, the run's manifest)."""

@@ -24,6 +24,7 @@ from .compiled.run_model import (
     O_STATUS,
     O_STEP,
     RunModel,
+    Windows,
     run_model,
     signal_size,
     state_size,
@@ -36,7 +37,7 @@ from .conventions import (
     Sig,
     controller_state_block,
 )
-from .disturbance import TERM_TYPES, DrawWindows
+from .disturbance import TERM_TYPES
 from .errors import ConfigError
 from .integrator import get_integrator
 from .kernel_variants import kernel_for
@@ -73,7 +74,7 @@ class CompiledRun:
     x0: np.ndarray
     model: RunModel
     kernel_module: ModuleType = runner  # what flies it (a kernel made for its parts)
-    draw_windows: DrawWindows | None = None  # random draws that slide as the run advances
+    draw_windows: Windows | None = None  # random draws that slide as the run advances
 
     @property
     def n_state(self) -> int:

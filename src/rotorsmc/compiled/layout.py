@@ -134,8 +134,8 @@ SE_CHANNELS = 4
     SC_QUANT,  # quantisation step (0: none)
     SC_RATE,  # samples per integration step (≤ 1): sample j at the first step k with k·this ≥ j
     SC_DELAY,  # latency, whole steps
-    SC_NOISE_AT,  # start of the channel's noise draws in the draw table (-1: no noise)
-    SC_WALK_AT,  # start of its bias-walk draws (-1: no walk)
+    SC_NOISE_AT,  # where its noise draw j is in the draw table, minus j (read where SC_NOISE > 0)
+    SC_WALK_AT,  # where its walk draw j is, minus j (read where SC_WALK > 0)
     SC_ALPHA,  # the estimator's low-pass factor per step (1: the measurement as it is)
     SC_PERIOD,  # steps per sample, 1 / SC_RATE (a multiplication in the kernel, not a division)
 ) = range(10)

@@ -174,12 +174,23 @@ def model_at(models, b):
 # ----------------------------------------------------------------------------- from a scenario
 
 
+class Windows(NamedTuple):
+    """The sliding draws of a run: the disturbances' (``DrawWindows``) and the sensors'
+    (``sensing.SensorWindows``), each covered before a span of steps."""
+
+    parts: tuple
+
+    def cover(self, t_first: float, t_last: float) -> None:
+        for part in self.parts:
+            part.cover(t_first, t_last)
+
+
 def run_model(scenario, seed=None, window_steps: int | None = None):
-    """(RunModel, draw windows) of ``scenario``: its parameter arrays, its disturbances laid
-    out for the whole run (``seed`` overrides the disturbance seed; with ``window_steps`` the
-    random draws are windows that slide as the run advances, ``DrawWindows``, else None) and
-    its plug-ins' sizes and rows. The kernel that flies it is chosen elsewhere
-    (``kernel_variants.kernel_for``)."""
+    """(RunModel, draw windows) of ``scenario``: its parameter arrays, its disturbances and
+    sensor draws laid out for the whole run (``seed`` overrides the disturbance seed; with
+    ``window_steps`` the random draws are windows that slide as the run advances,
+    :class:`Windows`, else None) and its plug-ins' sizes and rows. The kernel that flies it is
+    chosen elsewhere (``kernel_variants.kernel_for``)."""
     from ..plugins import ReferenceSignal
     from ..rotors.config import RotorArrays
 
@@ -192,7 +203,11 @@ def run_model(scenario, seed=None, window_steps: int | None = None):
     else:
         rotors = RotorArrays.empty()
     reference = scenario.reference
-    sensing, sensing_draws = scenario.sensing.compile(scenario.duration, scenario.step)
+    sensing, sensing_draws, sensor_windows = scenario.sensing.compile_windowed(
+        scenario.duration, scenario.step, window_steps=window_steps
+    )
+    parts = tuple(w for w in (windows, sensor_windows) if w is not None)
+    windows = Windows(parts) if parts else None
     sizes = plugin_sizes(scenario.controller, scenario.step)
     if not scenario.sensing.ideal:
         sizes[SENSED_SIGNALS] = 2 * SENSED_CHANNELS

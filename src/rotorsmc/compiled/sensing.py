@@ -82,14 +82,16 @@ def _sample(c, j, first, x, params, draws, mem):
     """Channel c's sample j from the true state: bias walk, noise, quantisation."""
     o = SE_CHANNELS + c * N_SC
     bias = params[o + SC_BIAS] if first else mem[M_BIAS + c]
-    walk_at = int(params[o + SC_WALK_AT])
-    if j > 0 and walk_at >= 0:
-        bias = bias + params[o + SC_WALK] * draws[walk_at + j - 1]
+    # A channel draws only where its σ is set; the offsets may be negative (a sliding window's
+    # start in the table minus its first draw's index: sensing.ChannelWindow).
+    walk = params[o + SC_WALK]
+    if j > 0 and walk > 0.0:
+        bias = bias + walk * draws[int(params[o + SC_WALK_AT]) + j - 1]
     mem[M_BIAS + c] = bias
     value = x[c] + bias
-    noise_at = int(params[o + SC_NOISE_AT])
-    if noise_at >= 0:
-        value = value + params[o + SC_NOISE] * draws[noise_at + j]
+    noise = params[o + SC_NOISE]
+    if noise > 0.0:
+        value = value + noise * draws[int(params[o + SC_NOISE_AT]) + j]
     q = params[o + SC_QUANT]
     if q > 0.0:
         value = q * math.floor(value / q + 0.5)
