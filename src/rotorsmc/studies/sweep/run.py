@@ -391,6 +391,28 @@ def _complete_result(out: Path) -> bool:
         return False
 
 
+def _complete_outputs(spec: SweepSpec, out: Path, runs: list[SweepRun]):
+    """``(table, files)`` of the completed session in ``out`` when it holds exactly ``runs``
+    of ``spec`` (results, log, summary and plots as it wrote them), else ``None``."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    if not (_complete_result(out) and (out / SUMMARY_FILE).is_file()):
+        return None
+    try:
+        table = pq.read_table(out / RESULTS_FILE)
+    except (OSError, pa.ArrowException):
+        return None
+    meta = json.loads((table.schema.metadata or {}).get(b"rotorsmc_sweep", b"{}"))
+    if meta.get("fingerprint") != spec.fingerprint:
+        return None
+    if table.column("run_id").to_pylist() != [r.run_id for r in runs]:
+        return None
+    files = [out / RESULTS_FILE, out / LOG_FILE, out / SUMMARY_FILE, out / "boxplots.png"]
+    files += sorted(out.glob("vs_*.png"))
+    return table, tuple(files)
+
+
 def _write_outputs(
     spec: SweepSpec, out: Path, runs: list[SweepRun], session: dict, summaries: bool
 ) -> tuple[object, tuple[Path, ...]]:
@@ -416,6 +438,7 @@ def run_sweep(
     progress: bool = True,
     on_chunk: Callable[[int, int], None] | None = None,
     summaries: bool = True,
+    keep_complete: bool = False,
 ) -> SweepResult:
     """Run a sweep into the folder ``out``, skipping the runs already there.
 
@@ -441,6 +464,10 @@ def run_sweep(
         Called as ``on_chunk(runs_done, runs_total)`` after each chunk is written.
     summaries
         Write ``summary.md`` and the plots at the end (``results.parquet`` is always written).
+    keep_complete
+        When no run is left to do and ``out`` holds a completed session's files of exactly
+        these runs, return them as they are: nothing is rewritten and no session is added
+        (a study that reruns its sweeps to resume does not redraw the finished ones).
 
     Returns
     -------
@@ -460,6 +487,10 @@ def run_sweep(
     done = set(existing.column("run_id").to_pylist()) if existing is not None else set()
     pending = [r for r in runs if r.run_id not in done]
     n_skipped = len(runs) - len(pending)
+    if keep_complete and not pending and summaries:
+        kept = _complete_outputs(spec, out, runs)
+        if kept is not None:
+            return SweepResult(spec, out, kept[0], len(runs), n_skipped, 0, "none", 0.0, kept[1])
     controllers = base_controllers(spec) if pending else {}
     # Build (and so validate) every scenario before anything runs.
     items = [(r.run_id, build_scenario(spec, r, controllers), run_seed(spec, r)) for r in pending]
