@@ -139,6 +139,7 @@ SUBPACKAGES = [
     "rotorsmc.studies",
     "rotorsmc.studies.paper",
     "rotorsmc.studies.sweep",
+    "rotorsmc.studies.robustness",
     "rotorsmc.studies.audit",
     "rotorsmc.studies.verify",
 ]

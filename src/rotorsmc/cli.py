@@ -23,6 +23,20 @@ from .errors import ConfigError, RotorsmcError
 EXIT_ERROR = 2
 SENSING_PRESET_NAMES = ("ideal", "mocap", "imu-gnss")
 """rotorsmc.sensing.SENSING_PRESETS' names, written out: the parser does not import numpy."""
+STUDY_NAMES = ("paper", "robustness")
+STUDY_OPTIONS = {
+    "paper": (
+        "controllers",
+        "scenario",
+        "disturbance_reading",
+        "seed",
+        "actuators",
+        "sensing",
+        "backend",
+    ),
+    "robustness": ("replicates", "only", "workers", "scheduler"),
+}
+"""The options of ``rotorsmc study`` that only one study takes (the others take both)."""
 EXIT_DIVERGED = 3
 EXIT_INTERRUPTED = 130
 """128 + SIGINT; SIGTERM gives 143 and SIGHUP 129 (128 + the signal, the shell's rule)."""
@@ -183,8 +197,15 @@ def _parser() -> argparse.ArgumentParser:
     d.add_argument("scenario", nargs="?", help="scenario TOML (default: the paper's)")
     d.add_argument("--out", required=True, help="output folder")
 
-    st = sub.add_parser("study", help="rerun a study (the paper's Section V)")
-    st.add_argument("name", choices=["paper"], help="which study")
+    st = sub.add_parser(
+        "study",
+        help="rerun a study: the paper's Section V, or its comparison under realistic sensing",
+    )
+    st.add_argument(
+        "name",
+        choices=STUDY_NAMES,
+        help="paper: Section V; robustness: the sensing noise, latency and control rate sweeps",
+    )
     st.add_argument("--out", required=True, help="output folder")
     st.add_argument(
         "--controllers",
@@ -195,6 +216,20 @@ def _parser() -> argparse.ArgumentParser:
     )
     st.add_argument("--duration", type=float, help="simulated time, s (default 100)")
     st.add_argument(
+        "--replicates",
+        type=_int_text,
+        help="robustness: seeds per controller and level (default the sweeps' 20)",
+    )
+    st.add_argument(
+        "--only",
+        metavar="NAME[,NAME]",
+        help="robustness: some of the sweeps sensing_noise,latency,control_rate (default all)",
+    )
+    st.add_argument(
+        "--workers", type=_positive_int, help="robustness: local Dask workers (0: in-process)"
+    )
+    st.add_argument("--scheduler", help="robustness: address of an existing Dask scheduler")
+    st.add_argument(
         "--disturbance-reading",
         choices=["zoh", "per_step", "band_limited"],
         help="reading of the random torque disturbance (docs/paper-notes.md, R6)",
@@ -203,7 +238,6 @@ def _parser() -> argparse.ArgumentParser:
     st.add_argument(
         "--actuators",
         choices=["ideal", "realistic", "rotor-failure"],
-        default="ideal",
         help="ideal wrench (paper), hexa-X rotors with limits and motor lag, or "
         "those rotors with rotor 1 lost at 50 s",
     )
@@ -218,7 +252,6 @@ def _parser() -> argparse.ArgumentParser:
     st.add_argument(
         "--backend",
         choices=["compiled", "reference"],
-        default="compiled",
         help="compiled kernel (default) or the readable reference model (~250 x slower)",
     )
 
@@ -553,8 +586,16 @@ def _study(args: argparse.Namespace) -> int:
         study_scenario,
     )
 
-    if args.name != "paper":
-        raise ConfigError("study", args.name, "unknown study; valid: ['paper']")
+    if args.name not in STUDY_NAMES:
+        raise ConfigError("study", args.name, f"unknown study; valid: {list(STUDY_NAMES)}")
+    for other, options in STUDY_OPTIONS.items():
+        for dest in options:
+            if other != args.name and getattr(args, dest, None) is not None:
+                option = "--" + dest.replace("_", "-")
+                reason = f"is an option of `study {other}`, not of `study {args.name}`"
+                raise ConfigError(option, getattr(args, dest), reason)
+    if args.name == "robustness":
+        return _study_robustness(args)
     if args.no_plugins:
         from .scenario import load_scenario
 
@@ -579,7 +620,7 @@ def _study(args: argparse.Namespace) -> int:
         seed=args.seed,
         actuators=getattr(args, "actuators", "ideal") or "ideal",
         progress=not args.no_progress,
-        backend=getattr(args, "backend", "compiled"),
+        backend=getattr(args, "backend", None) or "compiled",
         sensing=getattr(args, "sensing", None),
     )
     sc = res.scenario
@@ -600,6 +641,39 @@ def _study(args: argparse.Namespace) -> int:
         f"  wrote {len(res.files)} files under {res.out} in {res.wall_time_s:.1f} s "
         f"(report: {res.files['report_html']})"
     )
+    return 0
+
+
+def _study_robustness(args: argparse.Namespace) -> int:
+    """``rotorsmc study robustness --out DIR [--only NAMES] [--replicates N] [--duration S]
+    [--workers N | --scheduler ADDRESS]``: the three sensing sweeps into ``DIR/<sweep>/``
+    (each resumable) and ``DIR/report.md``, ``DIR/robustness.json``
+    (:func:`~rotorsmc.studies.robustness.run.run_robustness`). Returns 0 once written: a
+    controller that diverges is a finding of the report, not a failure of the study."""
+    from .studies.robustness.run import run_robustness
+    from .studies.robustness.setup import RobustnessOptions
+
+    options = RobustnessOptions(
+        sweeps=args.only, replicates=args.replicates, duration=args.duration
+    )
+    res = run_robustness(
+        args.out,
+        options,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        progress=not args.no_progress,
+    )
+    print(
+        f"robustness study: {res.n_runs} runs in {res.out} ({res.n_skipped} already done, "
+        f"{res.n_executed} run now) in {res.wall_s:.1f} s"
+    )
+    for name, s in res.document["sweeps"].items():
+        levels = ", ".join(s["levels"])
+        print(f"  {name}: {s['runs']} runs, {s['diverged']} diverged; {s['axis']} {levels}")
+        for c in s["claims"]:
+            held = [x for x in s["levels"] if c["verdicts"][x] == "holds"]
+            print(f"    {c['statement']}: holds at {', '.join(held) or 'no level'}")
+    print(f"  wrote {', '.join(str(f) for f in res.files)}")
     return 0
 
 
@@ -832,6 +906,10 @@ def _kept_text(args: argparse.Namespace) -> str:
         return ""
     if args.command in ("sweep", "audit") and (Path(out) / "parts").is_dir():
         return f"; the finished runs are in {Path(out) / 'parts'}, a rerun does the rest"
+    if args.command == "study" and any(Path(out).glob("*/parts")):
+        return (
+            f"; the finished runs are in {Path(out) / '<sweep>' / 'parts'}, a rerun does the rest"
+        )
     return ""
 
 

@@ -1,5 +1,6 @@
-"""Studies built on the simulator: the paper's Section V study, parameter sweeps, the
-reproduction audit and the verification of the RC's certificate.
+"""Studies built on the simulator: the paper's Section V study, parameter sweeps, the paper's
+comparison under realistic sensing, the reproduction audit and the verification of the RC's
+certificate.
 
 The paper study, ``rotorsmc study paper`` (:mod:`rotorsmc.studies.paper`)::
 
@@ -16,6 +17,13 @@ Sweeps, ``rotorsmc sweep`` (:mod:`rotorsmc.studies.sweep`)::
     sweep.run           run_sweep: in process or on Dask, resumable Parquet parts
     sweep.summary       summary statistics and summary.md
     sweep.plots         box plots and metrics against each axis
+
+The paper's comparison under realistic sensing, ``rotorsmc study robustness``
+(:mod:`rotorsmc.studies.robustness`)::
+
+    robustness.setup    the three sensing sweeps (package data) and the study's options
+    robustness.report   robustness.json's cells and claims per level, report.md's blocks
+    robustness.run      run_robustness: each sweep resumable in its folder, then the report
 
 The reproduction audit, ``rotorsmc audit paper`` (:mod:`rotorsmc.studies.audit`)::
 
