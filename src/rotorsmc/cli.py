@@ -906,7 +906,7 @@ def _kept_text(args: argparse.Namespace) -> str:
         return ""
     if args.command in ("sweep", "audit") and (Path(out) / "parts").is_dir():
         return f"; the finished runs are in {Path(out) / 'parts'}, a rerun does the rest"
-    if args.command == "study" and any(Path(out).glob("*/parts")):
+    if args.command == "study" and args.name == "robustness" and any(Path(out).glob("*/parts")):
         return (
             f"; the finished runs are in {Path(out) / '<sweep>' / 'parts'}, a rerun does the rest"
         )
