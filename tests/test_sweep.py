@@ -328,6 +328,29 @@ def test_interrupted_sweep_resumes_without_redoing_finished_runs(tmp_path, small
     assert part_snapshot(out) == after
 
 
+def test_keep_complete_returns_a_finished_sweep_as_it_is(tmp_path, small_reference):
+    """GIVEN a sweep whose every run is done and whose session completed WHEN it is run again
+    with keep_complete THEN nothing is rewritten (no session added, the figures not redrawn)
+    and the results are those files; a sweep of fewer of those runs rewrites them as usual."""
+    path = write(tmp_path, SMALL)
+    out = tmp_path / "out"
+    run_sweep(path, out, workers=0, progress=False)
+    stamps = {p.name: p.stat().st_mtime_ns for p in out.iterdir() if p.is_file()}
+    res = run_sweep(path, out, workers=0, progress=False, keep_complete=True)
+    assert (res.n_skipped, res.n_executed) == (8, 0)
+    assert {p.name: p.stat().st_mtime_ns for p in out.iterdir() if p.is_file()} == stamps
+    assert {f.name for f in res.files} == set(stamps)
+    assert (
+        res.table.replace_schema_metadata(None)
+        .sort_by("run_id")
+        .equals(sorted_table(small_reference))
+    )
+    fewer = write(tmp_path, SMALL.replace("replicate = 2", "replicate = 1"), "fewer.toml")
+    res = run_sweep(fewer, out, workers=0, progress=False, keep_complete=True)
+    assert (res.n_skipped, res.n_executed, res.table.num_rows) == (4, 0, 4)
+    assert pq.read_table(out / RESULTS_FILE).num_rows == 4
+
+
 def test_killed_process_resumes_without_redoing_finished_runs(tmp_path):
     # A sweep of 30 chunks run by the CLI in another process, killed (SIGKILL: no clean-up at
     # all) once a few parts exist, then run again.
