@@ -526,9 +526,9 @@ def run_sweep(
         with contextlib.ExitStack() as stack:
             if use_dask and chunks:
                 client, backend = stack.enter_context(dask_client(workers, scheduler, len(chunks)))
-                # The users' plug-in files reach the workers by Dask's own mechanism.
-                scenarios = {id(sc): sc for _, sc, _ in items}.values()
-                upload_plugins(client, plugin_files([*controllers.values(), *scenarios]))
+                # The users' plug-in files reach the workers by Dask's own mechanism: a run's
+                # plug-ins are its base's (reference, signals, estimator) and its controller's.
+                upload_plugins(client, plugin_files([spec.base, *controllers.values()]))
                 results = chunks_on_dask(client, payloads, keys)
             else:
                 results = chunks_in_process(payloads)
