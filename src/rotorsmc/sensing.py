@@ -51,6 +51,7 @@ from .compiled.layout import (
     SE_ESTIMATOR_STATES,
     SE_RING,
 )
+from .compiled.normals import NormalStream
 from .conventions import SENSED_SIGNAL_NAMES, STATE_NAMES, STATE_UNITS, S
 from .errors import ConfigError
 from .validation import number
@@ -99,7 +100,9 @@ def channel_draws(
     ``out``, of length ``count``, where given: no float64 copy made on the way).
 
     They are drawn in single precision (its ziggurat is a quarter faster; a sensor's noise
-    needs no more than 24 bits), one generator per channel and kind of draw."""
+    needs no more than 24 bits), one generator per channel and kind of draw. numpy's
+    generator: the reference model's; the compiled run's tables are the same numbers drawn
+    by :class:`rotorsmc.compiled.normals.NormalStream` (twice as fast)."""
     single = np.random.default_rng(seed).standard_normal(count, dtype=np.float32)
     if out is None:
         return single.astype(np.float64)
@@ -119,7 +122,8 @@ class ChannelWindow:
     sensing parameters, which the kernel adds to the draw index it reads (the window's start in
     the table minus its first draw index ``base``); ``size`` its length, ``total`` the draws of
     the whole run, ``rate`` samples per step, ``lag`` 1 for a walk (sample j reads draw
-    j - 1), else 0; ``generator`` positioned after the ``drawn`` draws made so far."""
+    j - 1), else 0; ``stream`` (numpy's normals of the channel's seed) positioned after the
+    ``drawn`` draws made so far."""
 
     at: int
     start: int
@@ -127,13 +131,13 @@ class ChannelWindow:
     total: int
     rate: float
     lag: int
-    generator: np.random.Generator = field(repr=False)
+    stream: NormalStream = field(repr=False)
     base: int = 0
     drawn: int = 0
 
-    def draw(self, count: int) -> np.ndarray:
-        self.drawn += count
-        return self.generator.standard_normal(count, dtype=np.float32)
+    def fill(self, out: np.ndarray) -> None:
+        self.drawn += out.size
+        self.stream.fill(out)
 
     def cover(self, params: np.ndarray, draws: np.ndarray, k_first: int, k_last: int) -> None:
         """Slide forward to hold the draws of the samples taken in steps ``k_first`` to
@@ -151,9 +155,9 @@ class ChannelWindow:
         kept = max(0, self.drawn - lo)
         window[:kept] = window[self.drawn - kept - self.base : self.drawn - self.base]
         while self.drawn < lo:  # draws skipped over are made and dropped, in order
-            self.draw(min(self.size, lo - self.drawn))
+            self.fill(window[kept : kept + min(self.size - kept, lo - self.drawn)])
         end = min(self.total, lo + self.size)
-        window[kept : end - lo] = self.draw(end - lo - kept)
+        self.fill(window[kept : end - lo])
         self.base = lo
         params[self.at] = self.start - lo
 
@@ -468,10 +472,10 @@ class Sensing:
         windows = []
         for where, start, child, count, size, rate, lag in layout:
             if size == count:
-                channel_draws(children[child], count, draws[start : start + count])
+                NormalStream(children[child]).fill(draws[start : start + count])
                 continue
             window = ChannelWindow(where, start, size, count, rate, lag,
-                                   np.random.default_rng(children[child]))  # fmt: skip
+                                   NormalStream(children[child]))  # fmt: skip
             window.cover(params, draws, 0, 0)
             windows.append(window)
         if not windows:

@@ -13,8 +13,7 @@ last bit of a sum visible).
 
 from __future__ import annotations
 
-import math
-
+import numpy as np
 from numba import njit
 
 from .layout import (
@@ -26,7 +25,6 @@ from .layout import (
     SC_DELAY,
     SC_NOISE,
     SC_NOISE_AT,
-    SC_PERIOD,
     SC_QUANT,
     SC_RATE,
     SC_WALK,
@@ -38,16 +36,15 @@ from .layout import (
     SENSED_CHANNELS,
 )
 
-# The sensing memory: per channel its current bias; per sensor the index of its newest sample,
-# the step of its next one, the index of the sample the controllers have and the step the next
-# arrives; then the ring of the last SE_RING samples (rows of SENSED_CHANNELS, sample j in row
-# j % SE_RING); then a user's estimator's state (SE_ESTIMATOR_STATES).
+# The sensing memory: per channel its current bias; per sensor the index of its newest sample
+# and of the sample the controllers have (as floats: they are compared with ⌊k · rate⌋), and
+# the ring rows of the two; then the ring of the last SE_RING samples (rows of
+# SENSED_CHANNELS, sample j in row j % SE_RING); then a user's estimator's state
+# (SE_ESTIMATOR_STATES).
 M_BIAS = 0
 M_SAMPLE = M_BIAS + SENSED_CHANNELS
-M_NEXT_SAMPLE = M_SAMPLE + 4
-M_ARRIVED = M_NEXT_SAMPLE + 4
-M_NEXT_ARRIVAL = M_ARRIVED + 4
-M_SAMPLE_ROW = M_NEXT_ARRIVAL + 4  # the ring rows of the newest and of the arrived sample
+M_ARRIVED = M_SAMPLE + 4
+M_SAMPLE_ROW = M_ARRIVED + 4  # the ring rows of the newest and of the arrived sample
 M_ARRIVED_ROW = M_SAMPLE_ROW + 4
 M_RING = M_ARRIVED_ROW + 4
 
@@ -94,24 +91,18 @@ def _sample(c, j, first, x, params, draws, mem):
         value = value + noise * draws[int(params[o + SC_NOISE_AT]) + j]
     q = params[o + SC_QUANT]
     if q > 0.0:
-        value = q * math.floor(value / q + 0.5)
+        value = q * np.floor(value / q + 0.5)  # a float: no round trip through an integer
     return value
 
 
 @njit(cache=True, error_model="numpy", _nrt=False, inline="always")
-def _first_step(j, rate, period):
-    """The first step k with ⌊k · rate + tol⌋ >= j: where sample j is taken (``period``:
-    1 / rate, the estimate that the two loops correct to the rule's exact step)."""
+def _sample_index(k, rate):
+    """J(k) = ⌊k · rate + tol⌋, the newest sample at step k >= 0, as a float (``np.floor``
+    stays in floating point; the reference model's ``math.floor`` of the same sum); a
+    sensor that samples every step has J(k) = k."""
     if rate == 1.0:
-        return j
-    if j <= 0:
-        return 0
-    k = int(math.ceil((j - SAMPLE_TOLERANCE) * period))
-    while math.floor(k * rate + SAMPLE_TOLERANCE) < j:
-        k += 1
-    while k > 0 and math.floor((k - 1) * rate + SAMPLE_TOLERANCE) >= j:
-        k -= 1
-    return k
+        return float(k)
+    return np.floor(k * rate + SAMPLE_TOLERANCE)
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
@@ -121,45 +112,45 @@ def sense(k, x, params, draws, mem, ws, measured, estimated):
     (both kept there between the steps that change them).
 
     The measurement at step k is sample J(max(k - d, 0)), J(k) = ⌊k · rate · h⌋: a sensor's
-    three channels share its sample instants and latency d, so a sensor keeps the steps of its
-    next sample and of its next arrival (a sample d steps after it is taken) and works only at
-    those steps (and every step for a low-pass estimate). Samples in flight wait in a ring; a
-    sensor without latency delivers its sample as it takes it.
-    Returns whether the estimated angles changed (their trigonometry is then recomputed)."""
+    three channels share its sample instants and latency d. A sensor takes a sample where
+    J(k) moves on (by one: a sensor samples at most once a step) and delivers one where
+    J(k - d) does; samples in flight wait in a ring; a sensor without latency delivers its
+    sample as it takes it. Returns whether the estimated angles changed (their trigonometry
+    is then recomputed)."""
     ring = max(int(params[SE_RING]), 1)
-    angles_changed = k == 0
+    start = k == 0
+    angles_changed = start
     for g in range(N_GROUPS):
         first_channel = g % 2 + 6 * (g // 2)
         head = SE_CHANNELS + first_channel * N_SC
-        rate, period = params[head + SC_RATE], params[head + SC_PERIOD]
+        rate = params[head + SC_RATE]
         delay = int(params[head + SC_DELAY])
-        taken = k == 0 or k >= mem[M_NEXT_SAMPLE + g]
+        newest = 0.0 if start else _sample_index(k, rate)
+        taken = start or newest > mem[M_SAMPLE + g]
         if taken:
-            j = 0 if k == 0 else int(mem[M_SAMPLE + g]) + 1
-            mem[M_SAMPLE + g] = j
-            mem[M_NEXT_SAMPLE + g] = _first_step(j + 1, rate, period)
+            mem[M_SAMPLE + g] = newest
+            j = int(newest)
             if delay == 0:  # it arrives now: no ring (a gyroscope's every step)
                 for a in range(3):
                     c = first_channel + 2 * a
-                    ws[measured + c] = _sample(c, j, k == 0, x, params, draws, mem)
+                    ws[measured + c] = _sample(c, j, start, x, params, draws, mem)
             else:
                 # sample j's row, j % ring, advanced by one row per sample (no integer division)
-                slot = 0 if k == 0 else int(mem[M_SAMPLE_ROW + g]) + 1
+                slot = 0 if start else int(mem[M_SAMPLE_ROW + g]) + 1
                 if slot == ring:
                     slot = 0
                 mem[M_SAMPLE_ROW + g] = slot
                 row = M_RING + slot * SENSED_CHANNELS
                 for a in range(3):
                     c = first_channel + 2 * a
-                    mem[row + c] = _sample(c, j, k == 0, x, params, draws, mem)
+                    mem[row + c] = _sample(c, j, start, x, params, draws, mem)
         arrived = taken
         if delay > 0:
-            arrived = k == 0 or k >= mem[M_NEXT_ARRIVAL + g]
+            delivered = 0.0 if k <= delay else _sample_index(k - delay, rate)
+            arrived = start or delivered > mem[M_ARRIVED + g]
             if arrived:
-                j = 0 if k == 0 else int(mem[M_ARRIVED + g]) + 1
-                mem[M_ARRIVED + g] = j
-                mem[M_NEXT_ARRIVAL + g] = _first_step(j + 1, rate, period) + delay
-                slot = 0 if k == 0 else int(mem[M_ARRIVED_ROW + g]) + 1
+                mem[M_ARRIVED + g] = delivered
+                slot = 0 if start else int(mem[M_ARRIVED_ROW + g]) + 1
                 if slot == ring:
                     slot = 0
                 mem[M_ARRIVED_ROW + g] = slot
@@ -178,7 +169,7 @@ def sense(k, x, params, draws, mem, ws, measured, estimated):
         else:
             for a in range(3):
                 c = first_channel + 2 * a
-                if k == 0:
+                if start:
                     ws[estimated + c] = ws[measured + c]
                 else:
                     e = ws[estimated + c]
