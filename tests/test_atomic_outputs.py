@@ -268,7 +268,14 @@ def test_an_out_that_is_a_file_is_one_line_naming_out(tmp_path, capsys, command)
 # ----------------------------------------------------------------------------- the commands
 
 
-HOLD_AT_FIRST_FIGURE = """
+TRACEBACKS_ON_SIGUSR1 = """
+import faulthandler, signal
+faulthandler.register(signal.SIGUSR1, all_threads=True)
+"""
+"""Every thread's traceback to stderr on SIGUSR1: what a command that does not exit was doing
+(:func:`_finish` asks for it before it gives up)."""
+
+HOLD_AT_FIRST_FIGURE = TRACEBACKS_ON_SIGUSR1 + """
 import pathlib, runpy, sys, time
 from rotorsmc.plots import PAPER_FIGURES
 
@@ -285,10 +292,17 @@ runpy.run_module("rotorsmc", run_name="__main__")
 """A study that stops at its first figure until it is signalled, so that a test's signal
 lands at that point every time, however fast or loaded the machine."""
 
+RUN_THE_CLI = TRACEBACKS_ON_SIGUSR1 + """
+import runpy, sys
+sys.argv = ["rotorsmc", *sys.argv[1:]]
+runpy.run_module("rotorsmc", run_name="__main__")
+"""
+"""``python -m rotorsmc``, with the tracebacks on SIGUSR1."""
+
 
 def _start(args: list[str], cwd: Path, hold: bool = False) -> subprocess.Popen:
     env = dict(os.environ, MPLBACKEND="Agg")
-    entry = ["-c", HOLD_AT_FIRST_FIGURE] if hold else ["-m", "rotorsmc"]
+    entry = ["-c", HOLD_AT_FIRST_FIGURE if hold else RUN_THE_CLI]
     return subprocess.Popen(
         [sys.executable, *entry, *args],
         cwd=cwd,
@@ -318,7 +332,15 @@ def _signal_when(
 
 def _finish(proc: subprocess.Popen, sig: int) -> tuple[str, str, float]:
     t0 = time.perf_counter()
-    stdout, stderr = proc.communicate(timeout=120)
+    try:
+        stdout, stderr = proc.communicate(timeout=120)
+    except subprocess.TimeoutExpired:
+        # Say where it is stuck: its threads' tracebacks, then its output so far
+        proc.send_signal(signal.SIGUSR1)
+        time.sleep(2.0)
+        proc.kill()
+        stdout, stderr = proc.communicate(timeout=30)
+        pytest.fail(f"no exit 120 s after {signal.Signals(sig).name}:\n{stdout}\n{stderr}")
     waited = time.perf_counter() - t0
     expected = -signal.SIGKILL if sig == signal.SIGKILL else 128 + sig
     assert proc.returncode == expected, stdout + stderr

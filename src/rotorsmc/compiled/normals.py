@@ -49,9 +49,9 @@ def _mul_high(typingctx, a, b):
     """The high 64 bits of the 128-bit product of two uint64 (one ``mul`` on x86-64)."""
     sig = types.uint64(types.uint64, types.uint64)
 
-    def codegen(context, builder, signature, args):
+    def codegen(context, builder, signature, operands):
         wide = ir.IntType(128)
-        product = builder.mul(builder.zext(args[0], wide), builder.zext(args[1], wide))
+        product = builder.mul(builder.zext(operands[0], wide), builder.zext(operands[1], wide))
         return builder.trunc(builder.lshr(product, ir.Constant(wide, 64)), ir.IntType(64))
 
     return sig, codegen
