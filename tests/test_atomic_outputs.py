@@ -275,7 +275,9 @@ faulthandler.register(signal.SIGUSR1, all_threads=True)
 """Every thread's traceback to stderr on SIGUSR1: what a command that does not exit was doing
 (:func:`_finish` asks for it before it gives up)."""
 
-HOLD_AT_FIRST_FIGURE = TRACEBACKS_ON_SIGUSR1 + """
+HOLD_AT_FIRST_FIGURE = (
+    TRACEBACKS_ON_SIGUSR1
+    + """
 import pathlib, runpy, sys, time
 from rotorsmc.plots import PAPER_FIGURES
 
@@ -289,14 +291,18 @@ PAPER_FIGURES["fig2"] = held
 sys.argv = ["rotorsmc", *sys.argv[1:]]
 runpy.run_module("rotorsmc", run_name="__main__")
 """
+)
 """A study that stops at its first figure until it is signalled, so that a test's signal
 lands at that point every time, however fast or loaded the machine."""
 
-RUN_THE_CLI = TRACEBACKS_ON_SIGUSR1 + """
+RUN_THE_CLI = (
+    TRACEBACKS_ON_SIGUSR1
+    + """
 import runpy, sys
 sys.argv = ["rotorsmc", *sys.argv[1:]]
 runpy.run_module("rotorsmc", run_name="__main__")
 """
+)
 """``python -m rotorsmc``, with the tracebacks on SIGUSR1."""
 
 
