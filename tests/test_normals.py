@@ -1,6 +1,6 @@
-"""The compiled sensor draws are numpy's (rotorsmc.compiled.normals): the same PCG64 states, the
-same float32 ziggurat normals, however they are split; the fallback to numpy where they would
-not be."""
+"""The compiled normal draws are numpy's (rotorsmc.compiled.normals): the same PCG64 states, the
+same float32 (sensors) and float64 (Dryden gusts) ziggurat normals, however they are split, the
+generator left where numpy leaves it; the fallback to numpy where they would not be."""
 
 from __future__ import annotations
 
@@ -19,7 +19,9 @@ from rotorsmc.compiled.normals import (
     NormalStream,
     _mul_high,
     agrees_with_numpy,
+    agrees_with_numpy_double,
     pcg64_state,
+    standard_normal_into,
 )
 from rotorsmc.sensing import channel_draws
 
@@ -107,3 +109,47 @@ def test_the_compiled_tables_hold_the_reference_model_s_draws(count):
     reference = channel_draws(seed, count)
     # THEN the compiled layout's stream gives the same float64 table
     np.testing.assert_array_equal(NormalStream(seed).fill(np.empty(count)), reference)
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    st.integers(0, 2**63 - 1),
+    st.lists(st.integers(0, 2000), min_size=1, max_size=5),
+    st.integers(0, 3),
+)
+def test_a_generator_s_double_normals_are_numpy_s_and_it_goes_on_as_numpy_s(
+    entropy, counts, float32_words
+):
+    # GIVEN two generators of one seed, each left mid-way (32-bit words kept by float32 draws)
+    ours, numpys = np.random.default_rng(entropy), np.random.default_rng(entropy)
+    for g in (ours, numpys):
+        g.random(float32_words, dtype=np.float32)
+    # WHEN one draws its double-precision normals (shaped as a Dryden term's, a step's five
+    # at once) through the compiled copy and the other by numpy
+    got = [standard_normal_into(ours, np.empty((n, 5))) for n in counts]
+    expected = [numpys.standard_normal((n, 5)) for n in counts]
+    # THEN the numbers are the same, and both go on with the same next draws of every kind
+    for a, b in zip(got, expected, strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert ours.random(dtype=np.float32) == numpys.random(dtype=np.float32)
+    assert ours.standard_normal() == numpys.standard_normal()
+
+
+def test_the_double_ziggurat_s_rare_branches_give_numpy_s_values():
+    n = 1 << 20
+    got = standard_normal_into(np.random.default_rng(9), np.empty(n))
+    assert (got > 3.6541528853610088).sum() > 50 and (got < -3.6541528853610088).sum() > 50
+    np.testing.assert_array_equal(got, np.random.default_rng(9).standard_normal(n))
+
+
+def test_another_bit_generator_draws_by_numpy():
+    # GIVEN a generator that is not PCG64: numpy draws (its numbers, its state)
+    ours, numpys = (np.random.Generator(np.random.Philox(4)) for _ in range(2))
+    np.testing.assert_array_equal(
+        standard_normal_into(ours, np.empty((7, 5))), numpys.standard_normal((7, 5))
+    )
+    assert ours.random() == numpys.random()
+
+
+def test_the_compiled_double_generator_is_in_use_here():
+    assert agrees_with_numpy_double()

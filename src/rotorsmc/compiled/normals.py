@@ -26,9 +26,16 @@ from numba import njit, types
 from numba.core.extending import intrinsic
 
 try:  # numba's copies of numpy's ziggurat tables (numpy keeps them in C)
-    from numba.np.random._constants import fi_float, ki_float, wi_float
+    from numba.np.random._constants import (
+        fi_double,
+        fi_float,
+        ki_double,
+        ki_float,
+        wi_double,
+        wi_float,
+    )
 except ImportError:  # pragma: no cover - a numba without them: numpy draws everything
-    fi_float = ki_float = wi_float = None
+    fi_float = ki_float = wi_float = fi_double = ki_double = wi_double = None
 
 _MASK64 = (1 << 64) - 1
 # numpy's PCG64 multiplier (pcg64.h: PCG_DEFAULT_MULTIPLIER_128), as its two 64-bit halves
@@ -37,6 +44,8 @@ _M_HIGH = np.uint64(_MULTIPLIER >> 64)
 _M_LOW = np.uint64(_MULTIPLIER & _MASK64)
 _ZIGGURAT_R = np.float32(3.6541528853610088)  # the base strip's right edge
 _ZIGGURAT_INV_R = np.float32(0.27366123732975828)
+_ZIGGURAT_R_DOUBLE = 3.6541528853610088
+_ZIGGURAT_INV_R_DOUBLE = 0.27366123732975828
 
 # A stream's state: the LCG state and increment (high, low halves), whether a 32-bit word is
 # kept from the last 64-bit output, and that word (numpy's has_uint32 / uinteger).
@@ -148,6 +157,71 @@ def fill_normals(state, out, widths, bounds, levels_f):
     state[ST_HAS_WORD], state[ST_WORD] = has_word, kept
 
 
+@njit(cache=True, _nrt=False, inline="always")
+def _next_double(state):
+    """A float64 uniform on [0, 1) from the top 53 bits of a 64-bit output (numpy's
+    next_double; a kept 32-bit word stays kept, as in numpy)."""
+    high, low, out = _advance(state[ST_HIGH], state[ST_LOW], state[ST_INC_HIGH], state[ST_INC_LOW])
+    state[ST_HIGH] = high
+    state[ST_LOW] = low
+    return (out >> np.uint64(11)) * (1.0 / 9007199254740992.0)
+
+
+@njit(cache=True, _nrt=False)
+def _rejected_double(state, r, x, levels_f):
+    """The float64 ziggurat's rare branches (as :func:`_rejected`): (accepted, value)."""
+    level = r & np.uint64(0xFF)
+    if level == 0:
+        rabs = (r >> np.uint64(9)) & np.uint64(0x000FFFFFFFFFFFFF)
+        while True:
+            xx = -_ZIGGURAT_INV_R_DOUBLE * np.log1p(-_next_double(state))
+            yy = -np.log1p(-_next_double(state))
+            if yy + yy > xx * xx:
+                tail = _ZIGGURAT_R_DOUBLE + xx
+                return True, -tail if (rabs >> np.uint64(8)) & np.uint64(1) else tail
+    wedge = (levels_f[level - 1] - levels_f[level]) * _next_double(state) + levels_f[level]
+    return wedge < np.exp(-0.5 * x * x), x
+
+
+@njit(cache=True, _nrt=False)
+def fill_normals_double(state, out, widths, bounds, levels_f):
+    """Fill ``out`` (float64) with the stream's next standard normals in double precision
+    (numpy's random_standard_normal: a 64-bit output per draw, 8 bits the level, one the
+    sign, 52 the abscissa); ``state`` advances, a kept 32-bit word untouched."""
+    high, low = state[ST_HIGH], state[ST_LOW]
+    inc_high, inc_low = state[ST_INC_HIGH], state[ST_INC_LOW]
+    i = 0
+    n = out.size
+    while i < n:
+        high, low, r = _advance(high, low, inc_high, inc_low)
+        level = r & np.uint64(0xFF)
+        abscissa = (r >> np.uint64(9)) & np.uint64(0x000FFFFFFFFFFFFF)
+        sign = 1.0 - 2.0 * np.float64((r >> np.uint64(8)) & np.uint64(1))  # exact, as above
+        x = np.float64(abscissa) * widths[level] * sign
+        if abscissa < bounds[level]:
+            out[i] = x
+            i += 1
+            continue
+        state[ST_HIGH], state[ST_LOW] = high, low
+        accepted, value = _rejected_double(state, r, x, levels_f)
+        if accepted:
+            out[i] = value
+            i += 1
+        high, low = state[ST_HIGH], state[ST_LOW]
+    state[ST_HIGH], state[ST_LOW] = high, low
+
+
+_TABLES_DOUBLE = (
+    None
+    if wi_double is None
+    else (
+        np.asarray(wi_double, dtype=np.float64),
+        np.asarray(ki_double, dtype=np.uint64),
+        np.asarray(fi_double, dtype=np.float64),
+    )
+)
+
+
 _TABLES = (
     None
     if wi_float is None
@@ -218,3 +292,60 @@ class NormalStream:
     def draw(self, count: int) -> np.ndarray:
         """The next ``count`` draws, float32."""
         return self.fill(np.empty(count, dtype=np.float32))
+
+
+def _state_of(generator: np.random.Generator) -> np.ndarray | None:
+    """A PCG64 generator's state as a stream's (None for another bit generator)."""
+    full = generator.bit_generator.state
+    if full.get("bit_generator") != "PCG64":
+        return None
+    value, inc = full["state"]["state"], full["state"]["inc"]
+    return np.array(
+        [value >> 64, value & _MASK64, inc >> 64, inc & _MASK64, full["has_uint32"],
+         full["uinteger"]],
+        dtype=np.uint64,
+    )  # fmt: skip
+
+
+def _set_state(generator: np.random.Generator, state: np.ndarray) -> None:
+    generator.bit_generator.state = {
+        "bit_generator": "PCG64",
+        "state": {
+            "state": int(state[ST_HIGH]) << 64 | int(state[ST_LOW]),
+            "inc": int(state[ST_INC_HIGH]) << 64 | int(state[ST_INC_LOW]),
+        },
+        "has_uint32": int(state[ST_HAS_WORD]),
+        "uinteger": int(state[ST_WORD]),
+    }
+
+
+@functools.cache
+def agrees_with_numpy_double() -> bool:
+    """:func:`agrees_with_numpy` for the double-precision normals: 65 536 draws of one seed in
+    two calls, each through the generator's state and back, then the generator goes on where
+    numpy's does."""
+    if _TABLES_DOUBLE is None:
+        return False
+    reference = np.random.default_rng(20261225)
+    expected = reference.standard_normal(65536)
+    generator = np.random.default_rng(20261225)
+    got = np.empty(65536)
+    for part in (got[:1001], got[1001:]):
+        state = _state_of(generator)
+        fill_normals_double(state, part, *_TABLES_DOUBLE)
+        _set_state(generator, state)
+    return bool(np.array_equal(got, expected)) and generator.random() == reference.random()
+
+
+def standard_normal_into(generator: np.random.Generator, out: np.ndarray) -> np.ndarray:
+    """``out`` (float64, contiguous) filled with ``generator.standard_normal(out.shape)``'s
+    numbers, the generator advanced as that call would have: drawn by
+    :func:`fill_normals_double` for a PCG64 generator where :func:`agrees_with_numpy_double`,
+    else by numpy."""
+    state = _state_of(generator) if agrees_with_numpy_double() else None
+    if state is None:
+        out[...] = generator.standard_normal(out.shape)
+    elif out.size:
+        fill_normals_double(state, out.reshape(-1), *_TABLES_DOUBLE)
+        _set_state(generator, state)
+    return out
