@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import signal
 
 import pytest
 from hypothesis import settings
@@ -12,6 +13,14 @@ from hypothesis import settings
 # kernel of its own composition: test_kernels.py holds those to the general kernel bit for
 # bit and runs the CLI on them. Set before rotorsmc is used; subprocesses inherit it.
 os.environ.setdefault("ROTORSMC_KERNEL", "general")
+
+# The tests that stop a command by SIGINT model Ctrl-C in a terminal. A suite started as a
+# background job of a non-interactive shell (`cmd &`) inherits SIGINT ignored, and so would
+# every command it starts (Python installs no handler for an ignored SIGINT), which then
+# never stops: the suite's processes take Ctrl-C as a terminal's do (a handled signal is
+# reset to the default in a child, which then installs Python's handler).
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 import rotorsmc
 from rotorsmc.disturbance import Disturbances
