@@ -51,6 +51,8 @@ def main(argv: list[str] | None = None) -> int:
         add_mean_times(report, table, what)
         ratio = statistics.mean(table["paper + dryden"]) / statistics.mean(table["paper"])
         report.add(f"with / without dryden: {what} time, ratio of means", ratio, "x")
+        fastest = min(table["paper + dryden"]) / min(table["paper"])  # the least disturbed
+        report.add(f"with / without dryden: {what} time, ratio of minima", fastest, "x")
     report.write(args.json)
     return 0
 

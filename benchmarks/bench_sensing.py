@@ -55,6 +55,10 @@ def main(argv: list[str] | None = None) -> int:
         for name in list(cases)[1:]:
             ratio = statistics.mean(table[name]) / statistics.mean(table["ideal"])
             report.add(f"{name} / ideal: {what} time, ratio of means", ratio, "x")
+            # the least disturbed run of each: the steadier figure where other work comes
+            # and goes (a shared machine's speed can change between runs)
+            fastest = min(table[name]) / min(table["ideal"])
+            report.add(f"{name} / ideal: {what} time, ratio of minima", fastest, "x")
     report.write(args.json)
     return 0
 
