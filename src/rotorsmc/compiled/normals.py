@@ -211,26 +211,20 @@ def fill_normals_double(state, out, widths, bounds, levels_f):
     state[ST_HIGH], state[ST_LOW] = high, low
 
 
-_TABLES_DOUBLE = (
-    None
-    if wi_double is None
-    else (
-        np.asarray(wi_double, dtype=np.float64),
-        np.asarray(ki_double, dtype=np.uint64),
-        np.asarray(fi_double, dtype=np.float64),
+def _tables(widths, bounds, levels, real: type, whole: type) -> tuple[np.ndarray, ...] | None:
+    """A ziggurat's tables as the compiled fills read them: the levels' widths, the bounds of
+    their boxes (integers, compared with the abscissa) and the density at each level."""
+    if widths is None:
+        return None
+    return (
+        np.asarray(widths, dtype=real),
+        np.asarray(bounds, dtype=whole),
+        np.asarray(levels, dtype=real),
     )
-)
 
 
-_TABLES = (
-    None
-    if wi_float is None
-    else (
-        np.asarray(wi_float, dtype=np.float32),
-        np.asarray(ki_float, dtype=np.uint32),
-        np.asarray(fi_float, dtype=np.float32),
-    )
-)
+_TABLES = _tables(wi_float, ki_float, fi_float, np.float32, np.uint32)
+_TABLES_DOUBLE = _tables(wi_double, ki_double, fi_double, np.float64, np.uint64)
 
 
 def pcg64_state(seed: np.random.SeedSequence) -> np.ndarray:
