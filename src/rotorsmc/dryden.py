@@ -189,7 +189,7 @@ class DrydenSampler:
         per axis: the same numbers as :meth:`draw`, laid out as a term's table holds them."""
         out = np.empty((3, int(n)))
         if n > 0:
-            # numpy's normals of rng (the same numbers), drawn by compiled code: 3 x faster
+            # numpy's normals of rng (the same numbers), drawn by compiled code: ~2.7 x faster
             noise = standard_normal_into(self.rng, np.empty((int(n), N_STATES)))
             offset = np.zeros(3) if offset is None else np.asarray(offset, dtype=float)
             propagate(self.a_d, self.chol, self.c, BLOCKS, self.state, noise, offset, out)

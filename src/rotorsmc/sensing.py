@@ -102,7 +102,7 @@ def channel_draws(
     They are drawn in single precision (its ziggurat is a quarter faster; a sensor's noise
     needs no more than 24 bits), one generator per channel and kind of draw. numpy's
     generator: the reference model's; the compiled run's tables are the same numbers drawn
-    by :class:`rotorsmc.compiled.normals.NormalStream` (twice as fast)."""
+    by :class:`rotorsmc.compiled.normals.NormalStream` (about three times as fast)."""
     single = np.random.default_rng(seed).standard_normal(count, dtype=np.float32)
     if out is None:
         return single.astype(np.float64)

@@ -228,34 +228,19 @@ _TABLES_DOUBLE = _tables(wi_double, ki_double, fi_double, np.float64, np.uint64)
 
 
 def pcg64_state(seed: np.random.SeedSequence) -> np.ndarray:
-    """The state numpy's ``PCG64(seed)`` starts in (pcg64_set_seed: four 64-bit words of the
-    seed sequence, the first two the initial state, the last two the stream)."""
-    words = [int(w) for w in seed.generate_state(4, np.uint64)]
-    initial = (words[0] << 64) | words[1]
-    increment = ((((words[2] << 64) | words[3]) << 1) | 1) & ((1 << 128) - 1)
-    mask = (1 << 128) - 1
-    state = increment  # a step from 0 (pcg_setseq_128_srandom_r: step, add, step)
-    state = (state + initial) & mask
-    state = (state * _MULTIPLIER + increment) & mask
-    return np.array(
-        [state >> 64, state & _MASK64, increment >> 64, increment & _MASK64, 0, 0], dtype=np.uint64
-    )
+    """The state numpy's ``PCG64(seed)`` starts in, as a stream's (numpy seeds it)."""
+    return _state_array(np.random.PCG64(seed).state)
 
 
 @functools.cache
 def agrees_with_numpy() -> bool:
     """Whether the compiled generator gives numpy's draws here (checked once per process on
-    65 536 draws, made in two calls, and on the state numpy's PCG64 starts in)."""
+    65 536 draws, made in two calls)."""
     if _TABLES is None:
         return False
     seed = np.random.SeedSequence(20261225)
     expected = np.random.default_rng(seed).standard_normal(65536, dtype=np.float32)
-    numpy_state = np.random.PCG64(seed).state["state"]
     state = pcg64_state(seed)
-    if (int(state[ST_HIGH]) << 64 | int(state[ST_LOW])) != numpy_state["state"] or (
-        int(state[ST_INC_HIGH]) << 64 | int(state[ST_INC_LOW])
-    ) != numpy_state["inc"]:
-        return False
     got = np.empty(65536)  # float64, the sensor tables' type: one signature compiled, not two
     fill_normals(state, got[:1001], *_TABLES)
     fill_normals(state, got[1001:], *_TABLES)
@@ -288,17 +273,20 @@ class NormalStream:
         return self.fill(np.empty(count, dtype=np.float32))
 
 
-def _state_of(generator: np.random.Generator) -> np.ndarray | None:
-    """A PCG64 generator's state as a stream's (None for another bit generator)."""
-    full = generator.bit_generator.state
-    if full.get("bit_generator") != "PCG64":
-        return None
+def _state_array(full: dict) -> np.ndarray:
+    """A PCG64 bit generator's ``state`` dict as a stream's state array."""
     value, inc = full["state"]["state"], full["state"]["inc"]
     return np.array(
         [value >> 64, value & _MASK64, inc >> 64, inc & _MASK64, full["has_uint32"],
          full["uinteger"]],
         dtype=np.uint64,
     )  # fmt: skip
+
+
+def _state_of(generator: np.random.Generator) -> np.ndarray | None:
+    """A PCG64 generator's state as a stream's (None for another bit generator)."""
+    full = generator.bit_generator.state
+    return _state_array(full) if full.get("bit_generator") == "PCG64" else None
 
 
 def _set_state(generator: np.random.Generator, state: np.ndarray) -> None:
